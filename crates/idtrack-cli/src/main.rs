@@ -1,0 +1,63 @@
+//! `idtrack`: know who is around the robot and follow one person.
+//!
+//! Each subcommand lives in its own module; this file only wires them up.
+
+mod eval;
+mod experiments;
+mod face;
+mod sim;
+mod track;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "idtrack",
+    version,
+    about = "Identity-specific person tracking and following for mobile robots"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a simulated scenario and record its sensor data and ground truth.
+    Sim(sim::SimArgs),
+    /// Benchmarks that print a table (`idtrack bench sim`).
+    Bench(sim::BenchArgs),
+    /// Leg classifier: train and inspect.
+    #[command(subcommand)]
+    Legs(track::LegsCommand),
+    /// Run the anonymous person tracker over a ROS1 bag or MCAP file.
+    TrackBag(track::TrackBagArgs),
+    /// Face model files: install and list.
+    #[command(subcommand)]
+    Models(face::ModelsCommand),
+    /// Face recognition: enrol, forget, identify, choose the threshold.
+    #[command(subcommand)]
+    Face(face::FaceCommand),
+    /// Score tracker output against ground truth (CLEAR-MOT, identity metrics).
+    Eval(eval::EvalArgs),
+    /// Reproduce the paper's five experiments with every method.
+    Experiments(experiments::ExperimentsArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Sim(a) => sim::run(a),
+        Command::Bench(a) => sim::bench(a),
+        Command::Legs(c) => track::legs(c),
+        Command::TrackBag(a) => track::track_bag(a),
+        Command::Models(c) => face::models(c),
+        Command::Face(c) => face::face(c),
+        Command::Eval(a) => eval::run(a),
+        Command::Experiments(a) => experiments::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,1 @@
+//! idtrack-eval (in progress).

@@ -1,0 +1,1 @@
+//! idtrack-experiments (in progress).

@@ -1,0 +1,1 @@
+//! idtrack-face (in progress).

@@ -1,0 +1,1 @@
+//! idtrack-fusion (in progress).

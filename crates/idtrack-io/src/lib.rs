@@ -1,0 +1,1 @@
+//! idtrack-io (in progress).

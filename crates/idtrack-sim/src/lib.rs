@@ -1,0 +1,1 @@
+//! idtrack-sim (in progress).

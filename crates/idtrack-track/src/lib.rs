@@ -1,0 +1,1 @@
+//! idtrack-track (in progress).
