@@ -9,6 +9,7 @@ pub mod domain;
 pub mod error;
 pub mod geometry;
 pub mod sensor;
+pub mod stream;
 pub mod time;
 pub mod world;
 
@@ -16,5 +17,6 @@ pub use domain::*;
 pub use error::InputError;
 pub use geometry::*;
 pub use sensor::*;
+pub use stream::*;
 pub use time::Stamp;
 pub use world::*;
