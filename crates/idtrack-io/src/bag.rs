@@ -1,0 +1,442 @@
+//! Reading ROS1 bags (format 2.0) with the `rosbag` crate: topic listing, `sensor_msgs/LaserScan`,
+//! `geometry_msgs/PoseArray`, `sensor_msgs/Image` and `sensor_msgs/CameraInfo`.
+//!
+//! Messages come in file order (the order `rosbag record` received them), one chunk decompressed at
+//! a time, so a long bag is never held in memory beyond its memory map. A bag that was not closed
+//! cleanly (no index, or an index past the end of the file) is refused with a message that says so
+//! (`rosbag reindex` repairs it); a corrupt record stops iteration with an error, never a panic.
+
+use crate::error::{DecodeError, IoError};
+use crate::ros1::{self, Positions, Ros1Header};
+use idtrack_core::{CameraInfo, DepthImage, LaserScan, RgbImage, Stamp};
+use rosbag::{ChunkRecord, ChunkRecordsIterator, IndexRecord, MessageRecord, RosBag};
+use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::path::{Path, PathBuf};
+
+/// ROS type names this module decodes.
+pub const LASER_SCAN: &str = "sensor_msgs/LaserScan";
+pub const POSE_ARRAY: &str = "geometry_msgs/PoseArray";
+pub const IMAGE: &str = "sensor_msgs/Image";
+pub const CAMERA_INFO: &str = "sensor_msgs/CameraInfo";
+
+/// A topic of a bag (or MCAP file): its name, message type and number of messages.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TopicInfo {
+    pub topic: String,
+    /// ROS type name, e.g. `sensor_msgs/LaserScan`.
+    pub msg_type: String,
+    pub count: u64,
+}
+
+/// What the streaming readers yield.
+pub type BagItem<T> = Result<BagMessage<T>, IoError>;
+
+/// One decoded message with where it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BagMessage<T> {
+    /// 0-based index of the message on its topic, in file order.
+    pub index: u64,
+    /// Time the recorder received the message (bag record time).
+    pub record_time: Stamp,
+    /// The message's `std_msgs/Header` (seq, stamp, frame_id).
+    pub header: Ros1Header,
+    pub value: T,
+}
+
+#[derive(Debug, Clone)]
+struct Connection {
+    topic: String,
+    msg_type: String,
+    definition: String,
+}
+
+/// An open ROS1 bag (memory-mapped).
+pub struct Bag {
+    path: PathBuf,
+    bag: RosBag,
+    /// Connection id -> topic and type. Several connections may share a topic.
+    connections: HashMap<u32, Connection>,
+    /// Message count per connection, from the index.
+    counts: HashMap<u32, u64>,
+}
+
+/// Reads `index_pos` from the bag header so that the `rosbag` crate is never asked to slice past
+/// the end of a truncated file (it would panic).
+fn check_header(path: &Path) -> Result<(), IoError> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).map_err(|e| IoError::os(path, e))?;
+    let file_len = f.metadata().map_err(|e| IoError::os(path, e))?.len();
+    let mut head = Vec::with_capacity(4096);
+    f.by_ref()
+        .take(4096)
+        .read_to_end(&mut head)
+        .map_err(|e| IoError::os(path, e))?;
+    const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
+    if !head.starts_with(MAGIC) {
+        let what = if head.starts_with(b"#ROSBAG V1") {
+            "a ROS bag of format 1.x (only 2.0 is supported; `rosbag fix` converts it)"
+        } else if head.starts_with(b"\x89MCAP") {
+            "an MCAP file, not a ROS1 bag"
+        } else {
+            "not a ROS1 bag (no `#ROSBAG V2.0` magic)"
+        };
+        return Err(IoError::container(path, what));
+    }
+    let rest = &head[MAGIC.len()..];
+    let bad = || IoError::container(path, "corrupt bag header record");
+    let hlen = u32::from_le_bytes(rest.get(..4).ok_or_else(bad)?.try_into().unwrap()) as usize;
+    let mut fields = rest.get(4..4 + hlen).ok_or_else(bad)?;
+    let mut index_pos = None;
+    while fields.len() >= 4 {
+        let n = u32::from_le_bytes(fields[..4].try_into().unwrap()) as usize;
+        let f = fields.get(4..4 + n).ok_or_else(bad)?;
+        if let Some(v) = f.strip_prefix(b"index_pos=") {
+            index_pos = Some(u64::from_le_bytes(v.try_into().map_err(|_| bad())?));
+        }
+        fields = &fields[4 + n..];
+    }
+    let index_pos = index_pos.ok_or_else(bad)?;
+    // The header record's data is padding; the chunk section starts after it.
+    let pad_len = rest.get(4 + hlen..8 + hlen).ok_or_else(bad)?;
+    let pad_len = u32::from_le_bytes(pad_len.try_into().unwrap()) as u64;
+    let data_start = (MAGIC.len() + 8 + hlen) as u64 + pad_len;
+    if index_pos == 0 || index_pos < data_start {
+        return Err(IoError::container(
+            path,
+            "bag has no index (recording was not closed cleanly); run `rosbag reindex` on it",
+        ));
+    }
+    if index_pos > file_len {
+        return Err(IoError::container(
+            path,
+            format!(
+                "truncated bag: index expected at byte {index_pos} but the file has {file_len} bytes"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn bag_err(path: &Path, what: &str, e: rosbag::Error) -> IoError {
+    let msg = match e {
+        rosbag::Error::OutOfBounds => {
+            format!("truncated or corrupt bag ({what}): a record runs past the end of its section")
+        }
+        e => format!("corrupt bag ({what}): {e}"),
+    };
+    IoError::container(path, msg)
+}
+
+impl Bag {
+    /// Opens a bag and reads its connection table and per-connection counts from the index.
+    pub fn open(path: impl AsRef<Path>) -> Result<Bag, IoError> {
+        let path = path.as_ref();
+        check_header(path)?;
+        let bag = RosBag::new(path).map_err(|e| IoError::container(path, e.to_string()))?;
+        let mut connections = HashMap::new();
+        let mut counts: HashMap<u32, u64> = HashMap::new();
+        for rec in bag.index_records() {
+            match rec.map_err(|e| bag_err(path, "index section", e))? {
+                IndexRecord::Connection(c) => {
+                    connections.insert(
+                        c.id,
+                        Connection {
+                            topic: c.topic.to_string(),
+                            msg_type: c.tp.to_string(),
+                            definition: c.message_definition.to_string(),
+                        },
+                    );
+                }
+                IndexRecord::ChunkInfo(ci) => {
+                    for e in ci.entries() {
+                        *counts.entry(e.conn_id).or_default() += e.count as u64;
+                    }
+                }
+                IndexRecord::IndexData(_) => {}
+            }
+        }
+        Ok(Bag {
+            path: path.to_path_buf(),
+            bag,
+            connections,
+            counts,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Topics sorted by name, with type and message count (from the index, no decompression).
+    pub fn topics(&self) -> Vec<TopicInfo> {
+        let mut by_topic: BTreeMap<(String, String), u64> = BTreeMap::new();
+        for (id, c) in &self.connections {
+            *by_topic
+                .entry((c.topic.clone(), c.msg_type.clone()))
+                .or_default() += self.counts.get(id).copied().unwrap_or(0);
+        }
+        by_topic
+            .into_iter()
+            .map(|((topic, msg_type), count)| TopicInfo {
+                topic,
+                msg_type,
+                count,
+            })
+            .collect()
+    }
+
+    /// The message definition text the recorder stored for `topic` (ROS1 `gendeps --cat` form).
+    pub fn definition(&self, topic: &str) -> Option<&str> {
+        self.connections
+            .values()
+            .find(|c| c.topic == topic)
+            .map(|c| c.definition.as_str())
+    }
+
+    /// Connection ids of `topic`, checking that it exists and has type `expected`.
+    fn connections_of(&self, topic: &str, expected: &str) -> Result<Vec<u32>, IoError> {
+        let ids: Vec<u32> = self
+            .connections
+            .iter()
+            .filter(|(_, c)| c.topic == topic)
+            .map(|(id, _)| *id)
+            .collect();
+        if ids.is_empty() {
+            let available = self
+                .topics()
+                .iter()
+                .map(|t| format!("{} [{}]", t.topic, t.msg_type))
+                .collect::<Vec<_>>()
+                .join(", ");
+            return Err(IoError::NoSuchTopic {
+                path: self.path.clone(),
+                topic: topic.to_string(),
+                available,
+            });
+        }
+        for id in &ids {
+            let found = &self.connections[id].msg_type;
+            if found != expected {
+                return Err(IoError::WrongType {
+                    path: self.path.clone(),
+                    topic: topic.to_string(),
+                    found: found.clone(),
+                    expected: expected.to_string(),
+                });
+            }
+        }
+        Ok(ids)
+    }
+
+    /// Streams the messages of `topic` (which must have type `msg_type`), decoded by `decode`.
+    pub fn messages<T, F>(
+        &self,
+        topic: &str,
+        msg_type: &str,
+        decode: F,
+    ) -> Result<BagMessages<'_, T, F>, IoError>
+    where
+        F: FnMut(&[u8]) -> Result<(Ros1Header, T), DecodeError>,
+    {
+        let ids = self.connections_of(topic, msg_type)?;
+        Ok(BagMessages {
+            bag: self,
+            topic: topic.to_string(),
+            ids,
+            chunks: self.bag.chunk_records(),
+            pending: VecDeque::new(),
+            index: 0,
+            decode,
+            done: false,
+        })
+    }
+
+    /// Streams `sensor_msgs/LaserScan` messages of `topic`. A scan whose header stamp is zero (some
+    /// drivers leave it unset) gets the bag record time instead.
+    pub fn scans(
+        &self,
+        topic: &str,
+    ) -> Result<impl Iterator<Item = BagItem<LaserScan>> + '_, IoError> {
+        Ok(self
+            .messages(topic, LASER_SCAN, ros1::decode_laser_scan)?
+            .map(|r| {
+                r.map(|mut m| {
+                    if m.value.stamp == Stamp::ZERO {
+                        m.value.stamp = m.record_time;
+                    }
+                    m
+                })
+            }))
+    }
+
+    /// Streams `geometry_msgs/PoseArray` positions of `topic`.
+    pub fn pose_arrays(
+        &self,
+        topic: &str,
+    ) -> Result<impl Iterator<Item = BagItem<Positions>> + '_, IoError> {
+        self.messages(topic, POSE_ARRAY, ros1::decode_pose_array)
+    }
+
+    /// Streams `sensor_msgs/Image` colour frames (`rgb8` or `bgr8`) of `topic`.
+    pub fn rgb_images(
+        &self,
+        topic: &str,
+    ) -> Result<impl Iterator<Item = BagItem<RgbImage>> + '_, IoError> {
+        self.messages(topic, IMAGE, |b| {
+            let img = ros1::decode_image(b)?;
+            Ok((img.header.clone(), img.to_rgb()?))
+        })
+    }
+
+    /// Streams `sensor_msgs/Image` depth frames (`16UC1` mm or `32FC1` m) of `topic`.
+    pub fn depth_images(
+        &self,
+        topic: &str,
+    ) -> Result<impl Iterator<Item = BagItem<DepthImage>> + '_, IoError> {
+        self.messages(topic, IMAGE, |b| {
+            let img = ros1::decode_image(b)?;
+            Ok((img.header.clone(), img.to_depth()?))
+        })
+    }
+
+    /// Streams `sensor_msgs/CameraInfo` intrinsics of `topic`.
+    pub fn camera_infos(
+        &self,
+        topic: &str,
+    ) -> Result<impl Iterator<Item = BagItem<CameraInfo>> + '_, IoError> {
+        self.messages(topic, CAMERA_INFO, ros1::decode_camera_info)
+    }
+}
+
+/// Iterator over the decoded messages of one topic; decompresses one chunk at a time.
+/// After the first error it yields nothing more.
+pub struct BagMessages<'a, T, F> {
+    bag: &'a Bag,
+    topic: String,
+    ids: Vec<u32>,
+    chunks: ChunkRecordsIterator<'a>,
+    pending: VecDeque<BagItem<T>>,
+    index: u64,
+    decode: F,
+    done: bool,
+}
+
+impl<T, F> BagMessages<'_, T, F>
+where
+    F: FnMut(&[u8]) -> Result<(Ros1Header, T), DecodeError>,
+{
+    /// Decodes the wanted messages of the next chunk into `pending`; false at the end.
+    fn fill(&mut self) -> bool {
+        let path = &self.bag.path;
+        loop {
+            let Some(rec) = self.chunks.next() else {
+                return false;
+            };
+            let chunk = match rec {
+                Ok(ChunkRecord::Chunk(c)) => c,
+                Ok(ChunkRecord::IndexData(_)) => continue,
+                Err(e) => {
+                    self.pending
+                        .push_back(Err(bag_err(path, "chunk section", e)));
+                    return true;
+                }
+            };
+            for m in chunk.messages() {
+                match m {
+                    Ok(MessageRecord::MessageData(md)) => {
+                        if !self.ids.contains(&md.conn_id) {
+                            continue;
+                        }
+                        let index = self.index;
+                        self.index += 1;
+                        let item = match (self.decode)(md.data) {
+                            Ok((header, value)) => Ok(BagMessage {
+                                index,
+                                record_time: Stamp::from_nanos(md.time as i64),
+                                header,
+                                value,
+                            }),
+                            Err(e) => Err(IoError::decode(path, &self.topic, index, e)),
+                        };
+                        let failed = item.is_err();
+                        self.pending.push_back(item);
+                        if failed {
+                            return true;
+                        }
+                    }
+                    Ok(MessageRecord::Connection(_)) => {}
+                    Err(e) => {
+                        self.pending
+                            .push_back(Err(bag_err(path, "message record in chunk", e)));
+                        return true;
+                    }
+                }
+            }
+            if !self.pending.is_empty() {
+                return true;
+            }
+        }
+    }
+}
+
+impl<T, F> Iterator for BagMessages<'_, T, F>
+where
+    F: FnMut(&[u8]) -> Result<(Ros1Header, T), DecodeError>,
+{
+    type Item = BagItem<T>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.done {
+            return None;
+        }
+        if self.pending.is_empty() && !self.fill() {
+            self.done = true;
+            return None;
+        }
+        let item = self.pending.pop_front()?;
+        if item.is_err() {
+            self.done = true;
+            self.pending.clear();
+        }
+        Some(item)
+    }
+}
+
+/// Topics of a ROS1 bag with type and message count.
+pub fn list_topics(path: impl AsRef<Path>) -> Result<Vec<TopicInfo>, IoError> {
+    Ok(Bag::open(path)?.topics())
+}
+
+/// All `sensor_msgs/LaserScan` messages of `topic`, in file order. Use [`Bag::scans`] to stream.
+pub fn read_laser_scans(path: impl AsRef<Path>, topic: &str) -> Result<Vec<LaserScan>, IoError> {
+    let bag = Bag::open(path)?;
+    let out = bag.scans(topic)?.map(|m| m.map(|m| m.value)).collect();
+    out
+}
+
+/// All `geometry_msgs/PoseArray` messages of `topic` as `(stamp, positions)`, in file order. The
+/// stamp is the header stamp, or the bag record time when the header stamp is zero.
+///
+/// In the leg_tracker training bags the `/leg_cluster_positions` headers are unstamped and each
+/// message was recorded just before its `/training_scan`: pair them by order (the counts are equal),
+/// not by stamp.
+pub fn read_pose_arrays(
+    path: impl AsRef<Path>,
+    topic: &str,
+) -> Result<Vec<(Stamp, Positions)>, IoError> {
+    let bag = Bag::open(path)?;
+    let out = bag
+        .pose_arrays(topic)?
+        .map(|m| {
+            m.map(|m| {
+                let stamp = if m.header.stamp == Stamp::ZERO {
+                    m.record_time
+                } else {
+                    m.header.stamp
+                };
+                (stamp, m.value)
+            })
+        })
+        .collect();
+    out
+}

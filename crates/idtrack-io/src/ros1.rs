@@ -1,0 +1,757 @@
+//! The ROS1 wire format (little endian, `uint32`-length-prefixed strings and arrays) for the few
+//! message types idtrack reads and writes, and their `.msg` definitions as ROS1 concatenates them
+//! (`gendeps --cat`), which is what bags and MCAP `ros1msg` schemas carry.
+//!
+//! Decoding is by hand rather than by a dynamic-message library: the types are few and fixed, a
+//! hand decoder is a few lines each, and every failure names the field it was reading.
+
+use crate::error::DecodeError;
+use idtrack_core::{CameraInfo, DepthData, DepthImage, Frame, LaserScan, RgbImage, Stamp, Twist};
+
+/// The separator ROS1 puts between a message definition and each dependency.
+const DEP_SEP: &str =
+    "================================================================================\n";
+
+const HEADER_MSG: &str = "uint32 seq\ntime stamp\nstring frame_id\n";
+const VECTOR3_MSG: &str = "float64 x\nfloat64 y\nfloat64 z\n";
+const POINT_MSG: &str = "float64 x\nfloat64 y\nfloat64 z\n";
+const QUATERNION_MSG: &str = "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n";
+const POSE_MSG: &str = "Point position\nQuaternion orientation\n";
+const TWIST_MSG: &str = "Vector3 linear\nVector3 angular\n";
+
+fn with_deps(main: &str, deps: &[(&str, &str)]) -> String {
+    let mut s = main.to_string();
+    for (name, def) in deps {
+        s.push_str(DEP_SEP);
+        s.push_str("MSG: ");
+        s.push_str(name);
+        s.push('\n');
+        s.push_str(def);
+    }
+    s
+}
+
+/// `sensor_msgs/LaserScan` definition with dependencies.
+pub fn laser_scan_definition() -> String {
+    with_deps(
+        "Header header\nfloat32 angle_min\nfloat32 angle_max\nfloat32 angle_increment\n\
+         float32 time_increment\nfloat32 scan_time\nfloat32 range_min\nfloat32 range_max\n\
+         float32[] ranges\nfloat32[] intensities\n",
+        &[("std_msgs/Header", HEADER_MSG)],
+    )
+}
+
+/// `sensor_msgs/Image` definition with dependencies.
+pub fn image_definition() -> String {
+    with_deps(
+        "Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\n\
+         uint32 step\nuint8[] data\n",
+        &[("std_msgs/Header", HEADER_MSG)],
+    )
+}
+
+/// `sensor_msgs/CameraInfo` definition with dependencies.
+pub fn camera_info_definition() -> String {
+    with_deps(
+        "Header header\nuint32 height\nuint32 width\nstring distortion_model\nfloat64[] D\n\
+         float64[9] K\nfloat64[9] R\nfloat64[12] P\nuint32 binning_x\nuint32 binning_y\n\
+         RegionOfInterest roi\n",
+        &[
+            ("std_msgs/Header", HEADER_MSG),
+            (
+                "sensor_msgs/RegionOfInterest",
+                "uint32 x_offset\nuint32 y_offset\nuint32 height\nuint32 width\nbool do_rectify\n",
+            ),
+        ],
+    )
+}
+
+/// `geometry_msgs/Twist` definition with dependencies.
+pub fn twist_definition() -> String {
+    with_deps(TWIST_MSG, &[("geometry_msgs/Vector3", VECTOR3_MSG)])
+}
+
+/// `nav_msgs/Odometry` definition with dependencies.
+pub fn odometry_definition() -> String {
+    with_deps(
+        "Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n\
+         geometry_msgs/TwistWithCovariance twist\n",
+        &[
+            ("std_msgs/Header", HEADER_MSG),
+            (
+                "geometry_msgs/PoseWithCovariance",
+                "Pose pose\nfloat64[36] covariance\n",
+            ),
+            ("geometry_msgs/Pose", POSE_MSG),
+            ("geometry_msgs/Point", POINT_MSG),
+            ("geometry_msgs/Quaternion", QUATERNION_MSG),
+            (
+                "geometry_msgs/TwistWithCovariance",
+                "Twist twist\nfloat64[36] covariance\n",
+            ),
+            ("geometry_msgs/Twist", TWIST_MSG),
+            ("geometry_msgs/Vector3", VECTOR3_MSG),
+        ],
+    )
+}
+
+/// Positions `(x, y, z)` of the poses of a `geometry_msgs/PoseArray`, metres.
+pub type Positions = Vec<(f64, f64, f64)>;
+
+/// A ROS1 `std_msgs/Header`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Ros1Header {
+    pub seq: u32,
+    pub stamp: Stamp,
+    pub frame_id: String,
+}
+
+/// Reads ROS1-serialised fields from a message buffer, naming the field on failure.
+pub(crate) struct Cursor<'a> {
+    buf: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Cursor<'a> {
+    pub(crate) fn new(buf: &'a [u8]) -> Self {
+        Cursor { buf, pos: 0 }
+    }
+    fn take(&mut self, n: usize, field: &str) -> Result<&'a [u8], DecodeError> {
+        let left = self.buf.len() - self.pos;
+        if n > left {
+            return Err(DecodeError::new(
+                field,
+                format!(
+                    "truncated message: needs {n} bytes at offset {}, only {left} left (message is {} bytes)",
+                    self.pos,
+                    self.buf.len()
+                ),
+            ));
+        }
+        let s = &self.buf[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+    fn arr<const N: usize>(&mut self, field: &str) -> Result<[u8; N], DecodeError> {
+        Ok(self
+            .take(N, field)?
+            .try_into()
+            .expect("take returns N bytes"))
+    }
+    pub(crate) fn u8(&mut self, field: &str) -> Result<u8, DecodeError> {
+        Ok(self.arr::<1>(field)?[0])
+    }
+    pub(crate) fn u32(&mut self, field: &str) -> Result<u32, DecodeError> {
+        Ok(u32::from_le_bytes(self.arr(field)?))
+    }
+    pub(crate) fn f32(&mut self, field: &str) -> Result<f32, DecodeError> {
+        Ok(f32::from_le_bytes(self.arr(field)?))
+    }
+    pub(crate) fn f64(&mut self, field: &str) -> Result<f64, DecodeError> {
+        Ok(f64::from_le_bytes(self.arr(field)?))
+    }
+    pub(crate) fn time(&mut self, field: &str) -> Result<Stamp, DecodeError> {
+        let sec = self.u32(field)?;
+        let nsec = self.u32(field)?;
+        Ok(Stamp::from_ros(sec, nsec))
+    }
+    /// Length prefix of an array of `elem` -byte items, checked against the bytes left so that a
+    /// corrupt length never causes a huge allocation.
+    fn len_prefix(&mut self, elem: usize, field: &str) -> Result<usize, DecodeError> {
+        let n = self.u32(field)? as usize;
+        let left = self.buf.len() - self.pos;
+        if n.saturating_mul(elem) > left {
+            return Err(DecodeError::new(
+                field,
+                format!(
+                    "array length {n} needs {} bytes, only {left} left",
+                    n * elem
+                ),
+            ));
+        }
+        Ok(n)
+    }
+    pub(crate) fn bytes(&mut self, field: &str) -> Result<&'a [u8], DecodeError> {
+        let n = self.len_prefix(1, field)?;
+        self.take(n, field)
+    }
+    pub(crate) fn string(&mut self, field: &str) -> Result<String, DecodeError> {
+        let b = self.bytes(field)?;
+        String::from_utf8(b.to_vec())
+            .map_err(|_| DecodeError::new(field, "string is not valid UTF-8"))
+    }
+    pub(crate) fn f32_seq(&mut self, field: &str) -> Result<Vec<f32>, DecodeError> {
+        let n = self.len_prefix(4, field)?;
+        let b = self.take(n * 4, field)?;
+        Ok(b.chunks_exact(4)
+            .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
+            .collect())
+    }
+    pub(crate) fn f64_seq(&mut self, field: &str) -> Result<Vec<f64>, DecodeError> {
+        let n = self.len_prefix(8, field)?;
+        (0..n).map(|_| self.f64(field)).collect()
+    }
+    pub(crate) fn f64_fixed<const N: usize>(
+        &mut self,
+        field: &str,
+    ) -> Result<[f64; N], DecodeError> {
+        let mut out = [0.0; N];
+        for v in &mut out {
+            *v = self.f64(field)?;
+        }
+        Ok(out)
+    }
+    pub(crate) fn header(&mut self) -> Result<Ros1Header, DecodeError> {
+        Ok(Ros1Header {
+            seq: self.u32("header.seq")?,
+            stamp: self.time("header.stamp")?,
+            frame_id: self.string("header.frame_id")?,
+        })
+    }
+}
+
+/// Builds a ROS1-serialised message.
+#[derive(Default)]
+pub(crate) struct Writer {
+    pub(crate) buf: Vec<u8>,
+}
+
+impl Writer {
+    pub(crate) fn with_capacity(n: usize) -> Self {
+        Writer {
+            buf: Vec::with_capacity(n),
+        }
+    }
+    pub(crate) fn u8(&mut self, v: u8) {
+        self.buf.push(v);
+    }
+    pub(crate) fn u32(&mut self, v: u32) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    pub(crate) fn f32(&mut self, v: f32) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    pub(crate) fn f64(&mut self, v: f64) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    pub(crate) fn len(&mut self, n: usize) {
+        // Callers check sizes fit in u32 (RunWriter rejects larger buffers).
+        self.u32(n as u32);
+    }
+    pub(crate) fn bytes(&mut self, b: &[u8]) {
+        self.len(b.len());
+        self.buf.extend_from_slice(b);
+    }
+    pub(crate) fn string(&mut self, s: &str) {
+        self.bytes(s.as_bytes());
+    }
+    pub(crate) fn f32_seq(&mut self, v: &[f32]) {
+        self.len(v.len());
+        self.buf.reserve(v.len() * 4);
+        for x in v {
+            self.f32(*x);
+        }
+    }
+    pub(crate) fn f64_seq(&mut self, v: &[f64]) {
+        self.len(v.len());
+        for x in v {
+            self.f64(*x);
+        }
+    }
+    /// `time`: callers pass a stamp already checked by [`ros_time`].
+    pub(crate) fn header(&mut self, seq: u32, time: (u32, u32), frame_id: &str) {
+        self.u32(seq);
+        self.u32(time.0);
+        self.u32(time.1);
+        self.string(frame_id);
+    }
+}
+
+/// ROS `time` of a stamp, or `None` when it does not fit (before 1970 or after 2106): ROS1 time is
+/// unsigned 32-bit seconds.
+pub fn ros_time(stamp: Stamp) -> Option<(u32, u32)> {
+    let ns = stamp.nanos();
+    if ns < 0 {
+        return None;
+    }
+    let sec = u32::try_from(ns / 1_000_000_000).ok()?;
+    Some((sec, (ns % 1_000_000_000) as u32))
+}
+
+/// The core [`Frame`] named by a ROS `frame_id`, or `default` when the name is not one of ours
+/// (real bags use names like `base_laser_link`).
+pub fn frame_from_ros(frame_id: &str, default: Frame) -> Frame {
+    [
+        Frame::World,
+        Frame::Base,
+        Frame::Laser,
+        Frame::CameraOptical,
+    ]
+    .into_iter()
+    .find(|f| f.ros_name() == frame_id)
+    .unwrap_or(default)
+}
+
+/// Serialises a scan as `sensor_msgs/LaserScan`. `angle_max` is derived from the beam count, as the
+/// core type does.
+pub(crate) fn encode_laser_scan(s: &LaserScan, seq: u32, time: (u32, u32)) -> Vec<u8> {
+    let mut w = Writer::with_capacity(64 + 4 * (s.ranges.len() + s.intensities.len()));
+    w.header(seq, time, s.frame.ros_name());
+    w.f32(s.angle_min);
+    w.f32(s.angle_max() as f32);
+    w.f32(s.angle_increment);
+    w.f32(s.time_increment);
+    w.f32(s.scan_time);
+    w.f32(s.range_min);
+    w.f32(s.range_max);
+    w.f32_seq(&s.ranges);
+    w.f32_seq(&s.intensities);
+    w.buf
+}
+
+/// Decodes `sensor_msgs/LaserScan`. The frame maps by name (default [`Frame::Laser`]).
+pub fn decode_laser_scan(data: &[u8]) -> Result<(Ros1Header, LaserScan), DecodeError> {
+    let mut c = Cursor::new(data);
+    let header = c.header()?;
+    let angle_min = c.f32("angle_min")?;
+    let _angle_max = c.f32("angle_max")?;
+    let angle_increment = c.f32("angle_increment")?;
+    let time_increment = c.f32("time_increment")?;
+    let scan_time = c.f32("scan_time")?;
+    let range_min = c.f32("range_min")?;
+    let range_max = c.f32("range_max")?;
+    let ranges = c.f32_seq("ranges")?;
+    let intensities = c.f32_seq("intensities")?;
+    let scan = LaserScan {
+        stamp: header.stamp,
+        frame: frame_from_ros(&header.frame_id, Frame::Laser),
+        angle_min,
+        angle_increment,
+        time_increment,
+        scan_time,
+        range_min,
+        range_max,
+        ranges,
+        intensities,
+    };
+    Ok((header, scan))
+}
+
+/// Serialises an RGB image as `sensor_msgs/Image`, encoding `rgb8`.
+pub(crate) fn encode_rgb(img: &RgbImage, seq: u32, time: (u32, u32), frame_id: &str) -> Vec<u8> {
+    let mut w = Writer::with_capacity(64 + img.data.len());
+    w.header(seq, time, frame_id);
+    w.u32(img.height);
+    w.u32(img.width);
+    w.string("rgb8");
+    w.u8(0);
+    w.u32(img.width * 3);
+    w.bytes(&img.data);
+    w.buf
+}
+
+/// Serialises a depth image as `sensor_msgs/Image`: `16UC1` (millimetres) or `32FC1` (metres),
+/// whichever the data holds, so the round trip is exact.
+pub(crate) fn encode_depth(
+    img: &DepthImage,
+    seq: u32,
+    time: (u32, u32),
+    frame_id: &str,
+) -> Vec<u8> {
+    let (enc, bpp, n) = match &img.data {
+        DepthData::U16Mm(v) => ("16UC1", 2, v.len()),
+        DepthData::F32(v) => ("32FC1", 4, v.len()),
+    };
+    let mut w = Writer::with_capacity(64 + n * bpp);
+    w.header(seq, time, frame_id);
+    w.u32(img.height);
+    w.u32(img.width);
+    w.string(enc);
+    w.u8(0);
+    w.u32(img.width * bpp as u32);
+    w.len(n * bpp);
+    match &img.data {
+        DepthData::U16Mm(v) => {
+            for x in v {
+                w.buf.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        DepthData::F32(v) => {
+            for x in v {
+                w.buf.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+    }
+    w.buf
+}
+
+/// A decoded `sensor_msgs/Image` before conversion to a core image type.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ros1Image<'a> {
+    pub header: Ros1Header,
+    pub height: u32,
+    pub width: u32,
+    pub encoding: String,
+    pub is_bigendian: bool,
+    pub step: u32,
+    pub data: &'a [u8],
+}
+
+/// Decodes `sensor_msgs/Image` without copying the pixels.
+pub fn decode_image(data: &[u8]) -> Result<Ros1Image<'_>, DecodeError> {
+    let mut c = Cursor::new(data);
+    let header = c.header()?;
+    let height = c.u32("height")?;
+    let width = c.u32("width")?;
+    let encoding = c.string("encoding")?;
+    let is_bigendian = c.u8("is_bigendian")? != 0;
+    let step = c.u32("step")?;
+    let data = c.bytes("data")?;
+    Ok(Ros1Image {
+        header,
+        height,
+        width,
+        encoding,
+        is_bigendian,
+        step,
+        data,
+    })
+}
+
+impl Ros1Image<'_> {
+    /// Rows without padding, `bpp` bytes per pixel, after checking `step` and the buffer size.
+    fn packed_rows(&self, bpp: usize) -> Result<Vec<&[u8]>, DecodeError> {
+        let row = self.width as usize * bpp;
+        let step = self.step as usize;
+        if step < row {
+            return Err(DecodeError::new(
+                "step",
+                format!(
+                    "{step} is less than width {} x {bpp} bytes for encoding `{}`",
+                    self.width, self.encoding
+                ),
+            ));
+        }
+        let need = step * self.height as usize;
+        if self.data.len() < need {
+            return Err(DecodeError::new(
+                "data",
+                format!(
+                    "{} bytes, expected step {step} x height {} = {need}",
+                    self.data.len(),
+                    self.height
+                ),
+            ));
+        }
+        Ok((0..self.height as usize)
+            .map(|r| &self.data[r * step..r * step + row])
+            .collect())
+    }
+
+    /// Converts to an [`RgbImage`]; accepts `rgb8` and `bgr8`.
+    pub fn to_rgb(&self) -> Result<RgbImage, DecodeError> {
+        let swap = match self.encoding.as_str() {
+            "rgb8" => false,
+            "bgr8" => true,
+            other => {
+                return Err(DecodeError::new(
+                    "encoding",
+                    format!("`{other}` is not a colour encoding (want rgb8 or bgr8)"),
+                ))
+            }
+        };
+        let mut out = Vec::with_capacity(self.width as usize * self.height as usize * 3);
+        for row in self.packed_rows(3)? {
+            if swap {
+                for px in row.chunks_exact(3) {
+                    out.extend_from_slice(&[px[2], px[1], px[0]]);
+                }
+            } else {
+                out.extend_from_slice(row);
+            }
+        }
+        Ok(RgbImage {
+            stamp: self.header.stamp,
+            width: self.width,
+            height: self.height,
+            data: out,
+        })
+    }
+
+    /// Converts to a [`DepthImage`]; accepts `16UC1`/`mono16` (millimetres) and `32FC1` (metres),
+    /// either byte order.
+    pub fn to_depth(&self) -> Result<DepthImage, DecodeError> {
+        let be = self.is_bigendian;
+        let data = match self.encoding.as_str() {
+            "16UC1" | "mono16" => {
+                let mut v = Vec::with_capacity(self.width as usize * self.height as usize);
+                for row in self.packed_rows(2)? {
+                    v.extend(row.chunks_exact(2).map(|c| {
+                        let b = [c[0], c[1]];
+                        if be {
+                            u16::from_be_bytes(b)
+                        } else {
+                            u16::from_le_bytes(b)
+                        }
+                    }));
+                }
+                DepthData::U16Mm(v)
+            }
+            "32FC1" => {
+                let mut v = Vec::with_capacity(self.width as usize * self.height as usize);
+                for row in self.packed_rows(4)? {
+                    v.extend(row.chunks_exact(4).map(|c| {
+                        let b = [c[0], c[1], c[2], c[3]];
+                        if be {
+                            f32::from_be_bytes(b)
+                        } else {
+                            f32::from_le_bytes(b)
+                        }
+                    }));
+                }
+                DepthData::F32(v)
+            }
+            other => {
+                return Err(DecodeError::new(
+                    "encoding",
+                    format!("`{other}` is not a depth encoding (want 16UC1 or 32FC1)"),
+                ))
+            }
+        };
+        Ok(DepthImage {
+            stamp: self.header.stamp,
+            width: self.width,
+            height: self.height,
+            data,
+        })
+    }
+}
+
+/// Serialises pinhole intrinsics as `sensor_msgs/CameraInfo` (`plumb_bob`, zero distortion,
+/// identity rectification, `P = [K | 0]`).
+pub(crate) fn encode_camera_info(
+    info: &CameraInfo,
+    seq: u32,
+    time: (u32, u32),
+    frame_id: &str,
+) -> Vec<u8> {
+    let mut w = Writer::with_capacity(400);
+    w.header(seq, time, frame_id);
+    w.u32(info.height);
+    w.u32(info.width);
+    w.string("plumb_bob");
+    w.f64_seq(&[0.0; 5]);
+    let k = [info.fx, 0.0, info.cx, 0.0, info.fy, info.cy, 0.0, 0.0, 1.0];
+    for v in k {
+        w.f64(v);
+    }
+    for v in [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0] {
+        w.f64(v);
+    }
+    let p = [
+        info.fx, 0.0, info.cx, 0.0, 0.0, info.fy, info.cy, 0.0, 0.0, 0.0, 1.0, 0.0,
+    ];
+    for v in p {
+        w.f64(v);
+    }
+    w.u32(0); // binning_x
+    w.u32(0); // binning_y
+    for _ in 0..4 {
+        w.u32(0); // roi x_offset, y_offset, height, width
+    }
+    w.u8(0); // roi.do_rectify
+    w.buf
+}
+
+/// Decodes `sensor_msgs/CameraInfo` into pinhole intrinsics (from `K`; distortion is ignored:
+/// idtrack works on rectified, aligned streams).
+pub fn decode_camera_info(data: &[u8]) -> Result<(Ros1Header, CameraInfo), DecodeError> {
+    let mut c = Cursor::new(data);
+    let header = c.header()?;
+    let height = c.u32("height")?;
+    let width = c.u32("width")?;
+    let _model = c.string("distortion_model")?;
+    let _d = c.f64_seq("D")?;
+    let k: [f64; 9] = c.f64_fixed("K")?;
+    Ok((
+        header,
+        CameraInfo {
+            width,
+            height,
+            fx: k[0],
+            fy: k[4],
+            cx: k[2],
+            cy: k[5],
+        },
+    ))
+}
+
+/// Serialises `geometry_msgs/Twist` (linear.x, angular.z; the rest zero).
+pub(crate) fn encode_twist(t: &Twist) -> Vec<u8> {
+    let mut w = Writer::with_capacity(48);
+    for v in [t.linear, 0.0, 0.0, 0.0, 0.0, t.angular] {
+        w.f64(v);
+    }
+    w.buf
+}
+
+/// Decodes `geometry_msgs/Twist` into the planar part (linear.x, angular.z).
+pub fn decode_twist(data: &[u8]) -> Result<Twist, DecodeError> {
+    let mut c = Cursor::new(data);
+    let lx = c.f64("linear.x")?;
+    c.f64("linear.y")?;
+    c.f64("linear.z")?;
+    c.f64("angular.x")?;
+    c.f64("angular.y")?;
+    let az = c.f64("angular.z")?;
+    Ok(Twist::new(lx, az))
+}
+
+/// Serialises `nav_msgs/Odometry` for a planar pose and twist (frame `odom`, child `base_link`).
+pub(crate) fn encode_odometry(
+    pose: &idtrack_core::Pose2D,
+    twist: &Twist,
+    seq: u32,
+    time: (u32, u32),
+) -> Vec<u8> {
+    let mut w = Writer::with_capacity(720);
+    w.header(seq, time, "odom");
+    w.string(Frame::Base.ros_name());
+    let (s, c) = (pose.theta / 2.0).sin_cos();
+    for v in [pose.x, pose.y, 0.0, 0.0, 0.0, s, c] {
+        w.f64(v);
+    }
+    for _ in 0..36 {
+        w.f64(0.0);
+    }
+    for v in [twist.linear, 0.0, 0.0, 0.0, 0.0, twist.angular] {
+        w.f64(v);
+    }
+    for _ in 0..36 {
+        w.f64(0.0);
+    }
+    w.buf
+}
+
+/// Decodes `geometry_msgs/PoseArray` into its header and the pose positions `(x, y, z)`.
+pub fn decode_pose_array(data: &[u8]) -> Result<(Ros1Header, Positions), DecodeError> {
+    let mut c = Cursor::new(data);
+    let header = c.header()?;
+    let n = c.len_prefix(56, "poses")?;
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..n {
+        let x = c.f64("poses.position.x")?;
+        let y = c.f64("poses.position.y")?;
+        let z = c.f64("poses.position.z")?;
+        c.f64_fixed::<4>("poses.orientation")?;
+        out.push((x, y, z));
+    }
+    Ok((header, out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scan() -> LaserScan {
+        LaserScan {
+            stamp: Stamp::from_nanos(1_234_567_890_123),
+            frame: Frame::Laser,
+            angle_min: -2.35,
+            angle_increment: 0.006,
+            time_increment: 1e-5,
+            scan_time: 0.08,
+            range_min: 0.05,
+            range_max: 25.0,
+            ranges: vec![1.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 0.0, 3.5],
+            intensities: vec![],
+        }
+    }
+
+    #[test]
+    fn laser_scan_round_trip_is_bit_exact() {
+        let s = scan();
+        let t = ros_time(s.stamp).unwrap();
+        let bytes = encode_laser_scan(&s, 7, t);
+        let (h, back) = decode_laser_scan(&bytes).unwrap();
+        assert_eq!(h.seq, 7);
+        assert_eq!(h.frame_id, "laser");
+        assert_eq!(back.stamp, s.stamp);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&back.ranges), bits(&s.ranges));
+        assert_eq!(back.angle_min, s.angle_min);
+        assert_eq!(back.range_max, s.range_max);
+    }
+
+    #[test]
+    fn truncation_names_the_field() {
+        let s = scan();
+        let bytes = encode_laser_scan(&s, 0, (1, 2));
+        // Cut inside the ranges array.
+        let e = decode_laser_scan(&bytes[..bytes.len() - 10]).unwrap_err();
+        assert_eq!(e.field, "ranges", "{e}");
+        // Every prefix fails cleanly (no panic), except the full message.
+        for n in 0..bytes.len() {
+            assert!(decode_laser_scan(&bytes[..n]).is_err(), "prefix {n}");
+        }
+    }
+
+    #[test]
+    fn corrupt_array_length_does_not_allocate() {
+        let mut bytes = encode_laser_scan(&scan(), 0, (1, 2));
+        // The ranges length sits right after the 7 header floats.
+        let off = 4 + 8 + 4 + "laser".len() + 7 * 4;
+        bytes[off..off + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = decode_laser_scan(&bytes).unwrap_err();
+        assert!(e.message.contains("array length"), "{e}");
+    }
+
+    #[test]
+    fn image_padding_and_bgr() {
+        // 2x2 bgr8 with a 2-byte row padding.
+        let mut w = Writer::default();
+        w.header(0, (0, 0), "cam");
+        w.u32(2);
+        w.u32(2);
+        w.string("bgr8");
+        w.u8(0);
+        w.u32(8);
+        w.bytes(&[1, 2, 3, 4, 5, 6, 0, 0, 7, 8, 9, 10, 11, 12, 0, 0]);
+        let img = decode_image(&w.buf).unwrap().to_rgb().unwrap();
+        assert_eq!(img.data, vec![3, 2, 1, 6, 5, 4, 9, 8, 7, 12, 11, 10]);
+        assert!(decode_image(&w.buf).unwrap().to_depth().is_err());
+    }
+
+    #[test]
+    fn big_endian_depth() {
+        let mut w = Writer::default();
+        w.header(0, (0, 0), "cam");
+        w.u32(1);
+        w.u32(2);
+        w.string("16UC1");
+        w.u8(1);
+        w.u32(4);
+        w.bytes(&[0x05, 0xDC, 0x00, 0x00]);
+        let d = decode_image(&w.buf).unwrap().to_depth().unwrap();
+        assert_eq!(d.data, DepthData::U16Mm(vec![1500, 0]));
+    }
+
+    #[test]
+    fn camera_info_round_trip() {
+        let c = CameraInfo::d435_640x480();
+        let b = encode_camera_info(&c, 3, (5, 6), "camera_color_optical_frame");
+        let (h, back) = decode_camera_info(&b).unwrap();
+        assert_eq!(back, c);
+        assert_eq!(h.stamp, Stamp::from_ros(5, 6));
+    }
+
+    #[test]
+    fn stamps_outside_ros_time_are_refused() {
+        assert_eq!(ros_time(Stamp::from_nanos(-1)), None);
+        assert_eq!(
+            ros_time(Stamp::from_nanos(1_500_000_001)),
+            Some((1, 500_000_001))
+        );
+        assert_eq!(ros_time(Stamp::from_nanos(i64::MAX)), None);
+    }
+}
