@@ -1,0 +1,373 @@
+//! The paper's two comparison methods (Sec. V).
+//!
+//! * [`FaceDepth`] ("FaceNet" in the paper's tables): each recognised face is placed in the world
+//!   from the depth pixels of its box; no tracker, no memory beyond the last image.
+//! * [`FirstFrameIds`] ("SPENCER"): the anonymous tracker, with identities given by hand at the
+//!   first frame and never corrected.
+
+use crate::geometry::CameraGeometry;
+use crate::snnts::positive;
+use crate::IdentityFusion;
+use idtrack_core::{
+    DepthImage, FaceObservation, GroundTruthFrame, IdentifiedPerson, InputError, Stamp, Track,
+};
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+/// Parameters of [`FaceDepth`]. The paper clusters the point cloud in the face region and takes the
+/// centroid; it notes that edge pixels mix in the background. We take the nearest depth mode
+/// (people are in front of what is behind them) and its median, which is what one would build.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FaceDepthConfig {
+    /// Histogram bin for finding depth modes, metres.
+    pub bin_m: f64,
+    /// A mode needs at least this share of the box's valid pixels.
+    pub min_mode_fraction: f64,
+    /// Pixels within this distance of the mode are the cluster, metres.
+    pub cluster_half_width_m: f64,
+    /// Share of the box (centred) whose pixels are used; the edges are mostly background.
+    pub box_core: f64,
+    /// The face surface is this far in front of the head centre, metres.
+    pub head_radius_m: f64,
+    pub min_depth_m: f64,
+    pub max_depth_m: f64,
+    /// Least valid pixels in the box.
+    pub min_pixels: usize,
+    /// Largest time between the face's image and the depth image, seconds.
+    pub max_depth_offset_s: f64,
+    /// How long an image's result is reported, seconds (about one camera period).
+    pub hold_s: f64,
+}
+
+impl Default for FaceDepthConfig {
+    fn default() -> Self {
+        FaceDepthConfig {
+            bin_m: 0.1,
+            min_mode_fraction: 0.15,
+            cluster_half_width_m: 0.15,
+            box_core: 0.7,
+            head_radius_m: 0.09,
+            min_depth_m: 0.2,
+            max_depth_m: 8.0,
+            min_pixels: 4,
+            max_depth_offset_s: 0.1,
+            hold_s: 0.25,
+        }
+    }
+}
+
+/// Counters for [`FaceDepth`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FaceDepthStats {
+    pub frames: usize,
+    pub located: usize,
+    /// Recognised faces whose box had too few valid depth pixels.
+    pub no_depth: usize,
+    /// Faces dropped because another face in the image had the same name and a higher score.
+    pub duplicate_names: usize,
+    /// Frames without a depth image close enough in time.
+    pub no_depth_image: usize,
+}
+
+/// Baseline (a): recognised faces placed by depth.
+#[derive(Debug, Clone)]
+pub struct FaceDepth {
+    cfg: FaceDepthConfig,
+    latest: Vec<IdentifiedPerson>,
+    latest_stamp: Option<Stamp>,
+    pub stats: FaceDepthStats,
+}
+
+impl FaceDepth {
+    pub fn new(cfg: FaceDepthConfig) -> Result<Self, InputError> {
+        let src = "face-depth config";
+        for (f, v) in [
+            ("bin_m", cfg.bin_m),
+            ("cluster_half_width_m", cfg.cluster_half_width_m),
+            ("box_core", cfg.box_core),
+            ("max_depth_m", cfg.max_depth_m),
+            ("hold_s", cfg.hold_s),
+        ] {
+            positive(src, f, v)?;
+        }
+        Ok(FaceDepth {
+            cfg,
+            latest: Vec::new(),
+            latest_stamp: None,
+            stats: FaceDepthStats::default(),
+        })
+    }
+
+    /// Optical-axis depth of the nearest depth cluster in a face box, metres.
+    pub fn face_depth(
+        &self,
+        face: &FaceObservation,
+        depth: &DepthImage,
+        camera: &CameraGeometry,
+    ) -> Option<f64> {
+        if depth.validate("depth").is_err() || depth.width == 0 || camera.info.width == 0 {
+            return None;
+        }
+        // Aligned depth may come at another resolution: scale pixel coordinates.
+        let sx = depth.width as f64 / camera.info.width as f64;
+        let sy = depth.height as f64 / camera.info.height as f64;
+        let b = face.bbox;
+        let (cu, cv) = (b.x + b.w / 2.0, b.y + b.h / 2.0);
+        let hw = b.w * self.cfg.box_core / 2.0;
+        let hh = b.h * self.cfg.box_core / 2.0;
+        if ![cu, cv, hw, hh].iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let u0 = ((cu - hw) * sx).floor().max(0.0) as u32;
+        let u1 = (((cu + hw) * sx).ceil().max(0.0) as u32).min(depth.width.saturating_sub(1));
+        let v0 = ((cv - hh) * sy).floor().max(0.0) as u32;
+        let v1 = (((cv + hh) * sy).ceil().max(0.0) as u32).min(depth.height.saturating_sub(1));
+        let mut d: Vec<f64> = Vec::new();
+        for v in v0..=v1 {
+            for u in u0..=u1 {
+                if let Some(m) = depth.metres(u, v) {
+                    let m = m as f64;
+                    if m >= self.cfg.min_depth_m && m <= self.cfg.max_depth_m {
+                        d.push(m);
+                    }
+                }
+            }
+        }
+        nearest_mode_median(&mut d, &self.cfg)
+    }
+
+    /// Base-frame head position of one face, from the depth image.
+    pub fn locate(
+        &self,
+        face: &FaceObservation,
+        depth: &DepthImage,
+        camera: &CameraGeometry,
+    ) -> Option<Point3<f64>> {
+        let z = self.face_depth(face, depth, camera)?;
+        let p = camera.info.unproject(face.u, face.v, z);
+        // The depth is of the face surface; the person is a head radius further along the ray.
+        let n = p.coords.norm();
+        let p = Point3::from(p.coords * ((n + self.cfg.head_radius_m) / n));
+        Some(camera.mount.optical_to_base() * p)
+    }
+
+    /// Process one image's faces with the depth image nearest in time (`None` if there is none).
+    pub fn on_frame(
+        &mut self,
+        stamp: Stamp,
+        faces: &[FaceObservation],
+        depth: Option<&DepthImage>,
+        camera: &CameraGeometry,
+    ) {
+        self.stats.frames += 1;
+        self.latest_stamp = Some(stamp);
+        self.latest.clear();
+        let depth = match depth {
+            Some(d) if d.stamp.secs_since(stamp).abs() <= self.cfg.max_depth_offset_s => d,
+            _ => {
+                self.stats.no_depth_image += 1;
+                return;
+            }
+        };
+        // One person per name: the best-scoring face of each name.
+        let mut best: HashMap<&str, &FaceObservation> = HashMap::new();
+        for f in faces.iter().filter(|f| f.is_known()) {
+            match best.get(f.name.as_str()) {
+                Some(o) if o.score >= f.score => self.stats.duplicate_names += 1,
+                Some(_) => {
+                    self.stats.duplicate_names += 1;
+                    best.insert(&f.name, f);
+                }
+                None => {
+                    best.insert(&f.name, f);
+                }
+            }
+        }
+        let mut names: Vec<&&str> = best.keys().collect();
+        names.sort();
+        for n in names {
+            let f = best[*n];
+            match self.locate(f, depth, camera) {
+                Some(p) => {
+                    self.stats.located += 1;
+                    self.latest.push(IdentifiedPerson {
+                        stamp,
+                        name: Some(f.name.clone()),
+                        track_id: None,
+                        x: p.x,
+                        y: p.y,
+                        z: p.z,
+                        name_confidence: 1.0,
+                    });
+                }
+                None => self.stats.no_depth += 1,
+            }
+        }
+    }
+
+    /// The people of the last image, if it is recent.
+    pub fn people(&self, now: Stamp) -> Vec<IdentifiedPerson> {
+        match self.latest_stamp {
+            Some(s) if now.secs_since(s) <= self.cfg.hold_s => self.latest.clone(),
+            _ => Vec::new(),
+        }
+    }
+}
+
+/// Median of the cluster around the nearest depth mode; `None` when there are too few pixels.
+fn nearest_mode_median(d: &mut [f64], cfg: &FaceDepthConfig) -> Option<f64> {
+    if d.len() < cfg.min_pixels.max(1) {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    let lo = d[0];
+    let nbins = (((d[d.len() - 1] - lo) / cfg.bin_m).floor() as usize + 1).min(1000);
+    let mut hist = vec![0usize; nbins];
+    for &x in d.iter() {
+        hist[(((x - lo) / cfg.bin_m) as usize).min(nbins - 1)] += 1;
+    }
+    let need =
+        ((d.len() as f64 * cfg.min_mode_fraction).ceil() as usize).max(cfg.min_pixels.max(1));
+    // Nearest bin that, with its neighbours, holds enough pixels and is a local maximum.
+    let window = |i: usize| {
+        hist[i.saturating_sub(1)..(i + 2).min(nbins)]
+            .iter()
+            .sum::<usize>()
+    };
+    let mode = (0..nbins).find(|&i| {
+        window(i) >= need && (i + 1 >= nbins || hist[i] >= hist[i + 1]) && hist[i] > 0
+    })?;
+    let centre = lo + (mode as f64 + 0.5) * cfg.bin_m;
+    let cluster: Vec<f64> = d
+        .iter()
+        .copied()
+        .filter(|x| (x - centre).abs() <= cfg.cluster_half_width_m + cfg.bin_m / 2.0)
+        .collect();
+    if cluster.len() < cfg.min_pixels.max(1) {
+        return None;
+    }
+    Some(cluster[cluster.len() / 2])
+}
+
+/// Parameters of [`FirstFrameIds`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FirstFrameConfig {
+    /// Time after the first tracker output at which the operator labels the tracks, seconds (the
+    /// tracker needs a few scans to confirm a track).
+    pub label_delay_s: f64,
+    /// A person is given to the nearest track within this distance, metres.
+    pub gate_m: f64,
+    pub require_confirmed: bool,
+}
+
+impl Default for FirstFrameConfig {
+    fn default() -> Self {
+        FirstFrameConfig {
+            label_delay_s: 1.0,
+            gate_m: 1.0,
+            require_confirmed: true,
+        }
+    }
+}
+
+/// Baseline (b): anonymous tracks named by hand once, at the first frame, never corrected.
+///
+/// The hand labelling is [`FirstFrameIds::label`]: the caller (an operator, or the experiment
+/// harness reading ground truth once, which stands in for the operator) names the people at their
+/// positions. Nothing else ever reads ground truth.
+#[derive(Debug, Clone)]
+pub struct FirstFrameIds {
+    cfg: FirstFrameConfig,
+    names: HashMap<u64, String>,
+    first_output: Option<Stamp>,
+    labelled: bool,
+    latest: Option<(Stamp, Vec<Track>)>,
+}
+
+impl FirstFrameIds {
+    pub fn new(cfg: FirstFrameConfig) -> Result<Self, InputError> {
+        positive("first-frame-ids config", "gate_m", cfg.gate_m)?;
+        Ok(FirstFrameIds {
+            cfg,
+            names: HashMap::new(),
+            first_output: None,
+            labelled: false,
+            latest: None,
+        })
+    }
+
+    /// Whether it is time for the hand labelling (once, `label_delay_s` after the first tracks).
+    pub fn wants_labels(&self) -> bool {
+        match (&self.latest, self.first_output) {
+            (Some((s, _)), Some(first)) => {
+                !self.labelled && s.secs_since(first) >= self.cfg.label_delay_s
+            }
+            _ => false,
+        }
+    }
+
+    pub fn is_labelled(&self) -> bool {
+        self.labelled
+    }
+
+    /// Name the current tracks from people at known base-frame positions `(name, x, y)`: each
+    /// person goes to the nearest free track within the gate (closest pairs first).
+    pub fn label(&mut self, people: &[(String, f64, f64)]) {
+        self.labelled = true;
+        let Some((_, tracks)) = &self.latest else {
+            return;
+        };
+        let mut pairs = Vec::new();
+        for (pi, (_, x, y)) in people.iter().enumerate() {
+            for t in tracks
+                .iter()
+                .filter(|t| !self.cfg.require_confirmed || t.confirmed)
+            {
+                let d = (t.x - x).hypot(t.y - y);
+                if d <= self.cfg.gate_m {
+                    pairs.push((d, pi, t.id));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut used_p = vec![false; people.len()];
+        for (_, pi, id) in pairs {
+            if used_p[pi] || self.names.contains_key(&id) {
+                continue;
+            }
+            used_p[pi] = true;
+            self.names.insert(id, people[pi].0.clone());
+        }
+    }
+
+    /// The operator's labelling taken from a ground-truth frame (the simulator's "Vicon").
+    pub fn label_from_ground_truth(&mut self, gt: &GroundTruthFrame) {
+        let people: Vec<(String, f64, f64)> = gt
+            .people_in_base()
+            .into_iter()
+            .map(|(_, n, x, y)| (n.to_string(), x, y))
+            .collect();
+        self.label(&people);
+    }
+}
+
+impl IdentityFusion for FirstFrameIds {
+    fn on_tracks(&mut self, stamp: Stamp, tracks: &[Track]) {
+        if self.first_output.is_none() && !tracks.is_empty() {
+            self.first_output = Some(stamp);
+        }
+        self.latest = Some((stamp, tracks.to_vec()));
+    }
+
+    fn on_faces(&mut self, _: Stamp, _: &[FaceObservation], _: &CameraGeometry) {}
+
+    fn people(&self) -> Vec<IdentifiedPerson> {
+        let Some((stamp, tracks)) = &self.latest else {
+            return Vec::new();
+        };
+        crate::named_tracks(*stamp, tracks, &self.names, self.cfg.require_confirmed)
+    }
+}

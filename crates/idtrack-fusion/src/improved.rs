@@ -1,0 +1,568 @@
+//! An improved track/face fusion, scored beside the paper's SNNTS ([`crate::Snnts`]).
+//!
+//! Each change addresses one weakness of SNNTS; the experiment report measures what each moves:
+//!
+//! 1. **Assignment, not per-track argmin.** Within one image a face names at most one track and a
+//!    track takes at most one face: a minimum-cost assignment (SciPy's `linear_sum_assignment`, via
+//!    `lsap`) over gated pairs. With SNNTS two people side by side can both take the one visible face.
+//! 2. **Distance-dependent gate.** The angular gate is `atan(lateral_tolerance / range)` clamped to
+//!    `[min_gate_deg, max_gate_deg]`: at 1 m a person spans ~20 degrees, at 6 m ~4, so the paper's
+//!    fixed 15 degrees is too tight up close and far too loose at range.
+//! 3. **Range from the face size.** A face box `h` pixels tall is at about `f_y * face_size / h`
+//!    metres; pairs whose track range disagrees by more than a factor `face_size_tolerance` are
+//!    rejected, and the log-ratio enters the cost. This separates two people at the same heading.
+//! 4. **Occlusion.** A track whose head is hidden behind a nearer track at the same heading cannot be
+//!    the owner of a face seen there.
+//! 5. **Evidence instead of last-writer-wins.** Each track holds a score per name. An assigned face
+//!    adds to its name's score and scales down the track's other names and that name on every other
+//!    track (`exclusion`): a face of A at one place is evidence that A is not elsewhere. Scores
+//!    decay with a half-life, so stale evidence yields to new. One misrecognition no longer renames a
+//!    track; two consistent faces do.
+//! 6. **Unique names.** Names are given to tracks by a maximum-evidence assignment, so two tracks never
+//!    carry the same name, and each name has a confidence (its score against the runner-up).
+//! 7. **Re-identification.** When a named track ends, its evidence is kept for `handover_max_gap_s`;
+//!    a track that starts (or started shortly before) within a velocity-grown radius of the lost
+//!    track's predicted position inherits it. The tracker losing someone in a crowd no longer loses
+//!    the name until the next face.
+
+use crate::geometry::{head_height, CameraGeometry};
+use crate::history::TrackHistory;
+use crate::snnts::positive;
+use crate::IdentityFusion;
+use idtrack_core::{wrap_angle, FaceObservation, IdentifiedPerson, InputError, Stamp, Track};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashMap};
+
+/// Parameters of [`ImprovedFusion`]. The paper has none of these; defaults are ours, chosen from
+/// body sizes and the simulator experiments (see docs/experiments.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ImprovedConfig {
+    /// Lateral distance at which a face still belongs to a track (half a shoulder width plus
+    /// tracker error), metres.
+    pub lateral_tolerance_m: f64,
+    pub min_gate_deg: f64,
+    pub max_gate_deg: f64,
+    /// Use the face box height as a range cue.
+    pub use_face_size: bool,
+    /// Height of a face box in the world, metres (chin to brow, as detectors draw it).
+    pub face_size_m: f64,
+    /// Largest ratio between the range from the face size and the track's range.
+    pub face_size_tolerance: f64,
+    /// Weight of the range term against the heading term in the cost.
+    pub face_size_weight: f64,
+    /// Reject faces for tracks hidden behind a nearer track.
+    pub occlusion_check: bool,
+    /// Half width of a head, metres (for the occlusion check).
+    pub head_half_width_m: f64,
+    /// Evidence one assigned face adds.
+    pub evidence_per_face: f64,
+    /// Factor by which a face of name N scales down N on other tracks and other names on its track.
+    pub exclusion: f64,
+    /// Half-life of evidence, seconds.
+    pub evidence_half_life_s: f64,
+    /// Evidence is capped here so that a long-held name can still be corrected.
+    pub max_evidence: f64,
+    /// Least evidence for a track to be named.
+    pub min_evidence: f64,
+    /// Evidence-equivalent of doubt in the confidence `e / (e + e_rival + prior)`.
+    pub confidence_prior: f64,
+    /// How long a lost track's identity waits for a successor, seconds.
+    pub handover_max_gap_s: f64,
+    /// Handover radius at zero gap, metres.
+    pub handover_radius_m: f64,
+    /// Speed by which the handover radius grows with the gap, m/s.
+    pub handover_speed_mps: f64,
+    pub handover_max_radius_m: f64,
+    /// Share of the evidence a successor inherits.
+    pub handover_keep: f64,
+    pub history_s: f64,
+    pub max_extrapolation_s: f64,
+    pub require_confirmed: bool,
+}
+
+impl Default for ImprovedConfig {
+    fn default() -> Self {
+        ImprovedConfig {
+            lateral_tolerance_m: 0.4,
+            min_gate_deg: 4.0,
+            max_gate_deg: 20.0,
+            use_face_size: true,
+            face_size_m: 0.2,
+            face_size_tolerance: 2.0,
+            face_size_weight: 0.5,
+            occlusion_check: true,
+            head_half_width_m: 0.12,
+            evidence_per_face: 1.0,
+            exclusion: 0.5,
+            evidence_half_life_s: 60.0,
+            max_evidence: 8.0,
+            min_evidence: 0.3,
+            confidence_prior: 0.3,
+            handover_max_gap_s: 4.0,
+            handover_radius_m: 0.6,
+            handover_speed_mps: 0.8,
+            handover_max_radius_m: 2.0,
+            handover_keep: 0.8,
+            history_s: 2.0,
+            max_extrapolation_s: 0.3,
+            require_confirmed: true,
+        }
+    }
+}
+
+impl ImprovedConfig {
+    pub fn validate(&self) -> Result<(), InputError> {
+        let src = "improved fusion config";
+        for (f, v) in [
+            ("lateral_tolerance_m", self.lateral_tolerance_m),
+            ("min_gate_deg", self.min_gate_deg),
+            ("max_gate_deg", self.max_gate_deg),
+            ("face_size_m", self.face_size_m),
+            ("face_size_weight", self.face_size_weight),
+            ("head_half_width_m", self.head_half_width_m),
+            ("evidence_per_face", self.evidence_per_face),
+            ("evidence_half_life_s", self.evidence_half_life_s),
+            ("max_evidence", self.max_evidence),
+            ("min_evidence", self.min_evidence),
+            ("confidence_prior", self.confidence_prior),
+            ("handover_max_gap_s", self.handover_max_gap_s),
+            ("handover_radius_m", self.handover_radius_m),
+            ("handover_max_radius_m", self.handover_max_radius_m),
+            ("history_s", self.history_s),
+        ] {
+            positive(src, f, v)?;
+        }
+        if self.max_gate_deg < self.min_gate_deg {
+            return Err(InputError::bad_field(
+                src,
+                "max_gate_deg",
+                "must be >= min_gate_deg",
+            ));
+        }
+        if !(self.face_size_tolerance.is_finite() && self.face_size_tolerance > 1.0) {
+            return Err(InputError::bad_field(
+                src,
+                "face_size_tolerance",
+                format!("must be > 1, got {}", self.face_size_tolerance),
+            ));
+        }
+        for (f, v) in [
+            ("exclusion", self.exclusion),
+            ("handover_keep", self.handover_keep),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(InputError::bad_field(
+                    src,
+                    f,
+                    format!("must be in [0, 1], got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the improved fusion did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ImprovedStats {
+    pub face_steps: usize,
+    pub known_faces: usize,
+    /// Faces assigned to a track.
+    pub assigned_faces: usize,
+    /// Faces with no track inside their gate.
+    pub unassigned_faces: usize,
+    /// Pairs inside the heading gate rejected by the face-size check.
+    pub rejected_by_size: usize,
+    /// Pairs rejected because the track's head was hidden behind a nearer track.
+    pub rejected_by_occlusion: usize,
+    /// Identities carried from a lost track to a new one.
+    pub handovers: usize,
+}
+
+type Evidence = BTreeMap<String, f64>;
+
+#[derive(Debug, Clone)]
+struct Lost {
+    evidence: Evidence,
+    last: Track,
+    stamp: Stamp,
+}
+
+/// The improved fusion. Same inputs and output as [`crate::Snnts`].
+#[derive(Debug, Clone)]
+pub struct ImprovedFusion {
+    cfg: ImprovedConfig,
+    history: TrackHistory,
+    evidence: HashMap<u64, Evidence>,
+    first_seen: HashMap<u64, Stamp>,
+    lost: Vec<Lost>,
+    labels: HashMap<u64, (String, f64)>,
+    last_decay: Option<Stamp>,
+    pub stats: ImprovedStats,
+}
+
+impl ImprovedFusion {
+    pub fn new(cfg: ImprovedConfig) -> Result<Self, InputError> {
+        cfg.validate()?;
+        Ok(ImprovedFusion {
+            history: TrackHistory::new(cfg.history_s, cfg.max_extrapolation_s),
+            cfg,
+            evidence: HashMap::new(),
+            first_seen: HashMap::new(),
+            lost: Vec::new(),
+            labels: HashMap::new(),
+            last_decay: None,
+            stats: ImprovedStats::default(),
+        })
+    }
+
+    pub fn config(&self) -> &ImprovedConfig {
+        &self.cfg
+    }
+
+    /// The current name and its confidence for a track.
+    pub fn label_of(&self, track_id: u64) -> Option<(&str, f64)> {
+        self.labels.get(&track_id).map(|(n, c)| (n.as_str(), *c))
+    }
+
+    /// The evidence a track holds for a name.
+    pub fn evidence_of(&self, track_id: u64, name: &str) -> f64 {
+        self.evidence
+            .get(&track_id)
+            .and_then(|e| e.get(name))
+            .copied()
+            .unwrap_or(0.0)
+    }
+
+    fn decay_to(&mut self, stamp: Stamp) {
+        let Some(last) = self.last_decay else {
+            self.last_decay = Some(stamp);
+            return;
+        };
+        let dt = stamp.secs_since(last);
+        if dt <= 0.0 {
+            return;
+        }
+        self.last_decay = Some(stamp);
+        let k = 0.5f64.powf(dt / self.cfg.evidence_half_life_s);
+        for e in self.evidence.values_mut() {
+            e.values_mut().for_each(|v| *v *= k);
+        }
+        for l in &mut self.lost {
+            l.evidence.values_mut().for_each(|v| *v *= k);
+        }
+    }
+
+    fn usable(&self, t: &Track) -> bool {
+        !self.cfg.require_confirmed || t.confirmed
+    }
+
+    /// Angular gate at a range from the camera.
+    pub fn gate_rad(&self, range_m: f64) -> f64 {
+        let g = (self.cfg.lateral_tolerance_m / range_m.max(0.05)).atan();
+        g.clamp(
+            self.cfg.min_gate_deg.to_radians(),
+            self.cfg.max_gate_deg.to_radians(),
+        )
+    }
+
+    fn handover(&mut self, stamp: Stamp, tracks: &[Track]) {
+        if self.lost.is_empty() {
+            return;
+        }
+        // Candidates: tracks seen for at most the handover gap that hold no evidence.
+        let need_confirmed = self.cfg.require_confirmed;
+        for t in tracks.iter().filter(|t| !need_confirmed || t.confirmed) {
+            let young = self
+                .first_seen
+                .get(&t.id)
+                .is_some_and(|s| stamp.secs_since(*s) <= self.cfg.handover_max_gap_s);
+            let holds = self
+                .evidence
+                .get(&t.id)
+                .is_some_and(|e| e.values().any(|v| *v >= self.cfg.min_evidence));
+            if !young || holds {
+                continue;
+            }
+            let born = self.first_seen[&t.id];
+            let mut best: Option<(usize, f64)> = None;
+            for (i, l) in self.lost.iter().enumerate() {
+                // The successor must appear after (or shortly before) the loss.
+                let gap = born.secs_since(l.stamp);
+                if gap > self.cfg.handover_max_gap_s || gap < -self.cfg.handover_max_gap_s {
+                    continue;
+                }
+                let dt = stamp.secs_since(l.stamp).max(0.0);
+                let horizon = dt.min(1.0);
+                let px = l.last.x + l.last.vx * horizon;
+                let py = l.last.y + l.last.vy * horizon;
+                let radius = (self.cfg.handover_radius_m + self.cfg.handover_speed_mps * dt)
+                    .min(self.cfg.handover_max_radius_m);
+                let d = (t.x - px).hypot(t.y - py);
+                if d <= radius && !matches!(best, Some((_, bd)) if bd <= d) {
+                    best = Some((i, d));
+                }
+            }
+            if let Some((i, _)) = best {
+                let l = self.lost.swap_remove(i);
+                let e = self.evidence.entry(t.id).or_default();
+                for (n, v) in l.evidence {
+                    *e.entry(n).or_default() += v * self.cfg.handover_keep;
+                }
+                self.stats.handovers += 1;
+            }
+        }
+    }
+
+    /// Give names to tracks by maximum total evidence, one name per track, one track per name.
+    fn relabel(&mut self) {
+        self.labels.clear();
+        let Some((_, tracks)) = self.history.latest() else {
+            return;
+        };
+        let ids: Vec<u64> = tracks
+            .iter()
+            .filter(|t| self.usable(t))
+            .map(|t| t.id)
+            .collect();
+        let mut names: Vec<&String> = ids
+            .iter()
+            .filter_map(|id| self.evidence.get(id))
+            .flat_map(|e| e.iter())
+            .filter(|(_, v)| **v >= self.cfg.min_evidence)
+            .map(|(n, _)| n)
+            .collect();
+        names.sort();
+        names.dedup();
+        if ids.is_empty() || names.is_empty() {
+            return;
+        }
+        let ev = |id: u64, n: &str| -> f64 {
+            self.evidence
+                .get(&id)
+                .and_then(|e| e.get(n))
+                .copied()
+                .unwrap_or(0.0)
+        };
+        let (nr, nc) = (ids.len(), names.len());
+        let mut m = vec![0.0; nr * nc];
+        for (i, &id) in ids.iter().enumerate() {
+            for (j, n) in names.iter().enumerate() {
+                let v = ev(id, n);
+                m[i * nc + j] = if v >= self.cfg.min_evidence { v } else { 0.0 };
+            }
+        }
+        let Ok((rows, cols)) = lsap::solve(nr, nc, &m, true) else {
+            return;
+        };
+        let mut labels = HashMap::new();
+        for (r, c) in rows.into_iter().zip(cols) {
+            let v = m[r * nc + c];
+            if v < self.cfg.min_evidence {
+                continue;
+            }
+            let id = ids[r];
+            let name = names[c].as_str();
+            // Rival: the best other name on this track, or this name on another track.
+            let other_name = names
+                .iter()
+                .filter(|n| n.as_str() != name)
+                .map(|n| ev(id, n))
+                .fold(0.0, f64::max);
+            let other_track = ids
+                .iter()
+                .filter(|&&o| o != id)
+                .map(|&o| ev(o, name))
+                .fold(0.0, f64::max);
+            let conf = v / (v + other_name.max(other_track) + self.cfg.confidence_prior);
+            labels.insert(id, (name.to_string(), conf));
+        }
+        self.labels = labels;
+    }
+}
+
+impl IdentityFusion for ImprovedFusion {
+    fn on_tracks(&mut self, stamp: Stamp, tracks: &[Track]) {
+        let before: Vec<Track> = self
+            .history
+            .latest()
+            .map(|(_, t)| t.to_vec())
+            .unwrap_or_default();
+        let resets = self.history.resets;
+        self.history.push(stamp, tracks);
+        if self.history.resets != resets {
+            // Time went backwards: start over.
+            self.evidence.clear();
+            self.first_seen.clear();
+            self.lost.clear();
+            self.last_decay = None;
+        }
+        self.decay_to(stamp);
+        let now: Vec<u64> = self
+            .history
+            .latest()
+            .map(|(_, t)| t.iter().map(|t| t.id).collect())
+            .unwrap_or_default();
+        for t in &before {
+            if !now.contains(&t.id) {
+                self.first_seen.remove(&t.id);
+                if let Some(e) = self.evidence.remove(&t.id) {
+                    if e.values().any(|v| *v >= self.cfg.min_evidence) {
+                        self.lost.push(Lost {
+                            evidence: e,
+                            last: t.clone(),
+                            stamp,
+                        });
+                    }
+                }
+            }
+        }
+        for &id in &now {
+            self.first_seen.entry(id).or_insert(stamp);
+        }
+        let gap = self.cfg.handover_max_gap_s;
+        self.lost.retain(|l| stamp.secs_since(l.stamp) <= gap);
+        let latest: Vec<Track> = self
+            .history
+            .latest()
+            .map(|(_, t)| t.to_vec())
+            .unwrap_or_default();
+        self.handover(stamp, &latest);
+        self.relabel();
+    }
+
+    fn on_faces(&mut self, stamp: Stamp, faces: &[FaceObservation], camera: &CameraGeometry) {
+        self.stats.face_steps += 1;
+        let known: Vec<&FaceObservation> = faces
+            .iter()
+            .filter(|f| f.is_known() && f.u.is_finite())
+            .collect();
+        self.stats.known_faces += known.len();
+        if known.is_empty() {
+            return;
+        }
+        let tracks: Vec<Track> = self
+            .history
+            .tracks_at(stamp)
+            .into_iter()
+            .filter(|t| self.usable(t))
+            .collect();
+        if tracks.is_empty() {
+            self.stats.unassigned_faces += known.len();
+            return;
+        }
+        let geo: Vec<(f64, f64)> = tracks
+            .iter()
+            .map(|t| {
+                (
+                    camera.point_heading(t.x, t.y, head_height(t.z)),
+                    camera.range(t.x, t.y),
+                )
+            })
+            .collect();
+        // Tracks whose head is hidden behind a nearer one.
+        let hidden: Vec<bool> = (0..tracks.len())
+            .map(|i| {
+                self.cfg.occlusion_check
+                    && (0..tracks.len()).any(|j| {
+                        j != i && geo[j].1 + 0.3 < geo[i].1 && {
+                            let half = (self.cfg.head_half_width_m / geo[j].1).atan()
+                                + (self.cfg.head_half_width_m / geo[i].1).atan();
+                            wrap_angle(geo[i].0 - geo[j].0).abs() < half * 0.8
+                        }
+                    })
+            })
+            .collect();
+        const FORBIDDEN: f64 = 1e6;
+        let (nr, nc) = (known.len(), tracks.len());
+        let mut cost = vec![FORBIDDEN; nr * nc];
+        let ln_tol = self.cfg.face_size_tolerance.ln();
+        for (i, f) in known.iter().enumerate() {
+            let theta_f = camera.column_heading(f.u);
+            for (j, &(theta_p, range)) in geo.iter().enumerate() {
+                let gate = self.gate_rad(range);
+                let d = wrap_angle(theta_p - theta_f).abs();
+                if d > gate {
+                    continue;
+                }
+                let mut c = (d / gate).powi(2);
+                if self.cfg.use_face_size && f.bbox.h.is_finite() && f.bbox.h > 1.0 {
+                    let face_range = camera.info.fy * self.cfg.face_size_m / f.bbox.h;
+                    let lr = (face_range / range.max(0.1)).ln();
+                    if lr.abs() > ln_tol {
+                        self.stats.rejected_by_size += 1;
+                        continue;
+                    }
+                    c += self.cfg.face_size_weight * (lr / ln_tol).powi(2);
+                }
+                if hidden[j] {
+                    self.stats.rejected_by_occlusion += 1;
+                    continue;
+                }
+                cost[i * nc + j] = c;
+            }
+        }
+        let Ok((rows, cols)) = lsap::solve(nr, nc, &cost, false) else {
+            return;
+        };
+        let mut assigned = 0;
+        for (r, c) in rows.into_iter().zip(cols) {
+            let k = cost[r * nc + c];
+            if k >= FORBIDDEN {
+                continue;
+            }
+            assigned += 1;
+            let name = known[r].name.clone();
+            let id = tracks[c].id;
+            // Closer matches count more (1 at the centre of the gate, 0.5 at its edge).
+            let w = self.cfg.evidence_per_face * (1.0 - 0.5 * k.min(1.0));
+            let keep = 1.0 - self.cfg.exclusion;
+            for (&other, e) in self.evidence.iter_mut() {
+                if other != id {
+                    if let Some(v) = e.get_mut(&name) {
+                        *v *= keep;
+                    }
+                }
+            }
+            for l in &mut self.lost {
+                if let Some(v) = l.evidence.get_mut(&name) {
+                    *v *= keep;
+                }
+            }
+            let e = self.evidence.entry(id).or_default();
+            for (n, v) in e.iter_mut() {
+                if *n != name {
+                    *v *= keep;
+                }
+            }
+            let v = e.entry(name).or_default();
+            *v = (*v + w).min(self.cfg.max_evidence);
+        }
+        self.stats.assigned_faces += assigned;
+        self.stats.unassigned_faces += known.len() - assigned;
+        self.relabel();
+    }
+
+    fn people(&self) -> Vec<IdentifiedPerson> {
+        let Some((stamp, tracks)) = self.history.latest() else {
+            return Vec::new();
+        };
+        tracks
+            .iter()
+            .filter(|t| self.usable(t))
+            .map(|t| {
+                let label = self.labels.get(&t.id);
+                IdentifiedPerson {
+                    stamp,
+                    name: label.map(|(n, _)| n.clone()),
+                    track_id: Some(t.id),
+                    x: t.x,
+                    y: t.y,
+                    z: t.z,
+                    name_confidence: label.map(|(_, c)| *c).unwrap_or(0.0),
+                }
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,225 @@
+//! The following controllers: on synthetic inputs, and in closed loop with a small kinematic
+//! world (the simulator crate is tested with them in idtrack-experiments).
+use idtrack_core::{IdentifiedPerson, Stamp, StopReason, Twist};
+use idtrack_fusion::{FollowConfig, FollowController, FollowMode};
+
+fn person(name: Option<&str>, id: u64, x: f64, y: f64, conf: f64) -> IdentifiedPerson {
+    IdentifiedPerson {
+        stamp: Stamp::ZERO,
+        name: name.map(str::to_string),
+        track_id: Some(id),
+        x,
+        y,
+        z: 1.6,
+        name_confidence: conf,
+    }
+}
+
+fn ctl(mode: FollowMode) -> FollowController {
+    FollowController::new(FollowConfig::with_mode(mode)).unwrap()
+}
+
+fn s(t: f64) -> Stamp {
+    Stamp::from_secs_f64(t)
+}
+
+#[test]
+fn drives_towards_a_far_target_within_the_limits() {
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let cfg = c.config().clone();
+    let people = [
+        person(Some("alice"), 1, 4.0, 0.5, 0.9),
+        person(Some("bob"), 2, 1.5, -0.5, 0.9),
+    ];
+    let mut last = Twist::ZERO;
+    for k in 0..40 {
+        let cmd = c.command(s(k as f64 * 0.1), &people, Some(1.4));
+        assert!(cmd.stop.is_none());
+        assert!(cmd.twist.linear - last.linear <= cfg.max_linear_accel * 0.1 + 1e-9);
+        assert!(cmd.twist.linear <= cfg.max_linear_mps + 1e-12);
+        assert!(cmd.twist.angular > 0.0, "target is to the left");
+        last = cmd.twist;
+    }
+    assert!((last.linear - cfg.max_linear_mps).abs() < 1e-9);
+}
+
+#[test]
+fn holds_the_follow_distance() {
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let mut t = Twist::ZERO;
+    for k in 0..30 {
+        t = c
+            .command(
+                s(k as f64 * 0.1),
+                &[person(Some("alice"), 1, 1.0, 0.0, 0.9)],
+                None,
+            )
+            .twist;
+    }
+    assert!(t.linear.abs() < 1e-9 && t.angular.abs() < 1e-9);
+    // Too close: backs off slowly.
+    for k in 30..60 {
+        t = c
+            .command(
+                s(k as f64 * 0.1),
+                &[person(Some("alice"), 1, 0.7, 0.0, 0.9)],
+                None,
+            )
+            .twist;
+    }
+    assert!(t.linear < 0.0 && t.linear >= -c.config().max_reverse_mps - 1e-12);
+}
+
+#[test]
+fn turns_before_driving_to_a_target_behind() {
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let mut t = Twist::ZERO;
+    for k in 0..20 {
+        t = c
+            .command(
+                s(k as f64 * 0.1),
+                &[person(Some("alice"), 1, -2.0, -0.5, 0.9)],
+                None,
+            )
+            .twist;
+    }
+    assert_eq!(t.linear, 0.0);
+    assert!(t.angular < 0.0 && t.angular >= -c.config().max_angular_rps);
+}
+
+#[test]
+fn stops_when_the_target_is_lost_or_uncertain() {
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let alice = [person(Some("alice"), 1, 3.0, 0.0, 0.9)];
+    for k in 0..30 {
+        c.command(s(k as f64 * 0.1), &alice, None);
+    }
+    let cmd = c.command(s(3.0), &[person(Some("bob"), 2, 2.0, 0.0, 0.9)], None);
+    assert_eq!(cmd.stop, Some(StopReason::TargetLost));
+    // Decelerates within the limit, then stands.
+    assert!(cmd.twist.linear > 0.0);
+    let mut t = cmd.twist;
+    for k in 31..50 {
+        t = c.command(s(k as f64 * 0.1), &[], None).twist;
+    }
+    assert_eq!(t, Twist::ZERO);
+    let cmd = c.command(s(5.0), &[person(Some("alice"), 1, 3.0, 0.0, 0.2)], None);
+    assert_eq!(cmd.stop, Some(StopReason::IdentityUncertain));
+}
+
+#[test]
+fn safety_stop_halts_translation_at_once() {
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let alice = [person(Some("alice"), 1, 3.0, 0.3, 0.9)];
+    for k in 0..30 {
+        c.command(s(k as f64 * 0.1), &alice, Some(2.0));
+    }
+    let cmd = c.command(s(3.0), &alice, Some(0.3));
+    assert_eq!(cmd.stop, Some(StopReason::SafetyStop));
+    assert_eq!(cmd.twist.linear, 0.0);
+    assert!(cmd.twist.angular > 0.0, "may still turn to the target");
+}
+
+#[test]
+fn face_target_only_turns() {
+    let mut c = ctl(FollowMode::FaceTarget("bob".into()));
+    let people = [
+        person(Some("alice"), 1, 1.0, 1.0, 0.9),
+        person(Some("bob"), 2, 3.0, -2.0, 0.9),
+    ];
+    let mut t = Twist::ZERO;
+    for k in 0..20 {
+        t = c.command(s(k as f64 * 0.1), &people, None).twist;
+        assert_eq!(t.linear, 0.0);
+    }
+    assert!(t.angular < 0.0);
+}
+
+#[test]
+fn follow_closest_with_hysteresis() {
+    let mut c = ctl(FollowMode::FollowClosest);
+    let a = person(None, 1, 2.0, 0.0, 0.0);
+    let b = person(Some("bob"), 2, 2.2, 1.0, 0.9);
+    c.command(s(0.0), &[a.clone(), b.clone()], None);
+    assert_eq!(c.select(&[a.clone(), b.clone()]).unwrap().track_id, Some(1));
+    // Bob comes a little closer than A: not enough to switch.
+    let b2 = person(Some("bob"), 2, 1.8, 0.5, 0.9);
+    assert_eq!(c.select(&[a.clone(), b2]).unwrap().track_id, Some(1));
+    // Bob comes much closer.
+    let b3 = person(Some("bob"), 2, 1.2, 0.2, 0.9);
+    assert_eq!(c.select(&[a.clone(), b3]).unwrap().track_id, Some(2));
+    assert_eq!(c.select(&[]).unwrap_err(), StopReason::TargetLost);
+}
+
+#[test]
+fn duplicate_target_names_pick_the_most_confident() {
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let p = [
+        person(Some("alice"), 1, 2.0, 1.0, 0.5),
+        person(Some("alice"), 2, 2.0, -1.0, 0.8),
+    ];
+    assert_eq!(c.select(&p).unwrap().track_id, Some(2));
+}
+
+#[test]
+fn bad_config_named() {
+    let e = FollowController::new(FollowConfig {
+        safety_distance_m: 2.0,
+        ..FollowConfig::default()
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("safety_distance_m"), "{e}");
+}
+
+/// A unicycle robot following a person who walks a loop and stops; perception is exact. The robot
+/// must end within 1.5 m of the target and never come closer than the safety distance.
+#[test]
+fn closed_loop_follow_target_ends_near_and_never_too_close() {
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let safety = c.config().safety_distance_m;
+    let (mut rx, mut ry, mut rth) = (0.0f64, 0.0f64, 0.0f64);
+    let mut twist = Twist::ZERO;
+    let dt = 0.05;
+    let mut min_d = f64::INFINITY;
+    let target = |t: f64| -> (f64, f64) {
+        // Walks away at 0.6 m/s, turns left, then stands still from t = 20 s.
+        let t = t.min(20.0);
+        if t < 8.0 {
+            (2.0 + 0.6 * t, 0.0)
+        } else {
+            let a = (t - 8.0) * 0.15;
+            (6.8 + 3.0 * a.sin(), 3.0 - 3.0 * a.cos())
+        }
+    };
+    let bystander = |t: f64| -> (f64, f64) { (4.0 + 0.3 * (t * 0.3).sin(), -2.0) };
+    for k in 0..(30.0 / dt) as usize {
+        let t = k as f64 * dt;
+        // Perceive at 10 Hz.
+        if k % 2 == 0 {
+            let to_base = |(wx, wy): (f64, f64)| {
+                let (dx, dy) = (wx - rx, wy - ry);
+                (
+                    dx * rth.cos() + dy * rth.sin(),
+                    -dx * rth.sin() + dy * rth.cos(),
+                )
+            };
+            let (ax, ay) = to_base(target(t));
+            let (bx, by) = to_base(bystander(t));
+            let closest = (ax.hypot(ay) - 0.15).min(bx.hypot(by) - 0.15);
+            let people = [
+                person(Some("alice"), 1, ax, ay, 0.9),
+                person(Some("bob"), 2, bx, by, 0.9),
+            ];
+            twist = c.command(s(t), &people, Some(closest)).twist;
+            min_d = min_d.min(closest);
+        }
+        rth += twist.angular * dt;
+        rx += twist.linear * rth.cos() * dt;
+        ry += twist.linear * rth.sin() * dt;
+    }
+    let (tx, ty) = target(30.0);
+    let d = (tx - rx).hypot(ty - ry);
+    assert!(d < 1.5, "ended {d} m from the target");
+    assert!(min_d > safety, "came within {min_d} m");
+}

@@ -1,0 +1,200 @@
+//! The improved fusion on the cases where SNNTS goes wrong, each beside SNNTS's answer.
+mod common;
+use common::*;
+use idtrack_fusion::{IdentityFusion, ImprovedConfig, ImprovedFusion, Snnts, SnntsConfig};
+
+fn improved() -> ImprovedFusion {
+    ImprovedFusion::new(ImprovedConfig::default()).unwrap()
+}
+fn snnts() -> Snnts {
+    Snnts::new(SnntsConfig::default()).unwrap()
+}
+
+#[test]
+fn one_face_names_one_track() {
+    let cam = camera();
+    let tracks = [tr(1, 0.0, at(2.0, 0.0)), tr(2, 0.0, at(2.0, 8.0))];
+    let faces = [face("alice", 0.0, at(2.0, 1.0))];
+    let mut a = improved();
+    let mut b = snnts();
+    for f in [&mut a as &mut dyn IdentityFusion, &mut b] {
+        f.on_tracks(s(0.0), &tracks);
+        f.on_faces(s(0.0), &faces, &cam);
+    }
+    assert_eq!(name_of(&a, 1).as_deref(), Some("alice"));
+    assert_eq!(name_of(&a, 2), None);
+    assert_eq!(name_of(&b, 2).as_deref(), Some("alice"), "SNNTS names both");
+}
+
+#[test]
+fn one_misrecognition_does_not_rename_but_two_consistent_faces_do() {
+    let cam = camera();
+    let p = at(2.0, 0.0);
+    let mut a = improved();
+    let mut b = snnts();
+    for f in [&mut a as &mut dyn IdentityFusion, &mut b] {
+        for k in 0..3 {
+            let t = 0.1 * k as f64;
+            f.on_tracks(s(t), &[tr(1, t, p)]);
+            f.on_faces(s(t), &[face("alice", t, p)], &cam);
+        }
+        f.on_tracks(s(0.4), &[tr(1, 0.4, p)]);
+        f.on_faces(s(0.4), &[face("bob", 0.4, p)], &cam);
+    }
+    assert_eq!(a.stats.assigned_faces, 4);
+    assert_eq!(name_of(&a, 1).as_deref(), Some("alice"));
+    assert_eq!(
+        name_of(&b, 1).as_deref(),
+        Some("bob"),
+        "SNNTS: last writer wins"
+    );
+    // It really is Bob now (a swap): a second Bob face settles it.
+    a.on_tracks(s(0.5), &[tr(1, 0.5, p)]);
+    a.on_faces(s(0.5), &[face("bob", 0.5, p)], &cam);
+    a.on_tracks(s(0.6), &[tr(1, 0.6, p)]);
+    a.on_faces(s(0.6), &[face("bob", 0.6, p)], &cam);
+    assert_eq!(name_of(&a, 1).as_deref(), Some("bob"));
+}
+
+#[test]
+fn names_are_unique_among_tracks() {
+    let cam = camera();
+    let mut a = improved();
+    let (l, r) = (at(2.5, 10.0), at(2.5, -10.0));
+    a.on_tracks(s(0.0), &[tr(1, 0.0, l), tr(2, 0.0, r)]);
+    a.on_faces(s(0.0), &[face("alice", 0.0, l)], &cam);
+    a.on_faces(s(0.1), &[face("alice", 0.1, r)], &cam);
+    a.on_faces(s(0.2), &[face("alice", 0.2, r)], &cam);
+    let named: Vec<_> = a
+        .people()
+        .into_iter()
+        .filter(|p| p.name.as_deref() == Some("alice"))
+        .collect();
+    assert_eq!(named.len(), 1);
+    assert_eq!(named[0].track_id, Some(2));
+}
+
+#[test]
+fn gate_depends_on_distance() {
+    let cam = camera();
+    // Far: a face 8 degrees off a track 6 m away is someone else (SNNTS accepts it).
+    let mut a = improved();
+    let mut b = snnts();
+    for f in [&mut a as &mut dyn IdentityFusion, &mut b] {
+        f.on_tracks(s(0.0), &[tr(1, 0.0, at(6.0, 0.0))]);
+        f.on_faces(s(0.0), &[face("alice", 0.0, at(6.0, 8.0))], &cam);
+    }
+    assert_eq!(name_of(&a, 1), None);
+    assert_eq!(name_of(&b, 1).as_deref(), Some("alice"));
+    // Near: at 1 m a face 17 degrees off the track centre is still on the person (SNNTS rejects).
+    let mut a = improved();
+    let mut b = snnts();
+    for f in [&mut a as &mut dyn IdentityFusion, &mut b] {
+        f.on_tracks(s(0.0), &[tr(1, 0.0, at(1.0, 0.0))]);
+        f.on_faces(s(0.0), &[face("alice", 0.0, at(1.0, 17.0))], &cam);
+    }
+    assert_eq!(name_of(&a, 1).as_deref(), Some("alice"));
+    assert_eq!(name_of(&b, 1), None);
+    let g = improved();
+    assert!((g.gate_rad(0.5).to_degrees() - 20.0).abs() < 1e-9);
+    assert!((g.gate_rad(20.0).to_degrees() - 4.0).abs() < 1e-9);
+}
+
+#[test]
+fn face_size_tells_near_from_far_at_similar_headings() {
+    let cam = camera();
+    let mut a = improved();
+    // Two people 7 degrees apart, at 1.5 m and 4 m. The face is the far person's.
+    let near = at(1.5, 0.0);
+    let far = at(4.0, 7.0);
+    a.on_tracks(s(0.0), &[tr(1, 0.0, near), tr(2, 0.0, far)]);
+    let mut fc = face("carol", 0.0, far);
+    fc.u = cam.project(at(4.0, 3.0).0, at(4.0, 3.0).1, 1.6).unwrap().0;
+    a.on_faces(s(0.0), &[fc], &cam);
+    assert_eq!(name_of(&a, 2).as_deref(), Some("carol"));
+    assert_eq!(name_of(&a, 1), None);
+}
+
+#[test]
+fn a_hidden_head_cannot_own_the_face() {
+    let cam = camera();
+    let mut a = improved();
+    // Bob stands right behind Alice; the face seen is Alice's, whatever its box says.
+    a.on_tracks(
+        s(0.0),
+        &[tr(1, 0.0, at(1.5, 0.0)), tr(2, 0.0, at(3.0, 0.5))],
+    );
+    let mut fc = face("alice", 0.0, at(3.0, 0.5));
+    fc.bbox.h = 0.0; // no size cue
+    a.on_faces(s(0.0), &[fc], &cam);
+    assert_eq!(name_of(&a, 1).as_deref(), Some("alice"));
+    assert_eq!(name_of(&a, 2), None);
+    assert_eq!(a.stats.rejected_by_occlusion, 1);
+}
+
+#[test]
+fn a_lost_track_hands_its_name_to_its_successor() {
+    let cam = camera();
+    let mut a = improved();
+    let mut b = snnts();
+    let p = at(2.0, 0.0);
+    for f in [&mut a as &mut dyn IdentityFusion, &mut b] {
+        f.on_tracks(s(0.0), &[tr(1, 0.0, p), tr(2, 0.0, at(3.0, -20.0))]);
+        f.on_faces(s(0.0), &[face("alice", 0.0, p)], &cam);
+        // Track 1 is lost in an occlusion; 0.8 s later a new track starts 0.4 m away, and another
+        // one far away.
+        f.on_tracks(s(0.5), &[tr(2, 0.5, at(3.0, -20.0))]);
+        f.on_tracks(
+            s(1.3),
+            &[
+                tr(2, 1.3, at(3.0, -20.0)),
+                tr(7, 1.3, (p.0 + 0.4, p.1)),
+                tr(8, 1.3, at(5.0, 25.0)),
+            ],
+        );
+    }
+    assert_eq!(name_of(&a, 7).as_deref(), Some("alice"));
+    assert_eq!(name_of(&a, 8), None);
+    assert_eq!(a.stats.handovers, 1);
+    assert_eq!(name_of(&b, 7), None, "SNNTS starts the new track unnamed");
+}
+
+#[test]
+fn no_handover_after_the_gap() {
+    let cam = camera();
+    let mut a = improved();
+    let p = at(2.0, 0.0);
+    a.on_tracks(s(0.0), &[tr(1, 0.0, p)]);
+    a.on_faces(s(0.0), &[face("alice", 0.0, p)], &cam);
+    a.on_tracks(s(0.5), &[]);
+    a.on_tracks(s(6.0), &[tr(7, 6.0, p)]);
+    assert_eq!(name_of(&a, 7), None);
+}
+
+#[test]
+fn confidence_grows_with_consistent_faces() {
+    let cam = camera();
+    let mut a = improved();
+    let p = at(2.0, 0.0);
+    a.on_tracks(s(0.0), &[tr(1, 0.0, p)]);
+    a.on_faces(s(0.0), &[face("alice", 0.0, p)], &cam);
+    let c1 = a.label_of(1).unwrap().1;
+    for k in 1..5 {
+        let t = 0.1 * k as f64;
+        a.on_tracks(s(t), &[tr(1, t, p)]);
+        a.on_faces(s(t), &[face("alice", t, p)], &cam);
+    }
+    let c5 = a.label_of(1).unwrap().1;
+    assert!(c1 > 0.5 && c5 > c1 && c5 < 1.0, "{c1} {c5}");
+}
+
+#[test]
+fn bad_config_named() {
+    let e = ImprovedFusion::new(ImprovedConfig {
+        exclusion: 1.5,
+        ..ImprovedConfig::default()
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("exclusion"), "{e}");
+}
