@@ -2,17 +2,19 @@
 //!
 //! - [`bag`]: read ROS1 bags (`sensor_msgs/LaserScan`, `geometry_msgs/PoseArray`, images, camera
 //!   info), streaming one chunk at a time.
+//! - [`run`]: record a whole run ([`RunWriter`]) as an MCAP file that opens in Foxglove, and
+//!   replay it ([`RunReader`]) losslessly, in log-time order.
 //! - [`ros1`]: the ROS1 wire format and message definitions shared by bags and recordings.
 //!
 //! Every error names the file, and for a bad message the topic, message index and field.
 
 pub mod bag;
 pub mod error;
-// Encoders are used by the MCAP recorder (next step).
-#[allow(dead_code)]
 pub mod ros1;
+pub mod run;
 
 pub use bag::{
     list_topics, read_laser_scans, read_pose_arrays, Bag, BagItem, BagMessage, TopicInfo,
 };
 pub use error::{DecodeError, IoError};
+pub use run::{topics, ChunkCompression, RunReader, RunSummary, RunWriter, RunWriterOptions};
