@@ -4,15 +4,20 @@
 //!   info), streaming one chunk at a time.
 //! - [`run`]: record a whole run ([`RunWriter`]) as an MCAP file that opens in Foxglove, and
 //!   replay it ([`RunReader`]) losslessly, in log-time order.
+//! - [`any`]: laser scans from a bag or any MCAP file (ROS1 or ROS2/CDR encoded), for
+//!   `idtrack track-bag`.
 //! - [`ros1`]: the ROS1 wire format and message definitions shared by bags and recordings.
 //!
 //! Every error names the file, and for a bad message the topic, message index and field.
 
+pub mod any;
 pub mod bag;
+pub mod cdr;
 pub mod error;
 pub mod ros1;
 pub mod run;
 
+pub use any::{file_kind, for_each_scan, list_topics_any, read_scans_any, FileKind};
 pub use bag::{
     list_topics, read_laser_scans, read_pose_arrays, Bag, BagItem, BagMessage, TopicInfo,
 };

@@ -309,31 +309,47 @@ pub(crate) fn encode_laser_scan(s: &LaserScan, seq: u32, time: (u32, u32)) -> Ve
     w.buf
 }
 
+/// The float reads a LaserScan body needs, shared by the ROS1 and CDR cursors.
+pub(crate) trait FloatReader {
+    fn read_f32(&mut self, field: &str) -> Result<f32, DecodeError>;
+    fn read_f32_seq(&mut self, field: &str) -> Result<Vec<f32>, DecodeError>;
+}
+
+impl FloatReader for Cursor<'_> {
+    fn read_f32(&mut self, field: &str) -> Result<f32, DecodeError> {
+        self.f32(field)
+    }
+    fn read_f32_seq(&mut self, field: &str) -> Result<Vec<f32>, DecodeError> {
+        self.f32_seq(field)
+    }
+}
+
+/// Everything of a `LaserScan` after its header (the same fields in ROS1 and ROS2).
+pub(crate) fn laser_scan_body(
+    c: &mut impl FloatReader,
+    header: &Ros1Header,
+) -> Result<LaserScan, DecodeError> {
+    let angle_min = c.read_f32("angle_min")?;
+    let _angle_max = c.read_f32("angle_max")?;
+    Ok(LaserScan {
+        stamp: header.stamp,
+        frame: frame_from_ros(&header.frame_id, Frame::Laser),
+        angle_min,
+        angle_increment: c.read_f32("angle_increment")?,
+        time_increment: c.read_f32("time_increment")?,
+        scan_time: c.read_f32("scan_time")?,
+        range_min: c.read_f32("range_min")?,
+        range_max: c.read_f32("range_max")?,
+        ranges: c.read_f32_seq("ranges")?,
+        intensities: c.read_f32_seq("intensities")?,
+    })
+}
+
 /// Decodes `sensor_msgs/LaserScan`. The frame maps by name (default [`Frame::Laser`]).
 pub fn decode_laser_scan(data: &[u8]) -> Result<(Ros1Header, LaserScan), DecodeError> {
     let mut c = Cursor::new(data);
     let header = c.header()?;
-    let angle_min = c.f32("angle_min")?;
-    let _angle_max = c.f32("angle_max")?;
-    let angle_increment = c.f32("angle_increment")?;
-    let time_increment = c.f32("time_increment")?;
-    let scan_time = c.f32("scan_time")?;
-    let range_min = c.f32("range_min")?;
-    let range_max = c.f32("range_max")?;
-    let ranges = c.f32_seq("ranges")?;
-    let intensities = c.f32_seq("intensities")?;
-    let scan = LaserScan {
-        stamp: header.stamp,
-        frame: frame_from_ros(&header.frame_id, Frame::Laser),
-        angle_min,
-        angle_increment,
-        time_increment,
-        scan_time,
-        range_min,
-        range_max,
-        ranges,
-        intensities,
-    };
+    let scan = laser_scan_body(&mut c, &header)?;
     Ok((header, scan))
 }
 
