@@ -440,3 +440,237 @@ pub fn read_pose_arrays(
         .collect();
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ros1::{encode_camera_info, encode_depth, encode_rgb};
+    use idtrack_core::DepthData;
+
+    fn record(out: &mut Vec<u8>, fields: &[(&str, &[u8])], data: &[u8]) {
+        let mut h = Vec::new();
+        for (k, v) in fields {
+            h.extend_from_slice(&((k.len() + 1 + v.len()) as u32).to_le_bytes());
+            h.extend_from_slice(k.as_bytes());
+            h.push(b'=');
+            h.extend_from_slice(v);
+        }
+        out.extend_from_slice(&(h.len() as u32).to_le_bytes());
+        out.extend_from_slice(&h);
+        out.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        out.extend_from_slice(data);
+    }
+
+    fn time(ns: u64) -> [u8; 8] {
+        let mut t = [0u8; 8];
+        t[..4].copy_from_slice(&((ns / 1_000_000_000) as u32).to_le_bytes());
+        t[4..].copy_from_slice(&((ns % 1_000_000_000) as u32).to_le_bytes());
+        t
+    }
+
+    fn connection(out: &mut Vec<u8>, id: u32, topic: &str, ty: &str) {
+        let mut d = Vec::new();
+        for (k, v) in [
+            ("topic", topic),
+            ("type", ty),
+            ("md5sum", "0123456789abcdef0123456789abcdef"),
+            ("message_definition", "# test\n"),
+        ] {
+            d.extend_from_slice(&((k.len() + 1 + v.len()) as u32).to_le_bytes());
+            d.extend_from_slice(k.as_bytes());
+            d.push(b'=');
+            d.extend_from_slice(v.as_bytes());
+        }
+        record(
+            out,
+            &[
+                ("op", &[7]),
+                ("conn", &id.to_le_bytes()),
+                ("topic", topic.as_bytes()),
+            ],
+            &d,
+        );
+    }
+
+    /// Writes a minimal uncompressed ROS1 bag (format 2.0, one chunk) so that camera topics, which
+    /// the shared bags do not have, can be tested end to end through the `rosbag` crate.
+    fn write_bag(topics: &[(&str, &str)], msgs: &[(u32, u64, Vec<u8>)], indexed: bool) -> Vec<u8> {
+        let mut chunk = Vec::new();
+        for (i, (t, ty)) in topics.iter().enumerate() {
+            connection(&mut chunk, i as u32, t, ty);
+        }
+        let mut offsets = vec![Vec::new(); topics.len()];
+        for (conn, t, data) in msgs {
+            offsets[*conn as usize].push((*t, chunk.len() as u32));
+            record(
+                &mut chunk,
+                &[
+                    ("op", &[2]),
+                    ("conn", &conn.to_le_bytes()),
+                    ("time", &time(*t)),
+                ],
+                data,
+            );
+        }
+        let mut body = Vec::new();
+        let chunk_pos = 4096 + 13;
+        record(
+            &mut body,
+            &[
+                ("op", &[5]),
+                ("compression", b"none"),
+                ("size", &(chunk.len() as u32).to_le_bytes()),
+            ],
+            &chunk,
+        );
+        for (conn, offs) in offsets.iter().enumerate() {
+            let mut d = Vec::new();
+            for (t, o) in offs {
+                d.extend_from_slice(&time(*t));
+                d.extend_from_slice(&o.to_le_bytes());
+            }
+            record(
+                &mut body,
+                &[
+                    ("op", &[4]),
+                    ("ver", &1u32.to_le_bytes()),
+                    ("conn", &(conn as u32).to_le_bytes()),
+                    ("count", &(offs.len() as u32).to_le_bytes()),
+                ],
+                &d,
+            );
+        }
+        let index_pos = (chunk_pos + body.len()) as u64;
+        for (i, (t, ty)) in topics.iter().enumerate() {
+            connection(&mut body, i as u32, t, ty);
+        }
+        let mut entries = Vec::new();
+        for (conn, offs) in offsets.iter().enumerate() {
+            entries.extend_from_slice(&(conn as u32).to_le_bytes());
+            entries.extend_from_slice(&(offs.len() as u32).to_le_bytes());
+        }
+        let t0 = msgs.iter().map(|m| m.1).min().unwrap_or(0);
+        let t1 = msgs.iter().map(|m| m.1).max().unwrap_or(0);
+        record(
+            &mut body,
+            &[
+                ("op", &[6]),
+                ("ver", &1u32.to_le_bytes()),
+                ("chunk_pos", &(chunk_pos as u64).to_le_bytes()),
+                ("start_time", &time(t0)),
+                ("end_time", &time(t1)),
+                ("count", &(topics.len() as u32).to_le_bytes()),
+            ],
+            &entries,
+        );
+        let mut out = b"#ROSBAG V2.0\n".to_vec();
+        let mut header = Vec::new();
+        let ip = if indexed { index_pos } else { 0 };
+        record(
+            &mut header,
+            &[
+                ("op", &[3]),
+                ("index_pos", &ip.to_le_bytes()),
+                ("conn_count", &(topics.len() as u32).to_le_bytes()),
+                ("chunk_count", &1u32.to_le_bytes()),
+            ],
+            &[],
+        );
+        // Pad the bag header record to 4096 bytes, as rosbag does.
+        let pad = 4096 - header.len();
+        header.truncate(header.len() - 4);
+        header.extend_from_slice(&(pad as u32).to_le_bytes());
+        header.extend(std::iter::repeat_n(b' ', pad));
+        out.extend_from_slice(&header);
+        assert_eq!(out.len(), chunk_pos);
+        out.extend_from_slice(&body);
+        out
+    }
+
+    fn camera_bag(indexed: bool) -> (Vec<u8>, RgbImage, [DepthImage; 2], CameraInfo) {
+        let s = Stamp::from_nanos(1_600_000_000_250_000_000);
+        let rgb = RgbImage {
+            stamp: s,
+            width: 4,
+            height: 2,
+            data: (0..24).collect(),
+        };
+        let d16 = DepthImage {
+            stamp: s,
+            width: 4,
+            height: 2,
+            data: DepthData::U16Mm(vec![0, 500, 1000, 65535, 1, 2, 3, 4]),
+        };
+        let d32 = DepthImage {
+            data: DepthData::F32(vec![0.0, 0.5, 1.0, 7.5, f32::INFINITY, 2.0, 3.0, 4.0]),
+            ..d16.clone()
+        };
+        let info = CameraInfo::d435_640x480();
+        let t = ros1::ros_time(s).unwrap();
+        let cam = "camera_color_optical_frame";
+        let bag = write_bag(
+            &[
+                ("/camera/color/image_raw", IMAGE),
+                ("/camera/depth/image_rect_raw", IMAGE),
+                ("/camera/color/camera_info", CAMERA_INFO),
+            ],
+            &[
+                (2, s.nanos() as u64, encode_camera_info(&info, 0, t, cam)),
+                (0, s.nanos() as u64, encode_rgb(&rgb, 0, t, cam)),
+                (1, s.nanos() as u64, encode_depth(&d16, 0, t, cam)),
+                (1, s.nanos() as u64 + 1, encode_depth(&d32, 1, t, cam)),
+            ],
+            indexed,
+        );
+        (bag, rgb, [d16, d32], info)
+    }
+
+    #[test]
+    fn camera_topics_from_a_bag() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("camera.bag");
+        let (bytes, rgb, depths, info) = camera_bag(true);
+        std::fs::write(&p, bytes).unwrap();
+        let bag = Bag::open(&p).unwrap();
+        let topics = bag.topics();
+        assert_eq!(topics.len(), 3);
+        assert_eq!(topics[1].topic, "/camera/color/image_raw");
+        assert_eq!(topics[2].count, 2);
+        let got: Vec<_> = bag.rgb_images("/camera/color/image_raw").unwrap().collect();
+        assert_eq!(got.len(), 1);
+        assert_eq!(got[0].as_ref().unwrap().value, rgb);
+        let got: Vec<DepthImage> = bag
+            .depth_images("/camera/depth/image_rect_raw")
+            .unwrap()
+            .map(|m| m.unwrap().value)
+            .collect();
+        assert_eq!(got, depths.to_vec());
+        assert_eq!(got[0].metres(1, 0), Some(0.5));
+        let ci: Vec<_> = bag
+            .camera_infos("/camera/color/camera_info")
+            .unwrap()
+            .collect();
+        assert_eq!(ci[0].as_ref().unwrap().value, info);
+        // A colour topic is not depth: the error names the message and the field.
+        let e = bag
+            .depth_images("/camera/color/image_raw")
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("camera.bag") && e.contains("message 0") && e.contains("encoding"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn unindexed_bag_is_refused_with_hint() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("active.bag");
+        std::fs::write(&p, camera_bag(false).0).unwrap();
+        let e = Bag::open(&p).err().unwrap().to_string();
+        assert!(e.contains("active.bag") && e.contains("reindex"), "{e}");
+    }
+}

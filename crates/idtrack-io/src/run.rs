@@ -44,13 +44,14 @@ pub mod topics {
 const METADATA_NAME: &str = "idtrack";
 const FORMAT_VERSION: &str = "1";
 
-/// How chunks are compressed. Zstd level 1 is the default: it keeps up with the simulator at well
-/// over 20x real time and shrinks simulated images several-fold (see `benches/run_io.rs`).
+/// How chunks are compressed. All are standard MCAP compressions that Foxglove reads. Zstd levels
+/// below 1 are zstd's fast modes (`--fast=N` is level `-N`): less compression, much more speed.
+/// See `benches/run_io.rs` for speed and size of each on camera-rate data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ChunkCompression {
     None,
     Lz4,
-    Zstd { level: u32 },
+    Zstd { level: i32 },
 }
 
 /// Options of [`RunWriter`]; `Default` is what `idtrack sim --out` uses.
@@ -60,8 +61,9 @@ pub struct RunWriterOptions {
     /// Uncompressed bytes after which a chunk is closed. Larger chunks compress better; a reader
     /// holds about one chunk in memory.
     pub chunk_size: u64,
-    /// Zstd worker threads (0 = compress on the calling thread). Output is the same for any value
-    /// >= 1, so recordings stay byte-identical across machines.
+    /// Extra zstd worker threads. 0 (the default) compresses on the recorder's own writer
+    /// thread, which already runs beside the caller. The bytes written do not depend on the
+    /// number of threads (for values >= 1), so recordings stay identical across machines.
     pub compression_threads: u32,
     /// Also write `/odom` (`nav_msgs/Odometry`) so Foxglove can plot the odometry directly.
     pub odometry: bool,
@@ -72,7 +74,7 @@ impl Default for RunWriterOptions {
         RunWriterOptions {
             compression: ChunkCompression::Zstd { level: 1 },
             chunk_size: 4 << 20,
-            compression_threads: 1,
+            compression_threads: 0,
             odometry: true,
         }
     }
@@ -217,15 +219,97 @@ pub struct RunSummary {
     pub bytes: u64,
 }
 
-/// Writes a run to an MCAP file. Call [`RunWriter::finish`]: a file that was not finished has no
-/// index and is refused by [`RunReader`].
+/// Writes a run to an MCAP file.
+///
+/// `write` serialises the message on the caller's thread and hands the bytes to a writer thread
+/// that compresses and writes them, so recording overlaps with the simulation (the queue is
+/// bounded: a writer that falls behind slows `write` down rather than filling memory). Call
+/// [`RunWriter::finish`] to see errors of the last writes; dropping the writer also finishes the
+/// file but ignores errors.
 pub struct RunWriter {
     path: PathBuf,
-    mcap: mcap::Writer<BufWriter<File>>,
+    tx: Option<std::sync::mpsc::SyncSender<(mcap::records::MessageHeader, Vec<u8>)>>,
+    thread: Option<std::thread::JoinHandle<Result<RunSummary, IoError>>>,
     channels: HashMap<Stream, u16>,
     seq: HashMap<Stream, u32>,
     odometry: bool,
-    messages: u64,
+}
+
+/// Messages queued between `write` and the writer thread (about 1 s of camera frames).
+const QUEUE: usize = 64;
+
+/// Schemas, channels and the metadata record, written at the start of a recording.
+fn register_channels(
+    mcap: &mut mcap::Writer<BufWriter<File>>,
+    odometry: bool,
+) -> Result<HashMap<Stream, u16>, mcap::McapError> {
+    let mut channels = HashMap::new();
+    let mut schema_ids: BTreeMap<&str, u16> = BTreeMap::new();
+    for s in STREAMS {
+        if s == Stream::Odom && !odometry {
+            continue;
+        }
+        let (name, enc, text, msg_enc) = s.schema();
+        let schema_id = match schema_ids.get(name) {
+            Some(id) => *id,
+            None => {
+                let id = mcap.add_schema(name, enc, text.as_bytes())?;
+                schema_ids.insert(name, id);
+                id
+            }
+        };
+        let mut meta = BTreeMap::new();
+        if matches!(s, Stream::Rgb | Stream::Depth | Stream::CameraInfo) {
+            meta.insert(
+                "frame_id".to_string(),
+                Frame::CameraOptical.ros_name().to_string(),
+            );
+        }
+        let id = mcap.add_channel(schema_id, s.topic(), msg_enc, &meta)?;
+        channels.insert(s, id);
+    }
+    let meta = mcap::records::Metadata {
+        name: METADATA_NAME.to_string(),
+        metadata: BTreeMap::from([
+            ("format".to_string(), "idtrack-run".to_string()),
+            ("version".to_string(), FORMAT_VERSION.to_string()),
+        ]),
+    };
+    mcap.write_metadata(&meta)?;
+    Ok(channels)
+}
+
+/// The writer thread: writes queued messages, then (when the queue closes) the summary.
+fn writer_thread(
+    path: PathBuf,
+    mut mcap: mcap::Writer<BufWriter<File>>,
+    rx: std::sync::mpsc::Receiver<(mcap::records::MessageHeader, Vec<u8>)>,
+) -> Result<RunSummary, IoError> {
+    let mut messages = 0;
+    let mut result = Ok(());
+    for (header, data) in rx {
+        result = mcap.write_to_known_channel(&header, &data);
+        if result.is_err() {
+            break;
+        }
+        messages += 1;
+    }
+    if result.is_ok() {
+        result = mcap.finish().map(|_| ());
+    }
+    if let Err(e) = result {
+        // After a failed write the `mcap` writer panics in its destructor (it tries to finish a
+        // chunk it no longer has), so it is leaked instead: a one-off after an I/O error.
+        std::mem::forget(mcap);
+        return Err(mcap_err(&path, e));
+    }
+    let mut file = mcap
+        .into_inner()
+        .into_inner()
+        .map_err(|e| IoError::os(&path, e.into_error()))?;
+    canonicalize_summary(&mut file).map_err(|e| IoError::os(&path, e))?;
+    let bytes = file.metadata().map_err(|e| IoError::os(&path, e))?.len();
+    Ok(RunSummary { messages, bytes })
 }
 
 fn mcap_err(path: &Path, e: mcap::McapError) -> IoError {
@@ -257,7 +341,9 @@ impl RunWriter {
         let (compression, level) = match options.compression {
             ChunkCompression::None => (None, 0),
             ChunkCompression::Lz4 => (Some(mcap::Compression::Lz4), 0),
-            ChunkCompression::Zstd { level } => (Some(mcap::Compression::Zstd), level),
+            // `mcap` passes the level on to zstd as `level as i32`, so a negative level (zstd's
+            // fast modes) survives the round trip through its `u32` parameter.
+            ChunkCompression::Zstd { level } => (Some(mcap::Compression::Zstd), level as u32),
         };
         let mut mcap = mcap::WriteOptions::new()
             .profile("ros1")
@@ -267,50 +353,27 @@ impl RunWriter {
             .chunk_size(Some(options.chunk_size))
             .create(BufWriter::with_capacity(1 << 20, file))
             .map_err(|e| mcap_err(&path, e))?;
-        let mut channels = HashMap::new();
-        let mut schema_ids: BTreeMap<&str, u16> = BTreeMap::new();
-        for s in STREAMS {
-            if s == Stream::Odom && !options.odometry {
-                continue;
+        let channels = match register_channels(&mut mcap, options.odometry) {
+            Ok(c) => c,
+            Err(e) => {
+                // See `writer_thread`: a failed `mcap` writer must not be dropped.
+                std::mem::forget(mcap);
+                return Err(mcap_err(&path, e));
             }
-            let (name, enc, text, msg_enc) = s.schema();
-            let schema_id = match schema_ids.get(name) {
-                Some(id) => *id,
-                None => {
-                    let id = mcap
-                        .add_schema(name, enc, text.as_bytes())
-                        .map_err(|e| mcap_err(&path, e))?;
-                    schema_ids.insert(name, id);
-                    id
-                }
-            };
-            let mut meta = BTreeMap::new();
-            if matches!(s, Stream::Rgb | Stream::Depth | Stream::CameraInfo) {
-                meta.insert(
-                    "frame_id".to_string(),
-                    Frame::CameraOptical.ros_name().to_string(),
-                );
-            }
-            let id = mcap
-                .add_channel(schema_id, s.topic(), msg_enc, &meta)
-                .map_err(|e| mcap_err(&path, e))?;
-            channels.insert(s, id);
-        }
-        let meta = mcap::records::Metadata {
-            name: METADATA_NAME.to_string(),
-            metadata: BTreeMap::from([
-                ("format".to_string(), "idtrack-run".to_string()),
-                ("version".to_string(), FORMAT_VERSION.to_string()),
-            ]),
         };
-        mcap.write_metadata(&meta).map_err(|e| mcap_err(&path, e))?;
+        let (tx, rx) = std::sync::mpsc::sync_channel(QUEUE);
+        let thread_path = path.clone();
+        let thread = std::thread::Builder::new()
+            .name("idtrack-mcap-writer".into())
+            .spawn(move || writer_thread(thread_path, mcap, rx))
+            .map_err(|e| IoError::os(&path, e))?;
         Ok(RunWriter {
             path,
-            mcap,
+            tx: Some(tx),
+            thread: Some(thread),
             channels,
             seq: HashMap::new(),
             odometry: options.odometry,
-            messages: 0,
         })
     }
 
@@ -323,7 +386,7 @@ impl RunWriter {
         }
     }
 
-    fn put(&mut self, s: Stream, stamp: Stamp, data: &[u8]) -> Result<(), IoError> {
+    fn put(&mut self, s: Stream, stamp: Stamp, data: Vec<u8>) -> Result<(), IoError> {
         let seq = self.seq.entry(s).or_insert(0);
         let header = mcap::records::MessageHeader {
             channel_id: self.channels[&s],
@@ -332,11 +395,31 @@ impl RunWriter {
             publish_time: stamp.nanos() as u64,
         };
         *seq = seq.wrapping_add(1);
-        self.mcap
-            .write_to_known_channel(&header, data)
-            .map_err(|e| mcap_err(&self.path, e))?;
-        self.messages += 1;
-        Ok(())
+        let sent = self.tx.as_ref().map(|tx| tx.send((header, data)).is_ok());
+        if sent == Some(true) {
+            return Ok(());
+        }
+        // The writer thread stopped on an error (or an earlier call already reported it).
+        Err(self.join().err().unwrap_or_else(|| {
+            IoError::container(&self.path, "recording already stopped after an error")
+        }))
+    }
+
+    /// Closes the queue and waits for the writer thread.
+    fn join(&mut self) -> Result<RunSummary, IoError> {
+        self.tx = None;
+        match self.thread.take() {
+            Some(t) => t.join().unwrap_or_else(|_| {
+                Err(IoError::container(
+                    &self.path,
+                    "MCAP writer thread panicked",
+                ))
+            }),
+            None => Err(IoError::container(
+                &self.path,
+                "recording already stopped after an error",
+            )),
+        }
     }
 
     fn next_seq(&self, s: Stream) -> u32 {
@@ -371,24 +454,24 @@ impl RunWriter {
                     ));
                 }
                 let b = ros1::encode_laser_scan(s, self.next_seq(Stream::Scan), time);
-                self.put(Stream::Scan, stamp, &b)
+                self.put(Stream::Scan, stamp, b)
             }
             SensorMessage::Rgb(img) => {
                 img.validate("rgb image")
                     .map_err(|e| self.unrecordable(what, stamp, e.to_string()))?;
                 let b = ros1::encode_rgb(img, self.next_seq(Stream::Rgb), time, cam);
-                self.put(Stream::Rgb, stamp, &b)
+                self.put(Stream::Rgb, stamp, b)
             }
             SensorMessage::Depth(img) => {
                 img.validate("depth image")
                     .map_err(|e| self.unrecordable(what, stamp, e.to_string()))?;
                 let b = ros1::encode_depth(img, self.next_seq(Stream::Depth), time, cam);
-                self.put(Stream::Depth, stamp, &b)
+                self.put(Stream::Depth, stamp, b)
             }
             SensorMessage::CameraInfo { info, .. } => {
                 let b =
                     ros1::encode_camera_info(info, self.next_seq(Stream::CameraInfo), time, cam);
-                self.put(Stream::CameraInfo, stamp, &b)
+                self.put(Stream::CameraInfo, stamp, b)
             }
             SensorMessage::Robot(r) => {
                 let vals = [
@@ -409,11 +492,11 @@ impl RunWriter {
                     ));
                 }
                 let b = serde_json::to_vec(r).expect("RobotState serialises");
-                self.put(Stream::RobotState, stamp, &b)?;
+                self.put(Stream::RobotState, stamp, b)?;
                 if self.odometry {
                     let b =
                         ros1::encode_odometry(&r.odom, &r.twist, self.next_seq(Stream::Odom), time);
-                    self.put(Stream::Odom, stamp, &b)?;
+                    self.put(Stream::Odom, stamp, b)?;
                 }
                 Ok(())
             }
@@ -422,29 +505,27 @@ impl RunWriter {
                     return Err(self.unrecordable(what, stamp, format!("`{field}` is not finite")));
                 }
                 let b = serde_json::to_vec(g).expect("GroundTruthFrame serialises");
-                self.put(Stream::GroundTruth, stamp, &b)
+                self.put(Stream::GroundTruth, stamp, b)
             }
             SensorMessage::Command { twist, .. } => {
                 let b = ros1::encode_twist(twist);
-                self.put(Stream::CmdVel, stamp, &b)
+                self.put(Stream::CmdVel, stamp, b)
             }
         }
     }
 
-    /// Writes the index, summary and footer, and flushes. Errors here (disk full) name the file.
+    /// Writes the queued messages, the index, summary and footer. Errors here (disk full) name
+    /// the file.
     pub fn finish(mut self) -> Result<RunSummary, IoError> {
-        self.mcap.finish().map_err(|e| mcap_err(&self.path, e))?;
-        // `finish` leaves the writer usable only for `into_inner`; flush the buffer ourselves.
-        let path = self.path.clone();
-        let messages = self.messages;
-        let buf = self.mcap.into_inner();
-        let mut file = buf
-            .into_inner()
-            .map_err(|e| IoError::os(&path, e.into_error()))?;
-        canonicalize_summary(&mut file).map_err(|e| IoError::os(&path, e))?;
-        file.sync_all().map_err(|e| IoError::os(&path, e))?;
-        let bytes = file.metadata().map_err(|e| IoError::os(&path, e))?.len();
-        Ok(RunSummary { messages, bytes })
+        self.join()
+    }
+}
+
+impl Drop for RunWriter {
+    fn drop(&mut self) {
+        if self.thread.is_some() {
+            let _ = self.join();
+        }
     }
 }
 

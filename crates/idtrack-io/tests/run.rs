@@ -260,21 +260,41 @@ fn same_messages_give_same_bytes() {
     let c = dir.path().join("c.mcap");
     write(&a, &msgs, RunWriterOptions::default());
     write(&b, &msgs, RunWriterOptions::default());
-    // The thread count (>= 1) does not change the bytes, so files match across machines.
-    write(
-        &c,
-        &msgs,
-        RunWriterOptions {
-            compression_threads: 2,
-            ..Default::default()
-        },
-    );
     let fa = std::fs::read(&a).unwrap();
     assert!(
         fa == std::fs::read(&b).unwrap(),
         "same options, different bytes"
     );
-    assert!(fa == std::fs::read(&c).unwrap(), "2 threads differ from 1");
+    // The zstd thread count (>= 1) does not change the bytes, so files match across machines.
+    // Full-size frames so that zstd splits chunks into several jobs.
+    let frames: Vec<SensorMessage> = (0..8)
+        .map(|k| {
+            let data = (0..640 * 480 * 3)
+                .map(|i| ((i / 7 + k * 13) % 200) as u8)
+                .collect();
+            SensorMessage::Rgb(RgbImage {
+                stamp: Stamp::from_nanos(k as i64),
+                width: 640,
+                height: 480,
+                data,
+            })
+        })
+        .collect();
+    let files: Vec<Vec<u8>> = [1, 3]
+        .into_iter()
+        .map(|t| {
+            write(
+                &c,
+                &frames,
+                RunWriterOptions {
+                    compression_threads: t,
+                    ..Default::default()
+                },
+            );
+            std::fs::read(&c).unwrap()
+        })
+        .collect();
+    assert!(files[0] == files[1], "3 zstd threads differ from 1");
 }
 
 #[test]
@@ -444,4 +464,28 @@ fn json_schemas_describe_the_serialised_fields() {
             _ => {}
         }
     }
+}
+
+#[test]
+fn write_errors_surface_with_the_file_name() {
+    // /dev/full accepts the open and fails every write with "no space left on device".
+    let p = Path::new("/dev/full");
+    if !p.exists() {
+        return;
+    }
+    let img = SensorMessage::Rgb(RgbImage::new(Stamp::ZERO, 320, 240));
+    // The failure may show at create, at a write or at finish, depending on buffering.
+    let run = || -> Result<(), IoError> {
+        let mut w = RunWriter::create(p)?;
+        for _ in 0..200 {
+            w.write(&img)?;
+        }
+        w.finish()?;
+        Ok(())
+    };
+    let e = run().unwrap_err().to_string();
+    assert!(
+        e.contains("/dev/full") && e.to_lowercase().contains("space"),
+        "{e}"
+    );
 }
