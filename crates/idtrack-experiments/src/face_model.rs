@@ -1,0 +1,456 @@
+//! A fast statistical model of the face recogniser, for `--faces model`.
+//!
+//! Running MTCNN and the embedder on every simulated image costs ~50-100 ms a frame on this
+//! machine; the five experiments over several seeds are ~10^5 frames. The model replaces the
+//! rendered image plus the networks by what they do, measured on the simulator's own images
+//! (`idtrack experiments calibrate-faces`, see [`crate::calibrate`]): for a face the simulator pastes
+//! into the image (`GroundTruthPerson::face_visible`), the probability that it is detected, and if
+//! detected, that it is named correctly, named as someone else, or `unknown`, each as a function
+//! of the distance to the camera and of the face's yaw away from the camera; plus the pixel error
+//! of the box centre and the ratio of box height to the head's projected size, and the rate of
+//! detections that are no face at all.
+//!
+//! Outcomes of one person are correlated in time (the same view gives the same answer): with
+//! probability `persistence` a person keeps the previous frame's outcome while the distance/yaw bin
+//! is unchanged, which the calibration measures as the excess of repeats over chance.
+
+use idtrack_core::{wrap_angle, BoundingBox, FaceObservation, GroundTruthFrame, Stamp, UNKNOWN};
+use idtrack_fusion::CameraGeometry;
+use nalgebra::Point2;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// The measured parameters. Tables are `[distance bin][yaw bin]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaceModelParams {
+    /// Where these numbers come from (the command and data that measured them).
+    pub source: String,
+    /// Upper edges of the distance bins, metres (the last bin extends to infinity).
+    pub distance_edges_m: Vec<f64>,
+    /// Upper edges of the face-yaw bins, degrees away from facing the camera.
+    pub yaw_edges_deg: Vec<f64>,
+    /// P(detected | face visible).
+    pub detect: Vec<Vec<f64>>,
+    /// P(named correctly | detected).
+    pub correct: Vec<Vec<f64>>,
+    /// P(named as another gallery person | detected). The rest is `unknown`.
+    pub wrong: Vec<Vec<f64>>,
+    /// Standard deviation of the box centre column, pixels, per distance bin.
+    pub u_sigma_px: Vec<f64>,
+    /// Box height over the projected height of a 0.2 m face (mean).
+    pub box_scale: f64,
+    /// Detections per image that match no person (reported as `unknown` or, at `wrong` rates,
+    /// a random name).
+    pub false_detections_per_frame: f64,
+    /// Probability of repeating the last frame's outcome for the same person and bin.
+    pub persistence: f64,
+    /// Faces measured per bin (0 for placeholder parameters).
+    pub samples: Vec<Vec<u64>>,
+    /// Recognition scores reported for correct / wrong / unknown faces.
+    pub score_known: f64,
+    pub score_unknown: f64,
+}
+
+impl FaceModelParams {
+    /// Placeholder parameters, used only when no measured file is given: shaped like MTCNN +
+    /// MobileFaceNet on 640x480 images (detection falls off past ~4 m as faces go below ~25 px,
+    /// recognition falls off with yaw), but NOT measured. Reports using them say so.
+    pub fn placeholder() -> Self {
+        let d = vec![1.5, 2.5, 3.5, 4.5, 6.0, 1e9];
+        let y = vec![15.0, 30.0, 45.0, 1e9];
+        let detect = vec![
+            vec![0.97, 0.95, 0.85, 0.6],
+            vec![0.95, 0.92, 0.8, 0.5],
+            vec![0.9, 0.85, 0.7, 0.4],
+            vec![0.75, 0.7, 0.55, 0.3],
+            vec![0.45, 0.4, 0.3, 0.15],
+            vec![0.15, 0.12, 0.08, 0.05],
+        ];
+        let correct = vec![
+            vec![0.95, 0.92, 0.8, 0.6],
+            vec![0.93, 0.9, 0.75, 0.55],
+            vec![0.88, 0.84, 0.7, 0.45],
+            vec![0.78, 0.72, 0.6, 0.4],
+            vec![0.6, 0.55, 0.45, 0.3],
+            vec![0.4, 0.35, 0.3, 0.2],
+        ];
+        let wrong = vec![
+            vec![0.01, 0.02, 0.04, 0.08],
+            vec![0.015, 0.025, 0.05, 0.1],
+            vec![0.02, 0.03, 0.06, 0.12],
+            vec![0.04, 0.05, 0.08, 0.14],
+            vec![0.07, 0.08, 0.1, 0.15],
+            vec![0.1, 0.1, 0.12, 0.15],
+        ];
+        FaceModelParams {
+            source:
+                "PLACEHOLDER: not measured; shaped like MTCNN + MobileFaceNet, see face_model.rs"
+                    .into(),
+            samples: vec![vec![0; y.len()]; d.len()],
+            distance_edges_m: d,
+            yaw_edges_deg: y,
+            detect,
+            correct,
+            wrong,
+            u_sigma_px: vec![2.0, 2.0, 2.5, 3.0, 3.0, 3.0],
+            box_scale: 1.0,
+            false_detections_per_frame: 0.01,
+            persistence: 0.6,
+            score_known: 0.7,
+            score_unknown: 0.3,
+        }
+    }
+
+    pub fn is_placeholder(&self) -> bool {
+        self.source.starts_with("PLACEHOLDER")
+    }
+
+    /// Read a parameter file; the error names the file and the field.
+    pub fn load(path: &Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let p: FaceModelParams =
+            serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        p.validate()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        Ok(p)
+    }
+
+    /// The parameters measured on the simulator's images and shipped with the crate.
+    pub fn measured() -> Option<Self> {
+        let text = include_str!("../data/face_model.json");
+        let p: FaceModelParams = serde_json::from_str(text).ok()?;
+        p.validate().ok()?;
+        (!p.is_placeholder()).then_some(p)
+    }
+
+    /// The shipped measured parameters, or the placeholder.
+    pub fn default_params() -> Self {
+        Self::measured().unwrap_or_else(Self::placeholder)
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        let (nd, ny) = (self.distance_edges_m.len(), self.yaw_edges_deg.len());
+        if nd == 0 || ny == 0 {
+            return Err("field `distance_edges_m`/`yaw_edges_deg`: empty".into());
+        }
+        for (name, t) in [
+            ("detect", &self.detect),
+            ("correct", &self.correct),
+            ("wrong", &self.wrong),
+        ] {
+            if t.len() != nd || t.iter().any(|r| r.len() != ny) {
+                return Err(format!("field `{name}`: must be {nd} x {ny}"));
+            }
+            if t.iter().flatten().any(|p| !(0.0..=1.0).contains(p)) {
+                return Err(format!("field `{name}`: probabilities must be in [0, 1]"));
+            }
+        }
+        for i in 0..nd {
+            for j in 0..ny {
+                if self.correct[i][j] + self.wrong[i][j] > 1.0 + 1e-9 {
+                    return Err(format!("field `correct`+`wrong` at [{i}][{j}] exceeds 1"));
+                }
+            }
+        }
+        if self.u_sigma_px.len() != nd
+            || self
+                .u_sigma_px
+                .iter()
+                .any(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            return Err(format!("field `u_sigma_px`: must be {nd} values >= 0"));
+        }
+        if !(self.box_scale.is_finite() && self.box_scale > 0.0) {
+            return Err("field `box_scale`: must be > 0".into());
+        }
+        if !(0.0..=1.0).contains(&self.persistence) {
+            return Err("field `persistence`: must be in [0, 1]".into());
+        }
+        if !(self.false_detections_per_frame.is_finite() && self.false_detections_per_frame >= 0.0)
+        {
+            return Err("field `false_detections_per_frame`: must be >= 0".into());
+        }
+        Ok(())
+    }
+
+    /// Bin of a distance and a yaw (degrees).
+    pub fn bin(&self, distance_m: f64, yaw_deg: f64) -> (usize, usize) {
+        let find =
+            |edges: &[f64], v: f64| edges.iter().position(|e| v < *e).unwrap_or(edges.len() - 1);
+        (
+            find(&self.distance_edges_m, distance_m),
+            find(&self.yaw_edges_deg, yaw_deg.abs()),
+        )
+    }
+}
+
+/// What the recogniser did with one visible face.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaceOutcome {
+    NotDetected,
+    Correct,
+    Wrong,
+    Unknown,
+}
+
+/// Geometry of one person's face as seen by the camera.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaceView {
+    /// Pixel of the head centre.
+    pub u: f64,
+    pub v: f64,
+    /// Horizontal distance camera to head, metres.
+    pub distance_m: f64,
+    /// How far the face is turned away from the camera, degrees (0 = looking at it).
+    pub yaw_deg: f64,
+    /// Projected height of a 0.2 m face, pixels.
+    pub face_px: f64,
+}
+
+/// Where a ground-truth person's face is in the image (None when behind or outside the image).
+pub fn face_view(
+    gt: &GroundTruthFrame,
+    person: usize,
+    camera: &CameraGeometry,
+) -> Option<FaceView> {
+    let p = &gt.people[person];
+    let q = gt.robot.inverse_transform_point(Point2::new(p.x, p.y));
+    let (u, v) = camera.project(q.x, q.y, p.z)?;
+    let distance_m = camera.range(q.x, q.y);
+    // Camera position in the world, and the bearing from the head to it.
+    let cam = gt
+        .robot
+        .transform_point(Point2::new(camera.mount.x, camera.mount.y));
+    let to_cam = (cam.y - p.y).atan2(cam.x - p.x);
+    let yaw_deg = wrap_angle(p.head_yaw - to_cam).to_degrees();
+    Some(FaceView {
+        u,
+        v,
+        distance_m,
+        yaw_deg,
+        face_px: camera.info.fy * 0.2 / distance_m.max(0.1),
+    })
+}
+
+/// The statistical recogniser. Deterministic for a seed.
+#[derive(Debug, Clone)]
+pub struct FaceModel {
+    params: FaceModelParams,
+    rng: ChaCha8Rng,
+    /// Per person: last bin and outcome.
+    last: HashMap<u32, ((usize, usize), FaceOutcome)>,
+}
+
+impl FaceModel {
+    pub fn new(params: FaceModelParams, seed: u64) -> Self {
+        use rand::SeedableRng;
+        FaceModel {
+            params,
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0xFACE_0DE1),
+            last: HashMap::new(),
+        }
+    }
+
+    pub fn params(&self) -> &FaceModelParams {
+        &self.params
+    }
+
+    fn gauss(&mut self) -> f64 {
+        // Box-Muller.
+        let u1: f64 = self.rng.gen_range(1e-12..1.0);
+        let u2: f64 = self.rng.gen_range(0.0..1.0);
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    fn draw(&mut self, bin: (usize, usize)) -> FaceOutcome {
+        let p = &self.params;
+        let (i, j) = bin;
+        let (pd, pc, pw) = (p.detect[i][j], p.correct[i][j], p.wrong[i][j]);
+        if self.rng.gen::<f64>() >= pd {
+            return FaceOutcome::NotDetected;
+        }
+        let r: f64 = self.rng.gen();
+        if r < pc {
+            FaceOutcome::Correct
+        } else if r < pc + pw {
+            FaceOutcome::Wrong
+        } else {
+            FaceOutcome::Unknown
+        }
+    }
+
+    /// The faces "recognised" in the image taken at `stamp` with ground truth `gt`. `gallery` is
+    /// the enrolled names (wrong names are drawn from it).
+    pub fn observe(
+        &mut self,
+        stamp: Stamp,
+        gt: &GroundTruthFrame,
+        camera: &CameraGeometry,
+        gallery: &[String],
+    ) -> Vec<FaceObservation> {
+        let mut out = Vec::new();
+        for (k, person) in gt.people.iter().enumerate() {
+            if !person.face_visible {
+                self.last.remove(&person.id);
+                continue;
+            }
+            let Some(view) = face_view(gt, k, camera) else {
+                continue;
+            };
+            let bin = self.params.bin(view.distance_m, view.yaw_deg);
+            let outcome = match self.last.get(&person.id) {
+                Some((b, o)) if *b == bin && self.rng.gen::<f64>() < self.params.persistence => *o,
+                _ => self.draw(bin),
+            };
+            self.last.insert(person.id, (bin, outcome));
+            let name = match outcome {
+                FaceOutcome::NotDetected => continue,
+                FaceOutcome::Correct => person.name.clone(),
+                FaceOutcome::Unknown => UNKNOWN.to_string(),
+                FaceOutcome::Wrong => {
+                    let others: Vec<&String> =
+                        gallery.iter().filter(|n| **n != person.name).collect();
+                    if others.is_empty() {
+                        UNKNOWN.to_string()
+                    } else {
+                        others[self.rng.gen_range(0..others.len())].clone()
+                    }
+                }
+            };
+            let sigma = self.params.u_sigma_px[bin.0];
+            let u = view.u + sigma * self.gauss();
+            let v = view.v + sigma * self.gauss();
+            let h = view.face_px * self.params.box_scale;
+            out.push(self.observation(stamp, name, u, v, h));
+        }
+        // Detections of no face.
+        let n_false = self.params.false_detections_per_frame;
+        if n_false > 0.0 && self.rng.gen::<f64>() < n_false.min(1.0) {
+            let u = self.rng.gen_range(0.0..camera.info.width as f64);
+            let v = self.rng.gen_range(0.0..camera.info.height as f64 / 2.0);
+            let h = self.rng.gen_range(15.0..60.0);
+            let wrong = self.params.wrong[0][0];
+            let name = if !gallery.is_empty() && self.rng.gen::<f64>() < wrong {
+                gallery[self.rng.gen_range(0..gallery.len())].clone()
+            } else {
+                UNKNOWN.to_string()
+            };
+            out.push(self.observation(stamp, name, u, v, h));
+        }
+        out
+    }
+
+    fn observation(&self, stamp: Stamp, name: String, u: f64, v: f64, h: f64) -> FaceObservation {
+        let score = if name == UNKNOWN {
+            self.params.score_unknown
+        } else {
+            self.params.score_known
+        };
+        FaceObservation {
+            stamp,
+            name,
+            score,
+            u,
+            v,
+            bbox: BoundingBox {
+                x: u - h * 0.4,
+                y: v - h / 2.0,
+                w: h * 0.8,
+                h,
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use idtrack_core::{CameraInfo, GroundTruthPerson, Pose2D, SensorMount};
+
+    fn cam() -> CameraGeometry {
+        CameraGeometry::new(
+            CameraInfo::d435_640x480(),
+            SensorMount {
+                x: 0.05,
+                y: 0.0,
+                z: 1.2,
+                yaw: 0.0,
+                pitch: 0.0,
+            },
+        )
+    }
+
+    fn gt(x: f64, head_yaw: f64, visible: bool) -> GroundTruthFrame {
+        GroundTruthFrame {
+            stamp: Stamp::ZERO,
+            robot: Pose2D::new(0.0, 0.0, 0.0),
+            people: vec![GroundTruthPerson {
+                id: 0,
+                name: "obama".into(),
+                x,
+                y: 0.0,
+                z: 1.65,
+                body_yaw: head_yaw,
+                head_yaw,
+                visible_to_laser: true,
+                visible_to_camera: true,
+                face_visible: visible,
+            }],
+        }
+    }
+
+    #[test]
+    fn view_geometry() {
+        // A person 2 m ahead, looking back at the robot (yaw pi).
+        let v = face_view(&gt(2.05, std::f64::consts::PI, true), 0, &cam()).unwrap();
+        assert!((v.distance_m - 2.0).abs() < 1e-9);
+        assert!(v.yaw_deg.abs() < 1e-9);
+        assert!((v.u - cam().info.cx).abs() < 1e-9);
+        let side = face_view(&gt(2.05, std::f64::consts::FRAC_PI_2, true), 0, &cam()).unwrap();
+        assert!((side.yaw_deg.abs() - 90.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rates_follow_the_table() {
+        let mut p = FaceModelParams::placeholder();
+        p.persistence = 0.0;
+        p.false_detections_per_frame = 0.0;
+        let gallery = vec!["obama".to_string(), "biden".to_string()];
+        let mut m = FaceModel::new(p.clone(), 1);
+        let frame = gt(2.05, std::f64::consts::PI, true);
+        let (mut det, mut ok, mut wrong) = (0, 0, 0);
+        let n = 20000;
+        for _ in 0..n {
+            for f in m.observe(Stamp::ZERO, &frame, &cam(), &gallery) {
+                det += 1;
+                if f.name == "obama" {
+                    ok += 1;
+                } else if f.name == "biden" {
+                    wrong += 1;
+                }
+            }
+        }
+        let (i, j) = p.bin(2.0, 0.0);
+        let pd = det as f64 / n as f64;
+        assert!((pd - p.detect[i][j]).abs() < 0.01, "{pd}");
+        assert!((ok as f64 / det as f64 - p.correct[i][j]).abs() < 0.01);
+        assert!((wrong as f64 / det as f64 - p.wrong[i][j]).abs() < 0.01);
+        // An invisible face is never reported.
+        let hidden = gt(2.05, std::f64::consts::PI, false);
+        assert!(m.observe(Stamp::ZERO, &hidden, &cam(), &gallery).is_empty());
+    }
+
+    #[test]
+    fn shipped_or_placeholder_parameters_are_valid() {
+        FaceModelParams::placeholder().validate().unwrap();
+        FaceModelParams::default_params().validate().unwrap();
+        let mut p = FaceModelParams::placeholder();
+        p.detect[0].pop();
+        assert!(p.validate().unwrap_err().contains("detect"));
+    }
+}

@@ -1,0 +1,425 @@
+//! Running the experiments: the simulator, a face source, one pipeline per method, scoring.
+//!
+//! * Exp 1-2 (the robot stands still): ONE simulation per seed; every method is fed the same
+//!   messages and the same recognised faces, so differences are the methods' alone.
+//! * Exp 3-5 (the robot moves): one closed-loop simulation per method and seed; the method's
+//!   identified people drive the robot through its [`FollowController`]. The same seed gives the
+//!   same people and the same sensor noise streams; the runs differ because the robot does.
+//!
+//! Ground truth is read in exactly three places, none of them a method: scoring; the statistical
+//! face model (which stands in for rendering plus networks, so it must know where faces are); and
+//! the one-time hand labelling of the first-frame baseline (the paper's operator).
+
+use crate::face_model::{FaceModel, FaceModelParams};
+use crate::pipeline::Pipeline;
+use crate::report::{FollowOutcome, SeedResult};
+use crate::scoring::RunScorer;
+use crate::Method;
+use idtrack_core::{
+    ControlInput, Controller, FaceObservation, GroundTruthFrame, RgbImage, SensorMessage,
+    SensorMount, StopReason, Twist,
+};
+use idtrack_fusion::{
+    CameraGeometry, FollowConfig, FollowController, FollowMode, FollowingRobot, Perception,
+};
+use idtrack_sim::{ControllerKind, FaceSet, Scenario, Simulator};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Where recognised faces come from.
+pub trait FaceSource {
+    /// The faces in the image taken at `img.stamp`; `gt` is the ground truth at that stamp (only
+    /// the statistical model reads it).
+    fn faces(
+        &mut self,
+        img: &RgbImage,
+        gt: &GroundTruthFrame,
+        camera: &CameraGeometry,
+    ) -> Vec<FaceObservation>;
+    fn describe(&self) -> String;
+}
+
+/// `--faces model`.
+pub struct ModelFaces {
+    model: FaceModel,
+    gallery: Vec<String>,
+}
+
+impl ModelFaces {
+    pub fn new(params: FaceModelParams, gallery: Vec<String>, seed: u64) -> Self {
+        ModelFaces {
+            model: FaceModel::new(params, seed),
+            gallery,
+        }
+    }
+}
+
+impl FaceSource for ModelFaces {
+    fn faces(
+        &mut self,
+        img: &RgbImage,
+        gt: &GroundTruthFrame,
+        camera: &CameraGeometry,
+    ) -> Vec<FaceObservation> {
+        self.model.observe(img.stamp, gt, camera, &self.gallery)
+    }
+    fn describe(&self) -> String {
+        format!("statistical model ({})", self.model.params().source)
+    }
+}
+
+/// The enrolled identities: the sub-folders of the shared face set's `train/` (what
+/// `idtrack face enroll` enrols), else the scenario's people.
+pub fn gallery_names(sc: &Scenario) -> Vec<String> {
+    let dir = idtrack_core::testdata::shared_dir().join("data/faces/knn_examples/train");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .filter(|e| e.path().is_dir())
+                .filter_map(|e| e.file_name().into_string().ok())
+                .collect()
+        })
+        .unwrap_or_default();
+    if names.is_empty() {
+        names = sc.people.iter().map(|p| p.name.clone()).collect();
+    }
+    names.sort();
+    names
+}
+
+/// Settings of an experiment run.
+#[derive(Debug, Clone)]
+pub struct RunSettings {
+    /// Override of each scenario's duration, seconds.
+    pub duration_s: Option<f64>,
+    /// Override of the camera rate, Hz.
+    pub camera_rate_hz: Option<f64>,
+    pub methods: Vec<Method>,
+}
+
+impl Default for RunSettings {
+    fn default() -> Self {
+        RunSettings {
+            duration_s: None,
+            camera_rate_hz: None,
+            methods: Method::ALL.to_vec(),
+        }
+    }
+}
+
+/// The scenario of an experiment with the run's overrides.
+pub fn scenario(exp: &str, s: &RunSettings) -> anyhow::Result<Scenario> {
+    let mut sc = Scenario::builtin(exp)?;
+    if let Some(d) = s.duration_s {
+        sc.duration_s = d.min(sc.duration_s);
+    }
+    if let Some(r) = s.camera_rate_hz {
+        sc.camera.rate_hz = r;
+    }
+    Ok(sc)
+}
+
+/// The follow mode an experiment asks for.
+pub fn follow_mode(sc: &Scenario) -> anyhow::Result<Option<FollowMode>> {
+    let target = || {
+        sc.target.clone().ok_or_else(|| {
+            anyhow::anyhow!(
+                "scenario {}: field `target` is needed for its controller",
+                sc.name
+            )
+        })
+    };
+    Ok(match sc.controller {
+        ControllerKind::Stationary => None,
+        ControllerKind::FaceTarget => Some(FollowMode::FaceTarget(target()?)),
+        ControllerKind::FollowClosest => Some(FollowMode::FollowClosest),
+        ControllerKind::FollowTarget => Some(FollowMode::FollowTarget(target()?)),
+    })
+}
+
+/// The controller the simulator calls: perception for every method, faces from the face source,
+/// and (closed loop) one method driving.
+struct Rig<'a> {
+    faces: &'a mut dyn FaceSource,
+    passive: Vec<Pipeline>,
+    driver: Option<FollowingRobot<Pipeline>>,
+    camera_mount: SensorMount,
+    camera: Option<CameraGeometry>,
+    face_time: Duration,
+    face_frames: u64,
+}
+
+impl Rig<'_> {
+    fn pipelines(&self) -> impl Iterator<Item = &Pipeline> {
+        self.passive
+            .iter()
+            .chain(self.driver.iter().map(|d| &d.perception))
+    }
+    fn pipelines_mut(&mut self) -> impl Iterator<Item = &mut Pipeline> {
+        self.passive
+            .iter_mut()
+            .chain(self.driver.iter_mut().map(|d| &mut d.perception))
+    }
+}
+
+impl Controller for Rig<'_> {
+    fn on_message(&mut self, input: &ControlInput<'_>) -> Option<Twist> {
+        let msg = input.message;
+        if let SensorMessage::CameraInfo { info, .. } = msg {
+            self.camera = Some(CameraGeometry::new(*info, self.camera_mount));
+        }
+        if matches!(msg, SensorMessage::GroundTruth(_)) {
+            return None;
+        }
+        for p in &mut self.passive {
+            p.on_message(msg);
+        }
+        let cmd = self.driver.as_mut().and_then(|d| d.step(msg));
+        if let (SensorMessage::Rgb(img), Some(cam)) = (msg, self.camera) {
+            let t = Instant::now();
+            let faces = self.faces.faces(img, input.ground_truth, &cam);
+            self.face_time += t.elapsed();
+            self.face_frames += 1;
+            for p in self.pipelines_mut() {
+                p.on_faces(img.stamp, &faces);
+            }
+        }
+        cmd
+    }
+}
+
+/// Tracks how the robot is doing at the end of a closed-loop run.
+struct EndWatch {
+    mode: FollowMode,
+    window_s: f64,
+    /// (time, ok, distance)
+    samples: Vec<(f64, bool, f64)>,
+}
+
+impl EndWatch {
+    fn update(&mut self, gt: &GroundTruthFrame) {
+        let people = gt.people_in_base();
+        let t = gt.stamp.secs_f64();
+        let (ok, d) = match &self.mode {
+            FollowMode::FaceTarget(n) => match people.iter().find(|p| p.1 == n) {
+                Some(p) => (p.3.atan2(p.2).abs() < 20f64.to_radians(), p.2.hypot(p.3)),
+                None => (false, f64::NAN),
+            },
+            FollowMode::FollowTarget(n) => match people.iter().find(|p| p.1 == n) {
+                Some(p) => {
+                    let d = p.2.hypot(p.3);
+                    (d < 2.0 && p.3.atan2(p.2).abs() < 45f64.to_radians(), d)
+                }
+                None => (false, f64::NAN),
+            },
+            FollowMode::FollowClosest => {
+                let d = people
+                    .iter()
+                    .map(|p| p.2.hypot(p.3))
+                    .fold(f64::INFINITY, f64::min);
+                (d < 2.0, d)
+            }
+        };
+        self.samples.push((t, ok, d));
+    }
+
+    fn outcome(&self, robot: &FollowingRobot<Pipeline>) -> FollowOutcome {
+        let end = self.samples.last().map(|s| s.0).unwrap_or(0.0);
+        let tail: Vec<_> = self
+            .samples
+            .iter()
+            .filter(|s| s.0 >= end - self.window_s)
+            .collect();
+        let ok = tail.iter().filter(|s| s.1).count() as f64 / tail.len().max(1) as f64;
+        let n = robot.commands.len().max(1) as f64;
+        let share =
+            |r: StopReason| robot.commands.iter().filter(|c| c.stop == Some(r)).count() as f64 / n;
+        FollowOutcome {
+            final_target_distance_m: self.samples.last().map(|s| s.2).unwrap_or(f64::NAN),
+            following_at_end: ok >= 0.8,
+            min_clearance_m: robot.closest_return_seen_m,
+            stopped_target_lost: share(StopReason::TargetLost),
+            stopped_identity_uncertain: share(StopReason::IdentityUncertain),
+            stopped_safety: share(StopReason::SafetyStop),
+        }
+    }
+}
+
+/// One seed of one experiment: every method's result.
+pub fn run_seed(
+    exp: &str,
+    seed: u64,
+    settings: &RunSettings,
+    faces: &mut dyn FnMut(u64) -> anyhow::Result<Box<dyn FaceSource>>,
+    face_set: &Arc<FaceSet>,
+    progress: &mut dyn FnMut(&str),
+) -> anyhow::Result<Vec<(Method, SeedResult)>> {
+    let sc = scenario(exp, settings)?;
+    let mode = follow_mode(&sc)?;
+    let mut out = Vec::new();
+    match mode {
+        None => {
+            let t0 = Instant::now();
+            let mut sim = Simulator::with_faces(&sc, seed, face_set.clone())?;
+            let mut source = faces(seed)?;
+            let passive = settings
+                .methods
+                .iter()
+                .map(|m| Pipeline::new(*m, sim.laser_mount(), sim.camera_mount()))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let mut rig = Rig {
+                faces: source.as_mut(),
+                passive,
+                driver: None,
+                camera_mount: sim.camera_mount(),
+                camera: None,
+                face_time: Duration::ZERO,
+                face_frames: 0,
+            };
+            let mut scorers = settings
+                .methods
+                .iter()
+                .map(|_| RunScorer::new(sc.target.clone()))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            drive(&mut sim, &mut rig, &mut scorers, None)?;
+            let wall = t0.elapsed().as_secs_f64();
+            progress(&format!(
+                "{exp} seed {seed}: {:.0} s simulated, all methods on the same data, {:.1} s",
+                sim.time(),
+                wall
+            ));
+            for (p, s) in rig.passive.iter().zip(&scorers) {
+                out.push((
+                    p.method,
+                    SeedResult {
+                        seed,
+                        metrics: s.metrics(),
+                        follow: None,
+                        wall_s: wall,
+                    },
+                ));
+            }
+        }
+        Some(mode) => {
+            for &m in &settings.methods {
+                let t0 = Instant::now();
+                let mut sim = Simulator::with_faces(&sc, seed, face_set.clone())?;
+                let mut source = faces(seed)?;
+                let ctl = FollowController::new(FollowConfig::with_mode(mode.clone()))?;
+                let pipeline = Pipeline::new(m, sim.laser_mount(), sim.camera_mount())?;
+                let mut rig = Rig {
+                    faces: source.as_mut(),
+                    passive: vec![],
+                    driver: Some(FollowingRobot::new(pipeline, ctl, sim.laser_mount())),
+                    camera_mount: sim.camera_mount(),
+                    camera: None,
+                    face_time: Duration::ZERO,
+                    face_frames: 0,
+                };
+                let mut scorers = vec![RunScorer::new(sc.target.clone())?];
+                let mut watch = EndWatch {
+                    mode: mode.clone(),
+                    window_s: 5.0,
+                    samples: vec![],
+                };
+                drive(&mut sim, &mut rig, &mut scorers, Some(&mut watch))?;
+                let wall = t0.elapsed().as_secs_f64();
+                let robot = rig.driver.as_ref().expect("driver");
+                let follow = watch.outcome(robot);
+                progress(&format!(
+                    "{exp} seed {seed} {}: {:.0} s simulated in closed loop, {:.1} s; end: {:.2} m from target, following={}",
+                    m.key(),
+                    sim.time(),
+                    wall,
+                    follow.final_target_distance_m,
+                    follow.following_at_end
+                ));
+                out.push((
+                    m,
+                    SeedResult {
+                        seed,
+                        metrics: scorers[0].metrics(),
+                        follow: Some(follow),
+                        wall_s: wall,
+                    },
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Step the simulator to the end, scoring every method at every scan.
+fn drive(
+    sim: &mut Simulator,
+    rig: &mut Rig<'_>,
+    scorers: &mut [RunScorer],
+    mut watch: Option<&mut EndWatch>,
+) -> anyhow::Result<()> {
+    while !sim.is_done() {
+        let msgs = sim.step(rig);
+        let scan = msgs.iter().find_map(|m| match m {
+            SensorMessage::Scan(s) => Some(s.stamp),
+            _ => None,
+        });
+        let Some(gt) = msgs.iter().find_map(|m| match m {
+            SensorMessage::GroundTruth(g) => Some(g),
+            _ => None,
+        }) else {
+            continue;
+        };
+        let Some(stamp) = scan else { continue };
+        // The operator's one-time labelling of the first-frame baseline.
+        for p in rig.pipelines_mut() {
+            if let Some(f) = p.first_frame_ids() {
+                if f.wants_labels() {
+                    f.label_from_ground_truth(gt);
+                }
+            }
+        }
+        for (p, s) in rig.pipelines().zip(scorers.iter_mut()) {
+            s.update(gt, &p.people(stamp))?;
+        }
+        if let Some(w) = watch.as_deref_mut() {
+            w.update(gt);
+        }
+    }
+    Ok(())
+}
+
+/// Everything `idtrack experiments` runs.
+pub struct Plan {
+    pub exps: Vec<String>,
+    pub seeds: Vec<u64>,
+    pub settings: RunSettings,
+}
+
+/// Builds the face source of one simulation from its scenario and seed.
+pub type MakeFaces<'a> = dyn FnMut(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> + 'a;
+
+/// Run the plan. `make_faces(exp scenario, seed)` builds the face source of each simulation.
+pub fn run_plan(
+    plan: &Plan,
+    make_faces: &mut MakeFaces<'_>,
+    progress: &mut dyn FnMut(&str),
+) -> anyhow::Result<crate::report::Results> {
+    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let mut results = crate::report::Results::default();
+    for exp in &plan.exps {
+        let sc = scenario(exp, &plan.settings)?;
+        for &seed in &plan.seeds {
+            let mut mk = |s: u64| make_faces(&sc, s);
+            let rs = run_seed(exp, seed, &plan.settings, &mut mk, &face_set, progress)?;
+            for (m, r) in rs {
+                results
+                    .runs
+                    .entry(exp.clone())
+                    .or_default()
+                    .entry(m.key().to_string())
+                    .or_default()
+                    .push(r);
+            }
+        }
+    }
+    Ok(results)
+}
