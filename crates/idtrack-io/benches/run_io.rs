@@ -3,8 +3,9 @@
 //!
 //! `cargo bench -p idtrack-io --bench run_io` prints, per compression setting, the file size per
 //! simulated second, and criterion reports the time to write / read that second (throughput in raw
-//! message bytes). The simulator targets 20x real time, so writing one simulated second should take
-//! well under 50 ms to stay a small share of a simulation step.
+//! message bytes). It also prints the CPU time (all threads) per simulated second, which is what a
+//! recording takes from a simulation whatever else the machine runs: the recorder keeps up with a
+//! simulation running at up to `1 / CPU` times real time. Results: `docs/recording.md`.
 //!
 //! The images are synthetic but shaped like the simulator's: flat walls and floor with shading, a few
 //! people as coloured blocks, per-pixel noise of a few levels, and depth from the same planes with
@@ -166,6 +167,24 @@ fn one_second() -> (Vec<SensorMessage>, u64) {
     (msgs, raw)
 }
 
+/// User + system CPU time of this process (all threads), from `/proc/self/stat` (Linux; clock
+/// ticks of 1/100 s). NaN elsewhere.
+fn process_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the command name (which is in parentheses): utime and stime are the 12th and
+    // 13th of them.
+    let rest = &stat[stat.rfind(')').map(|i| i + 2).unwrap_or(0)..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| {
+        f.get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 fn settings() -> Vec<(&'static str, RunWriterOptions)> {
     let base = RunWriterOptions::default();
     let zstd = |level| RunWriterOptions {
@@ -207,18 +226,35 @@ fn bench(c: &mut Criterion) {
         "\nraw payload per simulated second: {:.1} MB",
         raw as f64 / 1e6
     );
-    println!("{:<24} {:>14} {:>8}", "setting", "MB/sim-second", "ratio");
+    println!(
+        "{:<18} {:>13} {:>6} {:>18} {:>14}",
+        "setting", "MB/sim-second", "ratio", "CPU s/sim-second", "max x realtime"
+    );
     for (name, opts) in settings() {
         let p = dir.path().join(format!("{name}.mcap"));
+        // CPU time of all threads (caller + writer + zstd workers) is what the recording takes
+        // from a simulation, whatever else the machine is doing; wall time is what criterion shows.
+        let reps = 3;
+        let cpu0 = process_cpu_seconds();
+        let mut w = RunWriter::create_with(&p, opts.clone()).unwrap();
+        for _ in 0..reps {
+            for m in &msgs {
+                w.write(m).unwrap();
+            }
+        }
+        w.finish().unwrap();
+        let cpu = (process_cpu_seconds() - cpu0) / reps as f64;
         let mut w = RunWriter::create_with(&p, opts).unwrap();
         for m in &msgs {
             w.write(m).unwrap();
         }
         let s = w.finish().unwrap();
         println!(
-            "{name:<24} {:>14.2} {:>8.2}",
+            "{name:<18} {:>13.2} {:>6.2} {:>18.3} {:>14.1}",
             s.bytes as f64 / 1e6,
-            raw as f64 / s.bytes as f64
+            raw as f64 / s.bytes as f64,
+            cpu,
+            1.0 / cpu
         );
     }
 

@@ -270,4 +270,39 @@ mod tests {
         .unwrap();
         assert_eq!((n, seen), (2, 2));
     }
+
+    #[test]
+    fn unchunked_mcap_is_refused_not_read_as_empty() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("flat.mcap");
+        {
+            let f = std::io::BufWriter::new(std::fs::File::create(&p).unwrap());
+            let mut w = mcap::WriteOptions::new()
+                .use_chunks(false)
+                .create(f)
+                .unwrap();
+            let schema = w
+                .add_schema("sensor_msgs/LaserScan", "ros1msg", b"")
+                .unwrap();
+            let ch = w
+                .add_channel(schema, "/scan", "ros1", &BTreeMap::new())
+                .unwrap();
+            let s = scan(0);
+            let t = crate::ros1::ros_time(s.stamp).unwrap();
+            let hdr = mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: 0,
+                log_time: 1,
+                publish_time: 1,
+            };
+            w.write_to_known_channel(&hdr, &crate::ros1::encode_laser_scan(&s, 0, t))
+                .unwrap();
+            w.finish().unwrap();
+        }
+        let e = read_scans_any(&p, "/scan").unwrap_err().to_string();
+        assert!(
+            e.contains("flat.mcap") && e.contains("no chunk index"),
+            "{e}"
+        );
+    }
 }

@@ -771,6 +771,14 @@ impl McapFile {
             }
         };
         verify_crcs(&map).map_err(|m| IoError::container(path, m))?;
+        let messages = summary.stats.as_ref().map(|s| s.message_count).unwrap_or(0);
+        if summary.chunk_indexes.is_empty() && messages > 0 {
+            // The indexed reader would find no messages at all.
+            return Err(IoError::container(
+                path,
+                format!("MCAP file has {messages} messages but no chunk index (unchunked files are not supported; `mcap recover` writes a chunked, indexed copy)"),
+            ));
+        }
         Ok(McapFile {
             path: path.to_path_buf(),
             map,
