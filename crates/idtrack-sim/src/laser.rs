@@ -1,0 +1,112 @@
+//! The 2D LiDAR (RPLIDAR A3-like): the shared 2D ray caster at the laser's height.
+
+use crate::geom::{cast_nearest, Owner, Prim};
+use crate::scenario::LaserConfig;
+use crate::world::gauss;
+use idtrack_core::{Frame, LaserScan, Pose2D, Stamp};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// Laser renderer with its per-beam direction table and scratch buffer.
+pub struct LaserSim {
+    pub cfg: LaserConfig,
+    angle_min: f64,
+    increment: f64,
+    /// Beam directions in the laser frame.
+    dirs: Vec<(f64, f64)>,
+    scratch: Vec<Prim>,
+}
+
+/// A scan plus who it saw.
+pub struct LaserFrame {
+    pub scan: LaserScan,
+    /// Per person: number of valid returns on their legs.
+    pub leg_returns: Vec<u32>,
+}
+
+impl LaserSim {
+    pub fn new(cfg: &LaserConfig) -> LaserSim {
+        let n = cfg.beams;
+        let increment = 2.0 * std::f64::consts::PI / n as f64;
+        let angle_min = -std::f64::consts::PI;
+        let dirs = (0..n)
+            .map(|i| {
+                let a = angle_min + i as f64 * increment;
+                (a.cos(), a.sin())
+            })
+            .collect();
+        LaserSim {
+            cfg: cfg.clone(),
+            angle_min,
+            increment,
+            dirs,
+            scratch: Vec::with_capacity(128),
+        }
+    }
+
+    /// One scan from the laser's world pose `pose` at height `height`.
+    pub fn render(
+        &mut self,
+        stamp: Stamp,
+        pose: Pose2D,
+        height: f64,
+        prims: &[Prim],
+        n_people: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> LaserFrame {
+        self.scratch.clear();
+        self.scratch
+            .extend(prims.iter().filter(|p| p.z0 <= height && p.z1 >= height));
+        let (s, c) = pose.theta.sin_cos();
+        let o = [pose.x, pose.y];
+        let mut ranges = Vec::with_capacity(self.dirs.len());
+        let mut leg_returns = vec![0u32; n_people];
+        let cfg = &self.cfg;
+        for &(dc, ds) in &self.dirs {
+            let d = [c * dc - s * ds, s * dc + c * ds];
+            let Some((i, hit)) = cast_nearest(&self.scratch, o, d) else {
+                ranges.push(f32::INFINITY);
+                continue;
+            };
+            if cfg.dropout > 0.0 && rng.gen::<f64>() < cfg.dropout {
+                // Dark or specular surfaces: most drivers report inf, some 0.
+                ranges.push(if rng.gen::<f64>() < 0.2 {
+                    0.0
+                } else {
+                    f32::INFINITY
+                });
+                continue;
+            }
+            let r = hit.t_in + (cfg.noise_std + cfg.noise_rel * hit.t_in) * gauss(rng);
+            if r > cfg.range_max {
+                ranges.push(f32::INFINITY);
+                continue;
+            }
+            if r >= cfg.range_min {
+                if let Owner::Person { idx, part } = self.scratch[i].owner {
+                    if part.is_leg() {
+                        leg_returns[idx as usize] += 1;
+                    }
+                }
+            }
+            ranges.push(r as f32);
+        }
+        let period = 1.0 / cfg.rate_hz;
+        LaserFrame {
+            scan: LaserScan {
+                stamp,
+                frame: Frame::Laser,
+                angle_min: self.angle_min as f32,
+                angle_increment: self.increment as f32,
+                // The simulated scan is instantaneous (all beams at `stamp`).
+                time_increment: 0.0,
+                scan_time: period as f32,
+                range_min: cfg.range_min as f32,
+                range_max: cfg.range_max as f32,
+                ranges,
+                intensities: vec![],
+            },
+            leg_returns,
+        }
+    }
+}

@@ -1,0 +1,685 @@
+//! The static world (walls and clutter), people, and the robot base.
+
+use crate::geom::{Owner, Part, Prim, Shape};
+use crate::scenario::{Facing, PersonConfig, RobotConfig, Scenario};
+use idtrack_core::{wrap_angle, Pose2D, Twist};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+
+/// Build the walls and clutter of a scenario as primitives.
+pub fn static_prims(sc: &Scenario) -> Vec<Prim> {
+    let mut out = Vec::new();
+    let (hw, hd, h) = (sc.room.width / 2.0, sc.room.depth / 2.0, sc.room.height);
+    let corners = [[-hw, -hd], [hw, -hd], [hw, hd], [-hw, hd]];
+    for i in 0..4 {
+        out.push(Prim {
+            shape: Shape::Segment {
+                a: corners[i],
+                b: corners[(i + 1) % 4],
+            },
+            z0: 0.0,
+            z1: h,
+            // Slightly different shades per wall so corners read in the image.
+            colour: shade(sc.room.wall_colour, 1.0 - 0.05 * i as f64),
+            owner: Owner::Wall,
+        });
+    }
+    for w in &sc.walls {
+        out.push(Prim {
+            shape: Shape::Segment { a: w.from, b: w.to },
+            z0: 0.0,
+            z1: w.height,
+            colour: w.colour,
+            owner: Owner::Wall,
+        });
+    }
+    let at = |x: f64, y: f64, yaw: f64, lx: f64, ly: f64| {
+        let (s, c) = yaw.sin_cos();
+        (x + lx * c - ly * s, y + lx * s + ly * c)
+    };
+    for t in &sc.tables {
+        let yaw = t.yaw_deg.to_radians();
+        let (ix, iy) = (t.width / 2.0 - 0.06, t.depth / 2.0 - 0.06);
+        for (sx, sy) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+            let (x, y) = at(t.x, t.y, yaw, sx * ix, sy * iy);
+            out.push(clutter(
+                Shape::circle(x, y, t.leg_radius),
+                0.0,
+                t.height - 0.03,
+                shade(t.colour, 0.7),
+            ));
+        }
+        out.push(clutter(
+            Shape::rect(t.x, t.y, t.width / 2.0, t.depth / 2.0, yaw),
+            t.height - 0.03,
+            t.height,
+            t.colour,
+        ));
+    }
+    for c in &sc.chairs {
+        let yaw = c.yaw_deg.to_radians();
+        for (sx, sy) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+            let (x, y) = at(c.x, c.y, yaw, sx * 0.19, sy * 0.19);
+            out.push(clutter(
+                Shape::circle(x, y, c.leg_radius),
+                0.0,
+                0.44,
+                shade(c.colour, 0.6),
+            ));
+        }
+        out.push(clutter(
+            Shape::rect(c.x, c.y, 0.22, 0.22, yaw),
+            0.42,
+            0.47,
+            c.colour,
+        ));
+        let (bx, by) = at(c.x, c.y, yaw, -0.2, 0.0);
+        out.push(clutter(
+            Shape::rect(bx, by, 0.02, 0.22, yaw),
+            0.47,
+            0.9,
+            c.colour,
+        ));
+    }
+    for p in &sc.pillars {
+        out.push(clutter(
+            Shape::circle(p.x, p.y, p.radius),
+            0.0,
+            p.height,
+            p.colour,
+        ));
+    }
+    for b in &sc.bins {
+        out.push(clutter(
+            Shape::circle(b.x, b.y, b.radius),
+            0.0,
+            b.height.min(1.5),
+            b.colour,
+        ));
+    }
+    for b in &sc.cabinets {
+        out.push(clutter(
+            Shape::rect(
+                b.x,
+                b.y,
+                b.width / 2.0,
+                b.depth / 2.0,
+                b.yaw_deg.to_radians(),
+            ),
+            0.0,
+            b.height,
+            b.colour,
+        ));
+    }
+    out
+}
+
+fn clutter(shape: Shape, z0: f64, z1: f64, colour: [u8; 3]) -> Prim {
+    Prim {
+        shape,
+        z0,
+        z1,
+        colour,
+        owner: Owner::Clutter,
+    }
+}
+
+/// Scale a colour's brightness.
+pub fn shade(c: [u8; 3], f: f64) -> [u8; 3] {
+    [
+        (c[0] as f64 * f).clamp(0.0, 255.0) as u8,
+        (c[1] as f64 * f).clamp(0.0, 255.0) as u8,
+        (c[2] as f64 * f).clamp(0.0, 255.0) as u8,
+    ]
+}
+
+/// Body dimensions, metres (adult averages; scaled with height where it matters).
+pub const LEG_RADIUS: f64 = 0.06;
+pub const HEAD_RADIUS: f64 = 0.095;
+pub const HEAD_HEIGHT: f64 = 0.235;
+/// Lateral offset of each leg from the body centre.
+pub const HIP_HALF_WIDTH: f64 = 0.09;
+/// Footprint radius used for collision avoidance between people.
+pub const BODY_RADIUS: f64 = 0.25;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Plan {
+    Delayed { until: f64 },
+    Walking,
+    Waiting { until: f64 },
+    Done,
+}
+
+/// A simulated person: state, plan and gait.
+#[derive(Debug, Clone)]
+pub struct Person {
+    pub idx: usize,
+    pub cfg: PersonConfig,
+    pub x: f64,
+    pub y: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub body_yaw: f64,
+    /// Head yaw relative to the body.
+    pub head_rel: f64,
+    /// Gait phase, radians (legs swing with `sin`).
+    pub phase: f64,
+    waypoints: Vec<[f64; 2]>,
+    wp: usize,
+    plan: Plan,
+    look_target: f64,
+    next_look: f64,
+}
+
+/// Social-force parameters (Helbing & Molnar 1995 style, tuned for a small room).
+const TAU: f64 = 0.5;
+const A_PEOPLE: f64 = 2.2;
+const B_PEOPLE: f64 = 0.3;
+const A_WALL: f64 = 4.0;
+const B_WALL: f64 = 0.12;
+const LAMBDA: f64 = 0.35;
+/// One step length, metres; the legs complete half a gait cycle per step.
+const STEP_LENGTH: f64 = 0.65;
+
+impl Person {
+    pub fn new(
+        idx: usize,
+        cfg: &PersonConfig,
+        jitter: f64,
+        robot: Pose2D,
+        rng: &mut ChaCha8Rng,
+    ) -> Person {
+        let waypoints = cfg
+            .waypoints
+            .iter()
+            .map(|w| {
+                let r = jitter * rng.gen::<f64>().sqrt();
+                let a = rng.gen::<f64>() * 2.0 * PI;
+                [w.x + r * a.cos(), w.y + r * a.sin()]
+            })
+            .collect();
+        let body_yaw = if cfg.start_facing_robot {
+            (robot.y - cfg.start[1]).atan2(robot.x - cfg.start[0])
+        } else {
+            cfg.yaw_deg.to_radians()
+        };
+        Person {
+            idx,
+            cfg: cfg.clone(),
+            x: cfg.start[0],
+            y: cfg.start[1],
+            vx: 0.0,
+            vy: 0.0,
+            body_yaw,
+            head_rel: 0.0,
+            phase: rng.gen::<f64>() * 2.0 * PI,
+            waypoints,
+            wp: 0,
+            plan: if cfg.waypoints.is_empty() {
+                Plan::Done
+            } else {
+                Plan::Delayed {
+                    until: cfg.start_delay,
+                }
+            },
+            look_target: 0.0,
+            next_look: rng.gen::<f64>() * 2.0,
+        }
+    }
+
+    pub fn speed(&self) -> f64 {
+        (self.vx * self.vx + self.vy * self.vy).sqrt()
+    }
+    pub fn head_yaw(&self) -> f64 {
+        wrap_angle(self.body_yaw + self.head_rel)
+    }
+    pub fn head_z(&self) -> f64 {
+        self.cfg.height - HEAD_HEIGHT / 2.0
+    }
+    fn turning_away(&self, t: f64) -> bool {
+        self.cfg.turn_away.iter().any(|w| t >= w[0] && t < w[1])
+    }
+
+    /// Advance by `dt` seconds at time `t`. `others` are the other people's positions, `statics`
+    /// the world's footprints.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update(
+        &mut self,
+        t: f64,
+        dt: f64,
+        robot: Pose2D,
+        robot_radius: f64,
+        others: &[(f64, f64)],
+        statics: &[Prim],
+        rng: &mut ChaCha8Rng,
+    ) {
+        // Plan: which waypoint, whether to stand.
+        let mut facing = Facing::Keep;
+        let mut facing_yaw = 0.0;
+        loop {
+            match self.plan {
+                Plan::Delayed { until } if t >= until => self.plan = Plan::Walking,
+                Plan::Waiting { until } if t >= until => {
+                    if self.wp + 1 < self.waypoints.len() {
+                        self.wp += 1;
+                        self.plan = Plan::Walking;
+                    } else if self.cfg.looped {
+                        self.wp = 0;
+                        self.plan = Plan::Walking;
+                    } else {
+                        self.plan = Plan::Done;
+                    }
+                }
+                Plan::Walking => {
+                    let g = self.waypoints[self.wp];
+                    if ((g[0] - self.x).powi(2) + (g[1] - self.y).powi(2)).sqrt() < 0.3 {
+                        self.plan = Plan::Waiting {
+                            until: t + self.cfg.waypoints[self.wp].wait,
+                        };
+                    } else {
+                        break;
+                    }
+                }
+                _ => break,
+            }
+        }
+        let mut des = [0.0, 0.0];
+        match self.plan {
+            Plan::Walking => {
+                let g = self.waypoints[self.wp];
+                let (dx, dy) = (g[0] - self.x, g[1] - self.y);
+                let d = (dx * dx + dy * dy).sqrt().max(1e-6);
+                let v = self.cfg.speed * (d / 0.6).min(1.0);
+                des = [dx / d * v, dy / d * v];
+            }
+            Plan::Waiting { .. } | Plan::Done => {
+                if let Some(w) = self.cfg.waypoints.get(self.wp) {
+                    facing = w.face;
+                    facing_yaw = w.yaw_deg.to_radians();
+                } else if self.cfg.start_facing_robot {
+                    facing = Facing::Robot;
+                }
+            }
+            Plan::Delayed { .. } => {
+                if self.cfg.start_facing_robot {
+                    facing = Facing::Robot;
+                }
+            }
+        }
+
+        // Social force.
+        let mut fx = (des[0] - self.vx) / TAU;
+        let mut fy = (des[1] - self.vy) / TAU;
+        let spd = self.speed();
+        let mut repel = |ox: f64, oy: f64, dist: f64, a: f64, b: f64| {
+            let w = if spd > 1e-3 {
+                // Anisotropy: what is ahead matters more than what is behind.
+                let cos_phi = -(self.vx * ox + self.vy * oy) / spd;
+                LAMBDA + (1.0 - LAMBDA) * (1.0 + cos_phi) / 2.0
+            } else {
+                1.0
+            };
+            let f = a * (-dist / b).exp() * w;
+            fx += f * ox;
+            fy += f * oy;
+        };
+        for &(ox, oy) in others {
+            let (dx, dy) = (self.x - ox, self.y - oy);
+            let n = (dx * dx + dy * dy).sqrt().max(1e-6);
+            repel(dx / n, dy / n, n - 2.0 * BODY_RADIUS, A_PEOPLE, B_PEOPLE);
+        }
+        {
+            let (dx, dy) = (self.x - robot.x, self.y - robot.y);
+            let n = (dx * dx + dy * dy).sqrt().max(1e-6);
+            repel(
+                dx / n,
+                dy / n,
+                n - BODY_RADIUS - robot_radius,
+                A_PEOPLE * 1.5,
+                B_PEOPLE,
+            );
+        }
+        for s in statics {
+            let (d, n) = s.shape.distance([self.x, self.y]);
+            if d < 1.0 {
+                repel(n[0], n[1], d - BODY_RADIUS * 0.6, A_WALL, B_WALL);
+            }
+        }
+        self.vx += fx * dt;
+        self.vy += fy * dt;
+        let vmax = 1.3 * self.cfg.speed;
+        let spd = self.speed();
+        if spd > vmax {
+            self.vx *= vmax / spd;
+            self.vy *= vmax / spd;
+        }
+        if des == [0.0, 0.0] && spd < 0.05 {
+            self.vx = 0.0;
+            self.vy = 0.0;
+        }
+        self.x += self.vx * dt;
+        self.y += self.vy * dt;
+        // Hard constraint: never inside a wall or a piece of furniture.
+        for s in statics {
+            let (d, n) = s.shape.distance([self.x, self.y]);
+            let min = BODY_RADIUS * 0.5;
+            if d < min {
+                self.x += n[0] * (min - d);
+                self.y += n[1] * (min - d);
+            }
+        }
+
+        // Gait: the phase advances with distance walked.
+        let spd = self.speed();
+        self.phase = (self.phase + spd * dt / STEP_LENGTH * PI) % (2.0 * PI);
+
+        // Body yaw: along the walking direction, else as the waypoint says.
+        let to_robot = (robot.y - self.y).atan2(robot.x - self.x);
+        let away = self.turning_away(t);
+        let body_target = if spd > 0.2 {
+            Some(self.vy.atan2(self.vx))
+        } else if away {
+            Some(wrap_angle(to_robot + PI))
+        } else {
+            match facing {
+                Facing::Keep => None,
+                Facing::Robot => Some(to_robot),
+                Facing::Away => Some(wrap_angle(to_robot + PI)),
+                Facing::Yaw => Some(facing_yaw),
+            }
+        };
+        if let Some(target) = body_target {
+            self.body_yaw = wrap_angle(
+                self.body_yaw + rate_limit(wrap_angle(target - self.body_yaw), 3.0 * dt),
+            );
+        }
+
+        // Head: looks around at random; looks away from the robot in `turn_away` windows; looks at
+        // the robot while waiting to face it.
+        if t >= self.next_look {
+            let amp = self.cfg.look_around_deg.to_radians();
+            self.look_target = (rng.gen::<f64>() * 2.0 - 1.0) * amp;
+            self.next_look = t + 1.5 + rng.gen::<f64>() * 2.5;
+        }
+        let head_target = if away {
+            wrap_angle(to_robot + PI - self.body_yaw).clamp(-1.4, 1.4)
+        } else if matches!(facing, Facing::Robot) && spd < 0.2 {
+            wrap_angle(to_robot - self.body_yaw).clamp(-1.2, 1.2) + 0.3 * self.look_target
+        } else {
+            self.look_target
+        };
+        self.head_rel =
+            (self.head_rel + rate_limit(head_target - self.head_rel, 2.0 * dt)).clamp(-1.5, 1.5);
+    }
+
+    /// Leg centres at laser height: hip offset sideways plus the gait's fore-aft swing.
+    pub fn legs(&self) -> [[f64; 2]; 2] {
+        let (s, c) = self.body_yaw.sin_cos();
+        let amp = 0.2 * (self.speed() / 1.0).min(1.2);
+        let swing = amp * self.phase.sin();
+        let lx = -s * HIP_HALF_WIDTH;
+        let ly = c * HIP_HALF_WIDTH;
+        [
+            [self.x + lx + c * swing, self.y + ly + s * swing],
+            [self.x - lx - c * swing, self.y - ly - s * swing],
+        ]
+    }
+
+    /// The body as primitives (legs, torso, arms, neck, head), appended to `out`.
+    pub fn parts(&self, out: &mut Vec<Prim>) {
+        let h = self.cfg.height;
+        let idx = self.idx as u16;
+        let (s, c) = self.body_yaw.sin_cos();
+        let mut push = |shape: Shape, z0: f64, z1: f64, colour: [u8; 3], part: Part| {
+            out.push(Prim {
+                shape,
+                z0,
+                z1,
+                colour,
+                owner: Owner::Person { idx, part },
+            })
+        };
+        let legs = self.legs();
+        let hip = 0.5 * h;
+        push(
+            Shape::circle(legs[0][0], legs[0][1], LEG_RADIUS),
+            0.0,
+            hip,
+            self.cfg.trousers,
+            Part::LegL,
+        );
+        push(
+            Shape::circle(legs[1][0], legs[1][1], LEG_RADIUS),
+            0.0,
+            hip,
+            self.cfg.trousers,
+            Part::LegR,
+        );
+        let shoulder = 0.82 * h;
+        push(
+            Shape::ellipse(self.x, self.y, 0.12, 0.2, self.body_yaw),
+            hip - 0.02,
+            shoulder,
+            self.cfg.shirt,
+            Part::Torso,
+        );
+        let arm_swing = -0.35 * 0.2 * (self.speed() / 1.0).min(1.2) * self.phase.sin();
+        for (side, part) in [(1.0, Part::ArmL), (-1.0, Part::ArmR)] {
+            let ax = self.x - s * 0.245 * side + c * arm_swing * side;
+            let ay = self.y + c * 0.245 * side + s * arm_swing * side;
+            push(
+                Shape::circle(ax, ay, 0.045),
+                0.47 * h,
+                shoulder - 0.01,
+                self.cfg.shirt,
+                part,
+            );
+        }
+        push(
+            Shape::circle(self.x, self.y, 0.05),
+            shoulder,
+            h - HEAD_HEIGHT,
+            self.cfg.skin,
+            Part::Neck,
+        );
+        push(
+            Shape::circle(self.x, self.y, HEAD_RADIUS),
+            h - HEAD_HEIGHT,
+            h,
+            self.cfg.hair,
+            Part::Head,
+        );
+    }
+}
+
+fn rate_limit(delta: f64, max: f64) -> f64 {
+    delta.clamp(-max, max)
+}
+
+/// A differential-drive base that integrates a commanded twist under speed and acceleration limits.
+#[derive(Debug, Clone)]
+pub struct Robot {
+    pub pose: Pose2D,
+    pub odom: Pose2D,
+    pub twist: Twist,
+    pub cmd: Twist,
+    pub cfg: RobotConfig,
+    /// Per-run odometric scale error (fraction) and current yaw-rate bias (rad/s).
+    pub odom_scale: f64,
+    pub yaw_bias: f64,
+    /// Times the base refused to move because it would have hit something.
+    pub bumps: u64,
+}
+
+impl Robot {
+    pub fn new(cfg: &RobotConfig, odom_scale: f64) -> Robot {
+        let pose = Pose2D::new(cfg.x, cfg.y, cfg.yaw_deg.to_radians());
+        Robot {
+            pose,
+            odom: pose,
+            twist: Twist::ZERO,
+            cmd: Twist::ZERO,
+            cfg: cfg.clone(),
+            odom_scale,
+            yaw_bias: 0.0,
+            bumps: 0,
+        }
+    }
+
+    /// Advance by `dt`. `blocked(x, y)` says whether the footprint at a position collides.
+    pub fn update(
+        &mut self,
+        dt: f64,
+        angular_noise: f64,
+        rng: &mut ChaCha8Rng,
+        blocked: impl Fn(f64, f64) -> bool,
+    ) {
+        let vmax = self.cfg.max_linear;
+        let wmax = self.cfg.max_angular_deg.to_radians();
+        let v_cmd = if self.cmd.linear.is_finite() {
+            self.cmd.linear.clamp(-vmax, vmax)
+        } else {
+            0.0
+        };
+        let w_cmd = if self.cmd.angular.is_finite() {
+            self.cmd.angular.clamp(-wmax, wmax)
+        } else {
+            0.0
+        };
+        let dv = self.cfg.max_linear_acc * dt;
+        let dw = self.cfg.max_angular_acc_deg.to_radians() * dt;
+        let v = self.twist.linear + (v_cmd - self.twist.linear).clamp(-dv, dv);
+        let w = self.twist.angular + (w_cmd - self.twist.angular).clamp(-dw, dw);
+        let next = integrate(self.pose, v, w, dt);
+        if v != 0.0 && blocked(next.x, next.y) {
+            // Bumper: refuse the translation, keep turning.
+            self.bumps += 1;
+            self.twist = Twist::new(0.0, w);
+            self.pose = integrate(self.pose, 0.0, w, dt);
+        } else {
+            self.twist = Twist::new(v, w);
+            self.pose = next;
+        }
+        if angular_noise > 0.0 {
+            self.yaw_bias += angular_noise * dt.sqrt() * gauss(rng);
+        }
+        let vo = self.twist.linear * (1.0 + self.odom_scale);
+        let wo = self.twist.angular
+            + if self.twist.linear != 0.0 || self.twist.angular != 0.0 {
+                self.yaw_bias
+            } else {
+                0.0
+            };
+        self.odom = integrate(self.odom, vo, wo, dt);
+    }
+}
+
+/// Exact unicycle integration over `dt`.
+pub fn integrate(p: Pose2D, v: f64, w: f64, dt: f64) -> Pose2D {
+    if w.abs() < 1e-9 {
+        Pose2D::new(
+            p.x + v * dt * p.theta.cos(),
+            p.y + v * dt * p.theta.sin(),
+            p.theta,
+        )
+    } else {
+        let th = p.theta + w * dt;
+        Pose2D::new(
+            p.x + v / w * (th.sin() - p.theta.sin()),
+            p.y - v / w * (th.cos() - p.theta.cos()),
+            wrap_angle(th),
+        )
+    }
+}
+
+/// A standard normal sample (Box-Muller; rand 0.8 has no normal distribution without rand_distr).
+pub fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = rng.gen::<f64>().max(1e-300);
+    let u2: f64 = rng.gen();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn unicycle_circle() {
+        // A quarter circle of radius 1.
+        let p = integrate(Pose2D::new(0.0, 0.0, 0.0), 1.0, 1.0, PI / 2.0);
+        assert!(
+            (p.x - 1.0).abs() < 1e-9
+                && (p.y - 1.0).abs() < 1e-9
+                && (p.theta - PI / 2.0).abs() < 1e-9
+        );
+    }
+
+    #[test]
+    fn robot_respects_limits() {
+        let cfg = RobotConfig::default();
+        let mut r = Robot::new(&cfg, 0.0);
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        r.cmd = Twist::new(5.0, 50.0);
+        r.update(0.1, 0.0, &mut rng, |_, _| false);
+        assert!(
+            (r.twist.linear - 0.1).abs() < 1e-9,
+            "acceleration limited: {:?}",
+            r.twist
+        );
+        for _ in 0..100 {
+            r.update(0.1, 0.0, &mut rng, |_, _| false);
+        }
+        assert!((r.twist.linear - 1.2).abs() < 1e-9);
+        assert!((r.twist.angular - 300f64.to_radians()).abs() < 1e-9);
+        let before = r.pose;
+        r.update(0.1, 0.0, &mut rng, |_, _| true);
+        assert_eq!(r.twist.linear, 0.0);
+        assert!(((r.pose.x - before.x).powi(2) + (r.pose.y - before.y).powi(2)).sqrt() < 1e-12);
+        assert_eq!(r.bumps, 1);
+    }
+
+    #[test]
+    fn walker_reaches_waypoint_and_legs_swing() {
+        let mut cfg = PersonConfig {
+            name: "a".into(),
+            start: [-2.0, 0.0],
+            ..Default::default()
+        };
+        cfg.waypoints.push(crate::scenario::Waypoint {
+            x: 2.0,
+            y: 0.0,
+            wait: 100.0,
+            face: Facing::Robot,
+            yaw_deg: 0.0,
+        });
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let robot = Pose2D::new(0.0, -3.0, 0.0);
+        let mut p = Person::new(0, &cfg, 0.0, robot, &mut rng);
+        let mut max_sep: f64 = 0.0;
+        for k in 0..1000 {
+            p.update(k as f64 * 0.01, 0.01, robot, 0.26, &[], &[], &mut rng);
+            let l = p.legs();
+            max_sep =
+                max_sep.max(((l[0][0] - l[1][0]).powi(2) + (l[0][1] - l[1][1]).powi(2)).sqrt());
+        }
+        assert!(
+            (p.x - 2.0).abs() < 0.35 && p.y.abs() < 0.35,
+            "{} {}",
+            p.x,
+            p.y
+        );
+        assert!(max_sep > 0.35, "legs swing apart while walking: {max_sep}");
+        // Standing, facing the robot (below it), legs together.
+        let to_robot = (robot.y - p.y).atan2(robot.x - p.x);
+        assert!(
+            wrap_angle(p.body_yaw - to_robot).abs() < 0.1,
+            "{}",
+            p.body_yaw
+        );
+        let l = p.legs();
+        let sep = ((l[0][0] - l[1][0]).powi(2) + (l[0][1] - l[1][1]).powi(2)).sqrt();
+        assert!((sep - 2.0 * HIP_HALF_WIDTH).abs() < 0.02, "{sep}");
+    }
+}
