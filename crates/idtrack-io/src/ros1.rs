@@ -71,6 +71,26 @@ pub fn twist_definition() -> String {
     with_deps(TWIST_MSG, &[("geometry_msgs/Vector3", VECTOR3_MSG)])
 }
 
+/// `tf2_msgs/TFMessage` definition with dependencies.
+pub fn tf_message_definition() -> String {
+    with_deps(
+        "geometry_msgs/TransformStamped[] transforms\n",
+        &[
+            (
+                "geometry_msgs/TransformStamped",
+                "Header header\nstring child_frame_id\nTransform transform\n",
+            ),
+            ("std_msgs/Header", HEADER_MSG),
+            (
+                "geometry_msgs/Transform",
+                "Vector3 translation\nQuaternion rotation\n",
+            ),
+            ("geometry_msgs/Vector3", VECTOR3_MSG),
+            ("geometry_msgs/Quaternion", QUATERNION_MSG),
+        ],
+    )
+}
+
 /// `nav_msgs/Odometry` definition with dependencies.
 pub fn odometry_definition() -> String {
     with_deps(
@@ -645,6 +665,29 @@ pub(crate) fn encode_odometry(
     }
     for _ in 0..36 {
         w.f64(0.0);
+    }
+    w.buf
+}
+
+/// One transform of a `tf2_msgs/TFMessage`: the pose of `child` in `parent`.
+pub(crate) struct Transform<'a> {
+    pub parent: &'a str,
+    pub child: &'a str,
+    pub iso: nalgebra::Isometry3<f64>,
+}
+
+/// Serialises `tf2_msgs/TFMessage`.
+pub(crate) fn encode_tf(transforms: &[Transform<'_>], time: (u32, u32)) -> Vec<u8> {
+    let mut w = Writer::with_capacity(16 + 100 * transforms.len());
+    w.len(transforms.len());
+    for t in transforms {
+        w.header(0, time, t.parent);
+        w.string(t.child);
+        let p = t.iso.translation.vector;
+        let q = t.iso.rotation.coords; // x, y, z, w
+        for v in [p.x, p.y, p.z, q.x, q.y, q.z, q.w] {
+            w.f64(v);
+        }
     }
     w.buf
 }

@@ -34,6 +34,11 @@ pub mod topics {
     pub const ROBOT_STATE: &str = "/robot_state";
     /// `nav_msgs/Odometry` copy of the odometry pose and twist, for viewing only (not read back).
     pub const ODOM: &str = "/odom";
+    /// `tf2_msgs/TFMessage`: `world` -> `base_link` from the true robot pose, for viewing only.
+    pub const TF: &str = "/tf";
+    /// `tf2_msgs/TFMessage`: sensor mounts (`base_link` -> `laser`, -> `camera_color_optical_frame`),
+    /// written by [`super::RunWriter::write_mounts`], for viewing only.
+    pub const TF_STATIC: &str = "/tf_static";
     /// `geometry_msgs/Twist`, velocity commands; the stamp is the MCAP log time.
     pub const CMD_VEL: &str = "/cmd_vel";
     /// JSON `idtrack/GroundTruthFrame`: robot pose and all people.
@@ -65,8 +70,9 @@ pub struct RunWriterOptions {
     /// thread, which already runs beside the caller. The bytes written do not depend on the
     /// number of threads (for values >= 1), so recordings stay identical across machines.
     pub compression_threads: u32,
-    /// Also write `/odom` (`nav_msgs/Odometry`) so Foxglove can plot the odometry directly.
-    pub odometry: bool,
+    /// Also write the viewer topics `/odom` (`nav_msgs/Odometry`) and `/tf` (robot pose) so
+    /// Foxglove can plot the odometry and place scans and the robot in the world frame.
+    pub viewer_topics: bool,
 }
 
 impl Default for RunWriterOptions {
@@ -75,7 +81,7 @@ impl Default for RunWriterOptions {
             compression: ChunkCompression::Zstd { level: 1 },
             chunk_size: 4 << 20,
             compression_threads: 0,
-            odometry: true,
+            viewer_topics: true,
         }
     }
 }
@@ -91,9 +97,11 @@ enum Stream {
     Odom,
     CmdVel,
     GroundTruth,
+    Tf,
+    TfStatic,
 }
 
-const STREAMS: [Stream; 8] = [
+const STREAMS: [Stream; 10] = [
     Stream::Scan,
     Stream::Rgb,
     Stream::Depth,
@@ -102,6 +110,8 @@ const STREAMS: [Stream; 8] = [
     Stream::Odom,
     Stream::CmdVel,
     Stream::GroundTruth,
+    Stream::Tf,
+    Stream::TfStatic,
 ];
 
 impl Stream {
@@ -115,6 +125,8 @@ impl Stream {
             Stream::Odom => topics::ODOM,
             Stream::CmdVel => topics::CMD_VEL,
             Stream::GroundTruth => topics::GROUND_TRUTH,
+            Stream::Tf => topics::TF,
+            Stream::TfStatic => topics::TF_STATIC,
         }
     }
     /// (schema name, schema encoding, schema text, message encoding)
@@ -134,6 +146,9 @@ impl Stream {
             Stream::CameraInfo => ros("sensor_msgs/CameraInfo", ros1::camera_info_definition()),
             Stream::Odom => ros("nav_msgs/Odometry", ros1::odometry_definition()),
             Stream::CmdVel => ros("geometry_msgs/Twist", ros1::twist_definition()),
+            Stream::Tf | Stream::TfStatic => {
+                ros("tf2_msgs/TFMessage", ros1::tf_message_definition())
+            }
             Stream::RobotState => js("idtrack/RobotState", robot_state_schema()),
             Stream::GroundTruth => js("idtrack/GroundTruthFrame", ground_truth_schema()),
         }
@@ -232,7 +247,7 @@ pub struct RunWriter {
     thread: Option<std::thread::JoinHandle<Result<RunSummary, IoError>>>,
     channels: HashMap<Stream, u16>,
     seq: HashMap<Stream, u32>,
-    odometry: bool,
+    viewer_topics: bool,
 }
 
 /// Messages queued between `write` and the writer thread (about 1 s of camera frames).
@@ -241,12 +256,12 @@ const QUEUE: usize = 64;
 /// Schemas, channels and the metadata record, written at the start of a recording.
 fn register_channels(
     mcap: &mut mcap::Writer<BufWriter<File>>,
-    odometry: bool,
+    viewer_topics: bool,
 ) -> Result<HashMap<Stream, u16>, mcap::McapError> {
     let mut channels = HashMap::new();
     let mut schema_ids: BTreeMap<&str, u16> = BTreeMap::new();
     for s in STREAMS {
-        if s == Stream::Odom && !odometry {
+        if matches!(s, Stream::Odom | Stream::Tf) && !viewer_topics {
             continue;
         }
         let (name, enc, text, msg_enc) = s.schema();
@@ -353,7 +368,7 @@ impl RunWriter {
             .chunk_size(Some(options.chunk_size))
             .create(BufWriter::with_capacity(1 << 20, file))
             .map_err(|e| mcap_err(&path, e))?;
-        let channels = match register_channels(&mut mcap, options.odometry) {
+        let channels = match register_channels(&mut mcap, options.viewer_topics) {
             Ok(c) => c,
             Err(e) => {
                 // See `writer_thread`: a failed `mcap` writer must not be dropped.
@@ -373,7 +388,7 @@ impl RunWriter {
             thread: Some(thread),
             channels,
             seq: HashMap::new(),
-            odometry: options.odometry,
+            viewer_topics: options.viewer_topics,
         })
     }
 
@@ -493,10 +508,16 @@ impl RunWriter {
                 }
                 let b = serde_json::to_vec(r).expect("RobotState serialises");
                 self.put(Stream::RobotState, stamp, b)?;
-                if self.odometry {
+                if self.viewer_topics {
                     let b =
                         ros1::encode_odometry(&r.odom, &r.twist, self.next_seq(Stream::Odom), time);
                     self.put(Stream::Odom, stamp, b)?;
+                    let tf = ros1::Transform {
+                        parent: Frame::World.ros_name(),
+                        child: Frame::Base.ros_name(),
+                        iso: r.pose.iso3(),
+                    };
+                    self.put(Stream::Tf, stamp, ros1::encode_tf(&[tf], time))?;
                 }
                 Ok(())
             }
@@ -512,6 +533,34 @@ impl RunWriter {
                 self.put(Stream::CmdVel, stamp, b)
             }
         }
+    }
+
+    /// Records where the sensors sit on the robot as `/tf_static` (`base_link` -> `laser` and ->
+    /// `camera_color_optical_frame`), so Foxglove's 3D panel can place scans and images. Call once,
+    /// at the start of the run. For viewing only: [`RunReader`] does not read it back.
+    pub fn write_mounts(
+        &mut self,
+        stamp: Stamp,
+        laser: &idtrack_core::SensorMount,
+        camera: &idtrack_core::SensorMount,
+    ) -> Result<(), IoError> {
+        let Some(time) = ros1::ros_time(stamp) else {
+            return Err(self.unrecordable("mounts", stamp, "stamp outside ROS time".into()));
+        };
+        let base = Frame::Base.ros_name();
+        let tfs = [
+            ros1::Transform {
+                parent: base,
+                child: Frame::Laser.ros_name(),
+                iso: laser.body_to_base(),
+            },
+            ros1::Transform {
+                parent: base,
+                child: Frame::CameraOptical.ros_name(),
+                iso: camera.optical_to_base(),
+            },
+        ];
+        self.put(Stream::TfStatic, stamp, ros1::encode_tf(&tfs, time))
     }
 
     /// Writes the queued messages, the index, summary and footer. Errors here (disk full) name

@@ -6,7 +6,7 @@
 
 use idtrack_core::{
     CameraInfo, DepthData, DepthImage, Frame, GroundTruthFrame, GroundTruthPerson, LaserScan,
-    Pose2D, RgbImage, RobotState, SensorMessage, Stamp, Twist,
+    Pose2D, RgbImage, RobotState, SensorMessage, SensorMount, Stamp, Twist,
 };
 use idtrack_io::RunWriter;
 use serde_json::json;
@@ -133,7 +133,26 @@ fn reference_reader_decodes_our_recording() {
         json!({"messages": [{"width": 640, "height": 480, "fx": info.fx, "cy": info.cy}]}),
     );
     expected.insert("/cmd_vel".into(), json!({"messages": cmds}));
-    expected.insert("/odom".into(), json!({"messages": odom}));
+    expected.insert("/odom".into(), json!({"messages": odom.clone()}));
+    expected.insert("/tf".into(), json!({"messages": odom}));
+    let laser = SensorMount {
+        x: 0.2,
+        y: 0.0,
+        z: 0.3,
+        yaw: 0.0,
+        pitch: 0.0,
+    };
+    let camera = SensorMount {
+        x: 0.1,
+        y: 0.0,
+        z: 1.2,
+        yaw: 0.0,
+        pitch: 0.1,
+    };
+    expected.insert(
+        "/tf_static".into(),
+        json!({"messages": [{"z": [0.3, 1.2], "camera_pitch": 0.1}]}),
+    );
     expected.insert(
         "/robot_state".into(),
         json!({"messages": vec![json!({}); 4]}),
@@ -143,6 +162,7 @@ fn reference_reader_decodes_our_recording() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run.mcap");
     let mut w = RunWriter::create(&run).unwrap();
+    w.write_mounts(t(0), &laser, &camera).unwrap();
     for m in &msgs {
         w.write(m).unwrap();
     }
@@ -169,5 +189,6 @@ fn reference_reader_decodes_our_recording() {
         "{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_eq!(stdout.trim(), format!("ok {}", msgs.len() + 4), "{stdout}"); // + 4 /odom copies
+    // + 4 /odom and 4 /tf copies of the robot state, + 1 /tf_static.
+    assert_eq!(stdout.trim(), format!("ok {}", msgs.len() + 9), "{stdout}");
 }

@@ -62,6 +62,24 @@ def main(path, expected_path):
                 assert list(ros.P[:3]) == [ros.K[0], 0.0, ros.K[2]]
             elif channel.topic == "/cmd_vel":
                 assert (ros.linear.x, ros.angular.z) == (want["linear"], want["angular"])
+            elif channel.topic == "/tf":
+                (t,) = ros.transforms
+                assert (t.header.frame_id, t.child_frame_id) == ("world", "base_link")
+                assert abs(t.transform.translation.x - want["x"]) < 1e-12
+                q = t.transform.rotation
+                yaw = 2 * math.atan2(q.z, q.w)
+                assert abs(math.remainder(yaw - want["theta"], 2 * math.pi)) < 1e-9
+            elif channel.topic == "/tf_static":
+                children = [t.child_frame_id for t in ros.transforms]
+                assert children == ["laser", "camera_color_optical_frame"], children
+                for t, z in zip(ros.transforms, want["z"]):
+                    assert t.header.frame_id == "base_link"
+                    assert abs(t.transform.translation.z - z) < 1e-12
+                # The optical z axis (forward) is base x tilted down by the pitch: R * (0, 0, 1).
+                q = ros.transforms[1].transform.rotation
+                fwd = (2 * (q.x * q.z + q.w * q.y), 2 * (q.y * q.z - q.w * q.x), 1 - 2 * (q.x**2 + q.y**2))
+                p = want["camera_pitch"]
+                assert max(abs(a - b) for a, b in zip(fwd, (math.cos(p), 0.0, -math.sin(p)))) < 1e-9, fwd
             elif channel.topic == "/odom":
                 assert ros.child_frame_id == "base_link"
                 assert abs(ros.pose.pose.position.x - want["x"]) < 1e-12
