@@ -357,28 +357,31 @@ pub fn evaluate_files(gt: &Path, hyp: &Path, opts: &EvalOptions) -> Result<EvalR
         }
     };
     let mut cfg = MotConfig::default();
-    let threshold = match format {
-        Format::MotChallenge => {
-            if opts.max_dist.is_some() {
-                return Err(EvalError::Config {
-                    field: "max_dist",
-                    message: "MOTChallenge boxes are matched by IoU; use --iou".into(),
-                });
-            }
-            cfg.max_iou = opts.iou.unwrap_or(cfg.max_iou);
-            cfg.max_iou
-        }
-        Format::Positions => {
-            if opts.iou.is_some() {
-                return Err(EvalError::Config {
-                    field: "iou",
-                    message: "positions are matched by distance; use --max-dist".into(),
-                });
-            }
-            cfg.max_dist = opts.max_dist.unwrap_or(cfg.max_dist);
-            cfg.max_dist
-        }
+    // Each format has one gate; the other flag is a mistake worth reporting.
+    let (gate, slot, wrong, field, hint) = match format {
+        Format::MotChallenge => (
+            opts.iou,
+            &mut cfg.max_iou,
+            opts.max_dist,
+            "max_dist",
+            "MOTChallenge boxes are matched by IoU; use --iou",
+        ),
+        Format::Positions => (
+            opts.max_dist,
+            &mut cfg.max_dist,
+            opts.iou,
+            "iou",
+            "positions are matched by distance; use --max-dist",
+        ),
     };
+    if wrong.is_some() {
+        return Err(EvalError::Config {
+            field,
+            message: hint.into(),
+        });
+    }
+    *slot = gate.unwrap_or(*slot);
+    let threshold = *slot;
     let mut acc = MotAccumulator::new(cfg)?;
     let (g, h) = match format {
         Format::MotChallenge => (

@@ -298,23 +298,14 @@ impl MotAccumulator {
         gt: &[(ObjId, Point2<f64>)],
         hyps: &[(HypId, Point2<f64>)],
     ) -> Result<FrameEvents, EvalError> {
-        for (side, list) in [("ground truth", gt), ("hypothesis", hyps)] {
-            if let Some((id, p)) = list
-                .iter()
-                .find(|(_, p)| !(p.x.is_finite() && p.y.is_finite()))
-            {
-                return Err(EvalError::bad(
-                    format!("frame {frame}: {side} {id}"),
-                    format!("position ({}, {}) is not finite", p.x, p.y),
-                ));
-            }
-        }
-        let o: Vec<Point2<f64>> = gt.iter().map(|g| g.1).collect();
-        let h: Vec<Point2<f64>> = hyps.iter().map(|g| g.1).collect();
-        let d = euclidean_matrix(&o, &h, self.cfg.max_dist);
-        let oids: Vec<ObjId> = gt.iter().map(|g| g.0).collect();
-        let hids: Vec<HypId> = hyps.iter().map(|g| g.0).collect();
-        self.update_distances_at(frame, &oids, &hids, &d)
+        let max = self.cfg.max_dist;
+        self.update_geometry(
+            frame,
+            gt,
+            hyps,
+            |p| p.x.is_finite() && p.y.is_finite(),
+            |o, h| euclidean_matrix(o, h, max),
+        )
     }
 
     /// One frame of image boxes, gated at `1 - IoU <= max_iou`. Frame id = previous + 1.
@@ -333,20 +324,36 @@ impl MotAccumulator {
         gt: &[(ObjId, BoundingBox)],
         hyps: &[(HypId, BoundingBox)],
     ) -> Result<FrameEvents, EvalError> {
+        let max = self.cfg.max_iou;
+        self.update_geometry(
+            frame,
+            gt,
+            hyps,
+            |b| [b.x, b.y, b.w, b.h].iter().all(|v| v.is_finite()),
+            |o, h| iou_matrix(o, h, max),
+        )
+    }
+
+    /// Validate the geometries, build the gated distance matrix and score the frame.
+    fn update_geometry<T: Copy + std::fmt::Debug>(
+        &mut self,
+        frame: i64,
+        gt: &[(ObjId, T)],
+        hyps: &[(HypId, T)],
+        finite: impl Fn(&T) -> bool,
+        matrix: impl Fn(&[T], &[T]) -> Vec<f64>,
+    ) -> Result<FrameEvents, EvalError> {
         for (side, list) in [("ground truth", gt), ("hypothesis", hyps)] {
-            if let Some((id, b)) = list
-                .iter()
-                .find(|(_, b)| ![b.x, b.y, b.w, b.h].iter().all(|v| v.is_finite()))
-            {
+            if let Some((id, g)) = list.iter().find(|(_, g)| !finite(g)) {
                 return Err(EvalError::bad(
                     format!("frame {frame}: {side} {id}"),
-                    format!("box {b:?} is not finite"),
+                    format!("{g:?} is not finite"),
                 ));
             }
         }
-        let o: Vec<BoundingBox> = gt.iter().map(|g| g.1).collect();
-        let h: Vec<BoundingBox> = hyps.iter().map(|g| g.1).collect();
-        let d = iou_matrix(&o, &h, self.cfg.max_iou);
+        let o: Vec<T> = gt.iter().map(|g| g.1).collect();
+        let h: Vec<T> = hyps.iter().map(|g| g.1).collect();
+        let d = matrix(&o, &h);
         let oids: Vec<ObjId> = gt.iter().map(|g| g.0).collect();
         let hids: Vec<HypId> = hyps.iter().map(|g| g.0).collect();
         self.update_distances_at(frame, &oids, &hids, &d)
