@@ -269,10 +269,17 @@ impl CameraRenderer {
                         }
                         for v in (sp.v0 as usize).max(v0)..=(sp.v1 as usize).min(v1) {
                             let fyn = (v as f64 - bbox.y) / bbox.h;
+                            // An oval face, blended into the head at its rim.
+                            let r2 = (2.0 * fxn - 1.0).powi(2) + (2.0 * fyn - 1.0).powi(2);
+                            let alpha = ((1.0 - r2) / 0.25).clamp(0.0, 1.0) as f32;
+                            if alpha <= 0.0 {
+                                continue;
+                            }
                             let px = photo.sample(level, fxn, fyn);
                             let i = (v * w + u) * 3;
                             for k in 0..3 {
-                                rgb[i + k] = (px[k] * gain).clamp(0.0, 255.0) as u8;
+                                let c = (px[k] * gain).clamp(0.0, 255.0);
+                                rgb[i + k] = (alpha * c + (1.0 - alpha) * rgb[i + k] as f32) as u8;
                             }
                         }
                     }
@@ -364,8 +371,23 @@ impl CameraRenderer {
                 let py = o[1] + z * d[1];
                 let lambert = 0.55 + 0.45 * (-(hit.nx * d[0] + hit.ny * d[1]) / dn).max(0.0);
                 let bright = light_at(lighting, px, py) * lambert;
-                let v_top = cy + fy * (hc - p.z1) / z;
-                let v_bot = cy + fy * (hc - p.z0) / z;
+                let (mut z0, mut z1) = (p.z0, p.z1);
+                if let (
+                    Owner::Person {
+                        part: Part::Head, ..
+                    },
+                    crate::geom::Shape::Circle { r, .. },
+                ) = (p.owner, p.shape)
+                {
+                    // Round the head: lower its top and raise its chin towards the silhouette's
+                    // sides (s = 1 through the axis, 0 at the rim).
+                    let s = ((hit.t_out - hit.t_in) * dn / (2.0 * r)).clamp(0.0, 1.0);
+                    let round = 1.0 - s.sqrt();
+                    z1 -= 0.08 * round;
+                    z0 += 0.05 * round;
+                }
+                let v_top = cy + fy * (hc - z1) / z;
+                let v_bot = cy + fy * (hc - z0) / z;
                 let r0 = v_top.ceil().max(0.0) as i32;
                 let r1 = (v_bot.floor() as i32).min(h as i32 - 1);
                 let mut n = 0;
