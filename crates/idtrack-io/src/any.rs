@@ -68,14 +68,25 @@ fn scan_encoding(ch: &mcap::Channel<'_>) -> Option<ScanEncoding> {
 pub fn for_each_scan(
     path: impl AsRef<Path>,
     topic: &str,
+    f: impl FnMut(BagMessage<LaserScan>) -> ControlFlow<()>,
+) -> Result<u64, IoError> {
+    for_each_scan_inner(path.as_ref(), topic, &mut || {}, f)
+}
+
+/// [`for_each_scan`], calling `opened` once the file is open and the topic found.
+fn for_each_scan_inner(
+    path: &Path,
+    topic: &str,
+    opened: &mut dyn FnMut(),
     mut f: impl FnMut(BagMessage<LaserScan>) -> ControlFlow<()>,
 ) -> Result<u64, IoError> {
-    let path = path.as_ref();
     let mut n = 0;
     match file_kind(path)? {
         FileKind::RosBag => {
             let bag = Bag::open(path)?;
-            for m in bag.scans(topic)? {
+            let scans = bag.scans(topic)?;
+            opened();
+            for m in scans {
                 n += 1;
                 if f(m?).is_break() {
                     break;
@@ -125,6 +136,7 @@ pub fn for_each_scan(
             }
             let ids: Vec<u16> = wanted.iter().map(|(id, _)| *id).collect();
             let mut reader = file.reader(&ids)?;
+            opened();
             loop {
                 let index = n;
                 let item = file.next_message(&mut reader, |h, data| {
@@ -161,6 +173,89 @@ pub fn for_each_scan(
         }
     }
     Ok(n)
+}
+
+/// A streaming, owning iterator over the scans of one topic of a bag or MCAP file, as returned by
+/// [`scans_any`]. A reader thread decodes ahead (a bounded queue of 32 scans); dropping the
+/// iterator stops it.
+pub struct ScanStream {
+    rx: std::sync::mpsc::Receiver<Result<BagMessage<LaserScan>, IoError>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Iterator for ScanStream {
+    type Item = Result<BagMessage<LaserScan>, IoError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        self.rx.recv().ok()
+    }
+}
+
+impl Drop for ScanStream {
+    fn drop(&mut self) {
+        // Unblock the reader (its next send fails) and wait for it to close the file.
+        let (_tx, rx) = std::sync::mpsc::sync_channel(1);
+        drop(std::mem::replace(&mut self.rx, rx));
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Streams the scans of `topic` from a ROS1 bag or an MCAP file (see [`for_each_scan`] for the
+/// formats). Errors in opening the file or finding the topic are returned here; errors later in
+/// the file come as the last item.
+pub fn scans_any(path: impl AsRef<Path>, topic: &str) -> Result<ScanStream, IoError> {
+    let path = path.as_ref().to_path_buf();
+    let topic = topic.to_string();
+    let (tx, rx) = std::sync::mpsc::sync_channel(32);
+    let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<Result<(), IoError>>(1);
+    let thread_path = path.clone();
+    let thread = std::thread::Builder::new()
+        .name("idtrack-scan-reader".into())
+        .spawn(move || {
+            let mut ready = Some(ready_tx);
+            let r = for_each_scan_inner(
+                &thread_path,
+                &topic,
+                &mut || {
+                    if let Some(r) = ready.take() {
+                        let _ = r.send(Ok(()));
+                    }
+                },
+                |m| {
+                    if tx.send(Ok(m)).is_err() {
+                        ControlFlow::Break(())
+                    } else {
+                        ControlFlow::Continue(())
+                    }
+                },
+            );
+            match (r, ready.take()) {
+                (Err(e), Some(r)) => {
+                    let _ = r.send(Err(e));
+                }
+                (Err(e), None) => {
+                    let _ = tx.send(Err(e));
+                }
+                (Ok(_), Some(r)) => {
+                    let _ = r.send(Ok(()));
+                }
+                (Ok(_), None) => {}
+            }
+        })
+        .map_err(|e| IoError::os(&path, e))?;
+    let mut stream = ScanStream {
+        rx,
+        thread: Some(thread),
+    };
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok(stream),
+        Ok(Err(e)) => Err(e),
+        Err(_) => {
+            drop(stream.thread.take().map(|t| t.join()));
+            Err(IoError::container(&path, "scan reader thread stopped"))
+        }
+    }
 }
 
 /// All scans of `topic` from a ROS1 bag or an MCAP file. See [`for_each_scan`] to stream.
@@ -269,6 +364,20 @@ mod tests {
         })
         .unwrap();
         assert_eq!((n, seen), (2, 2));
+        // The owning stream gives the same scans, and open errors come at once.
+        let streamed: Vec<_> = scans_any(&p, "/scan")
+            .unwrap()
+            .map(|m| m.unwrap().value.stamp)
+            .collect();
+        assert_eq!(streamed, scans.iter().map(|s| s.stamp).collect::<Vec<_>>());
+        assert!(matches!(
+            scans_any(&p, "/nope").err().unwrap(),
+            IoError::NoSuchTopic { .. }
+        ));
+        // Dropping a stream early stops its reader.
+        let mut st = scans_any(&p, "/scan").unwrap();
+        assert!(st.next().unwrap().is_ok());
+        drop(st);
     }
 
     #[test]

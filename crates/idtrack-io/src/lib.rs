@@ -17,7 +17,9 @@ pub mod error;
 pub mod ros1;
 pub mod run;
 
-pub use any::{file_kind, for_each_scan, list_topics_any, read_scans_any, FileKind};
+pub use any::{
+    file_kind, for_each_scan, list_topics_any, read_scans_any, scans_any, FileKind, ScanStream,
+};
 pub use bag::{
     list_topics, read_laser_scans, read_pose_arrays, Bag, BagItem, BagMessage, TopicInfo,
 };

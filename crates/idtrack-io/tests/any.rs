@@ -15,6 +15,15 @@ fn bag_and_recording_give_the_same_scans() {
     let bits = |s: &LaserScan| s.ranges.iter().map(|r| r.to_bits()).collect::<Vec<_>>();
     let from_bag = read_scans_any(&bag, "/scan").unwrap();
     let direct = read_laser_scans(&bag, "/scan").unwrap();
+    let streamed: Vec<_> = idtrack_io::scans_any(&bag, "/scan")
+        .unwrap()
+        .map(|m| m.unwrap())
+        .collect();
+    assert_eq!(streamed.len(), 1265);
+    assert!(streamed
+        .iter()
+        .enumerate()
+        .all(|(i, m)| m.index == i as u64 && m.header.frame_id == "laser"));
     assert_eq!(from_bag.len(), 1265);
     assert!(from_bag
         .iter()
