@@ -139,34 +139,38 @@ fn for_each_scan_inner(
             opened();
             loop {
                 let index = n;
+                // The reader filters by topic: skip other channels on the same topic.
                 let item = file.next_message(&mut reader, |h, data| {
-                    let enc = wanted
-                        .iter()
-                        .find(|(id, _)| *id == h.channel_id)
-                        .map(|w| w.1);
+                    let enc = wanted.iter().find(|(id, _)| *id == h.channel_id)?.1;
                     let decoded = match enc {
-                        Some(ScanEncoding::Ros1) => ros1::decode_laser_scan(data),
-                        Some(ScanEncoding::Cdr) => cdr::decode_laser_scan(data),
-                        None => unreachable!("reader filtered to wanted channels"),
+                        ScanEncoding::Ros1 => ros1::decode_laser_scan(data),
+                        ScanEncoding::Cdr => cdr::decode_laser_scan(data),
                     };
-                    decoded
-                        .map(|(header, mut value)| {
-                            let record_time = Stamp::from_nanos(h.log_time as i64);
-                            if value.stamp == Stamp::ZERO {
-                                value.stamp = record_time;
-                            }
-                            BagMessage {
-                                index,
-                                record_time,
-                                header,
-                                value,
-                            }
-                        })
-                        .map_err(|e| IoError::decode(path, topic, index, e))
+                    Some(
+                        decoded
+                            .map(|(header, mut value)| {
+                                let record_time = Stamp::from_nanos(h.log_time as i64);
+                                if value.stamp == Stamp::ZERO {
+                                    value.stamp = record_time;
+                                }
+                                BagMessage {
+                                    index,
+                                    record_time,
+                                    header,
+                                    value,
+                                }
+                            })
+                            .map_err(|e| IoError::decode(path, topic, index, e)),
+                    )
                 });
-                let Some(item) = item else { break };
+                let item = match item {
+                    None => break,
+                    Some(Ok(None)) => continue,
+                    Some(Ok(Some(m))) => m?,
+                    Some(Err(e)) => return Err(e),
+                };
                 n += 1;
-                if f(item??).is_break() {
+                if f(item).is_break() {
                     break;
                 }
             }
@@ -318,6 +322,8 @@ mod tests {
             let other = w
                 .add_channel(0, "/chatter", "json", &BTreeMap::new())
                 .unwrap();
+            // A second, non-scan channel on the same topic must be skipped, not break reading.
+            let odd = w.add_channel(0, "/scan", "json", &BTreeMap::new()).unwrap();
             for i in 0..5 {
                 let s = scan(i);
                 let t = s.stamp.nanos() as u64;
@@ -333,6 +339,7 @@ mod tests {
                 )
                 .unwrap();
                 w.write_to_known_channel(&hdr(other), b"{}").unwrap();
+                w.write_to_known_channel(&hdr(odd), b"{}").unwrap();
             }
             w.finish().unwrap();
         }

@@ -984,23 +984,25 @@ impl Iterator for RunReader {
         }
         let decoders = &self.decoders;
         let file = &self.file;
-        let r = match file.next_message(&mut self.reader, |header, data| {
-            match decoders.get(&header.channel_id) {
-                Some(d) => decode(*d, header.log_time, data).map_err(|e| {
+        // The reader filters by topic; a foreign file may hold another channel on one of our
+        // topics, whose messages are skipped.
+        let r = loop {
+            let item = file.next_message(&mut self.reader, |header, data| {
+                let d = decoders.get(&header.channel_id)?;
+                Some(decode(*d, header.log_time, data).map_err(|e| {
                     let topic = file.summary.channels[&header.channel_id].topic.clone();
                     IoError::decode(&file.path, &topic, header.sequence as u64, e)
-                }),
-                None => Err(IoError::container(
-                    &file.path,
-                    format!("message on unexpected channel {}", header.channel_id),
-                )),
+                }))
+            });
+            match item {
+                None => {
+                    self.done = true;
+                    return None;
+                }
+                Some(Ok(None)) => continue,
+                Some(Ok(Some(r))) => break r,
+                Some(Err(e)) => break Err(e),
             }
-        }) {
-            None => {
-                self.done = true;
-                return None;
-            }
-            Some(r) => r.and_then(|r| r),
         };
         if r.is_err() {
             self.done = true;
