@@ -1,0 +1,162 @@
+//! Neural-network inference behind a small trait, so that another runtime (for example `ort` with a
+//! GPU) can be added without touching the detector or the embedders.
+//!
+//! The tract backend loads a model file once and keeps one optimised plan (and its run state, whose
+//! buffers tract reuses) per concrete input shape: MTCNN's P-Net runs at several pyramid sizes and
+//! R-/O-Net at several batch sizes, and a camera stream repeats the same few shapes every frame.
+
+use anyhow::{anyhow, bail, Context, Result};
+use std::collections::HashMap;
+use std::path::Path;
+use tract_onnx::prelude::*;
+
+/// One output tensor of a network: its shape and its values in row-major order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NetOutput {
+    pub shape: Vec<usize>,
+    pub data: Vec<f32>,
+}
+
+/// A loaded network with one f32 input.
+pub trait Network: Send {
+    /// Runs the network on `input` (row-major, `shape`) and fills `outputs` (one entry per network
+    /// output, in the model's order), reusing their allocations.
+    fn run(&mut self, input: &[f32], shape: &[usize], outputs: &mut Vec<NetOutput>) -> Result<()>;
+}
+
+/// Loads networks from files. The only implementation here is [`TractBackend`].
+pub trait InferenceBackend {
+    fn load(&self, path: &Path) -> Result<Box<dyn Network>>;
+}
+
+/// Pure-Rust CPU inference with tract: ONNX (`.onnx`), TFLite (`.tflite`) and frozen TensorFlow
+/// graphs (`.pb`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TractBackend;
+
+impl InferenceBackend for TractBackend {
+    fn load(&self, path: &Path) -> Result<Box<dyn Network>> {
+        Ok(Box::new(TractNet::load(path)?))
+    }
+}
+
+enum Source {
+    /// ONNX / TensorFlow: shapes are set per run from the input.
+    Inference(InferenceModel),
+    /// TFLite: the file fixes its input shape.
+    Typed(TypedModel),
+}
+
+type Plan = Arc<TypedRunnableModel>;
+
+/// A tract model with a cache of optimised plans by input shape.
+pub struct TractNet {
+    name: String,
+    source: Source,
+    plans: HashMap<Vec<usize>, (Plan, TypedSimpleState)>,
+}
+
+impl TractNet {
+    pub fn load(path: &Path) -> Result<Self> {
+        let name = path.display().to_string();
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_lowercase())
+            .unwrap_or_default();
+        let source = match ext.as_str() {
+            "onnx" => Source::Inference(
+                tract_onnx::onnx()
+                    .model_for_path(path)
+                    .map_err(|e| anyhow!("{name}: not a loadable ONNX model: {e:?}"))?,
+            ),
+            "pb" => Source::Inference(
+                tract_tensorflow::tensorflow()
+                    .model_for_path(path)
+                    .map_err(|e| anyhow!("{name}: not a loadable TensorFlow graph: {e:?}"))?,
+            ),
+            "tflite" => Source::Typed(
+                tract_tflite::tflite()
+                    .model_for_path(path)
+                    .map_err(|e| anyhow!("{name}: not a loadable TFLite model: {e:?}"))?,
+            ),
+            _ => bail!("{name}: unknown model format (expected .onnx, .tflite or .pb)"),
+        };
+        Ok(TractNet {
+            name,
+            source,
+            plans: HashMap::new(),
+        })
+    }
+
+    /// The fixed input shape of a TFLite model (None for shape-polymorphic formats).
+    pub fn fixed_input_shape(&self) -> Option<Vec<usize>> {
+        match &self.source {
+            Source::Typed(m) => {
+                let f = m.input_fact(0).ok()?;
+                f.shape.as_concrete().map(|s| s.to_vec())
+            }
+            Source::Inference(_) => None,
+        }
+    }
+
+    fn plan(&mut self, shape: &[usize]) -> Result<&mut (Plan, TypedSimpleState)> {
+        if !self.plans.contains_key(shape) {
+            let typed = match &self.source {
+                Source::Inference(m) => m
+                    .clone()
+                    .with_input_fact(0, f32::fact(shape).into())
+                    .and_then(|m| m.into_typed())
+                    .map_err(|e| anyhow!("{}: input shape {shape:?}: {e:?}", self.name))?,
+                Source::Typed(m) => {
+                    let want = m.input_fact(0).map_err(|e| anyhow!("{e:?}"))?;
+                    if want.shape.as_concrete() != Some(shape) {
+                        bail!(
+                            "{}: model input shape is {:?}, got {shape:?}",
+                            self.name,
+                            want.shape
+                        );
+                    }
+                    m.clone()
+                }
+            };
+            let plan = typed
+                .into_optimized()
+                .and_then(|m| m.into_runnable())
+                .map_err(|e| anyhow!("{}: optimising for {shape:?}: {e:?}", self.name))?;
+            let state = plan.spawn().map_err(|e| anyhow!("{e:?}"))?;
+            self.plans.insert(shape.to_vec(), (plan, state));
+        }
+        Ok(self.plans.get_mut(shape).expect("inserted above"))
+    }
+}
+
+impl Network for TractNet {
+    fn run(&mut self, input: &[f32], shape: &[usize], outputs: &mut Vec<NetOutput>) -> Result<()> {
+        let n: usize = shape.iter().product();
+        if n != input.len() {
+            bail!(
+                "{}: input has {} values, shape {shape:?} needs {n}",
+                self.name,
+                input.len()
+            );
+        }
+        let name = self.name.clone();
+        let (_, state) = self.plan(shape)?;
+        let tensor = Tensor::from_shape(shape, input).map_err(|e| anyhow!("{e:?}"))?;
+        let out = state
+            .run(tvec!(tensor.into_tvalue()))
+            .map_err(|e| anyhow!("{name}: inference failed: {e:?}"))?;
+        outputs.resize_with(out.len(), NetOutput::default);
+        for (o, t) in outputs.iter_mut().zip(out.iter()) {
+            let view = t
+                .to_plain_array_view::<f32>()
+                .map_err(|e| anyhow!("{name}: output is not f32: {e:?}"))
+                .context("reading network output")?;
+            o.shape.clear();
+            o.shape.extend_from_slice(view.shape());
+            o.data.clear();
+            o.data.extend(view.iter().copied());
+        }
+        Ok(())
+    }
+}

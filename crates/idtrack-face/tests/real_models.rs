@@ -1,0 +1,339 @@
+//! End-to-end tests on the real networks (installed by `idtrack models install`, as scripts/test.sh
+//! does) and the shared face photos. Outside CI a missing model or photo skips with a message; with
+//! `CI=true` it fails. The models are loaded once per test binary.
+
+use idtrack_core::testdata::shared_file;
+use idtrack_core::{CameraInfo, RgbImage, Stamp, UNKNOWN};
+use idtrack_face::embed::cosine;
+use idtrack_face::imgproc::load_rgb;
+use idtrack_face::{
+    EmbedderKind, FaceModels, FacePipeline, FaceRecogniser, FaceRecogniserConfig, Gallery,
+    ModelStore, MtcnnConfig, TractBackend,
+};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard, OnceLock};
+
+fn in_ci() -> bool {
+    std::env::var("CI").map(|v| v == "true").unwrap_or(false)
+}
+
+fn models() -> Option<FaceModels> {
+    match FaceModels::from_store(&ModelStore::new(None), EmbedderKind::MobileFaceNet) {
+        Ok(m) => Some(m),
+        Err(e) if in_ci() => panic!("face models missing in CI: {e:#}"),
+        Err(e) => {
+            eprintln!("skipping: {e:#}");
+            None
+        }
+    }
+}
+
+/// The pipeline, loaded once for the whole test binary (test-only shared state).
+fn pipeline() -> Option<MutexGuard<'static, FacePipeline>> {
+    static P: OnceLock<Option<Mutex<FacePipeline>>> = OnceLock::new();
+    P.get_or_init(|| {
+        let m = models()?;
+        Some(Mutex::new(
+            FacePipeline::load(&m, MtcnnConfig::default(), &TractBackend).expect("load models"),
+        ))
+    })
+    .as_ref()
+    .map(|m| m.lock().unwrap_or_else(|e| e.into_inner()))
+}
+
+fn faces_dir() -> Option<PathBuf> {
+    shared_file("data/faces/knn_examples/train/obama/obama.jpg")?;
+    shared_file("data/faces")
+}
+
+fn images(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
+        .collect();
+    v.sort();
+    v
+}
+
+/// Embeddings of the largest face of each training image, by person (computed once).
+fn train_embeddings(p: &mut FacePipeline, root: &Path) -> BTreeMap<String, Vec<Vec<f32>>> {
+    static T: OnceLock<BTreeMap<String, Vec<Vec<f32>>>> = OnceLock::new();
+    T.get_or_init(|| compute_train_embeddings(p, root)).clone()
+}
+
+fn compute_train_embeddings(p: &mut FacePipeline, root: &Path) -> BTreeMap<String, Vec<Vec<f32>>> {
+    let mut out = BTreeMap::new();
+    let train = root.join("knn_examples/train");
+    let mut people: Vec<PathBuf> = std::fs::read_dir(&train)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    people.sort();
+    for d in people {
+        let name = d.file_name().unwrap().to_string_lossy().to_string();
+        for img in images(&d) {
+            let faces = p.analyse(&load_rgb(&img, Stamp::ZERO).unwrap()).unwrap();
+            let (_, e) = faces
+                .into_iter()
+                .max_by(|a, b| a.0.bbox.area().total_cmp(&b.0.bbox.area()))
+                .unwrap_or_else(|| panic!("no face in training image {}", img.display()));
+            out.entry(name.clone()).or_insert_with(Vec::new).push(e);
+        }
+    }
+    out
+}
+
+fn gallery_of(train: &BTreeMap<String, Vec<Vec<f32>>>, only: Option<&[&str]>) -> Gallery {
+    let mut g = Gallery::new(EmbedderKind::MobileFaceNet, 192);
+    for (n, v) in train {
+        if only.map_or(true, |o| o.contains(&n.as_str())) {
+            g.add(n, v.clone()).unwrap();
+        }
+    }
+    g
+}
+
+/// Names of the faces in an image, sorted.
+fn names(p: &mut FacePipeline, g: &Gallery, img: &Path) -> Vec<(String, f32)> {
+    let faces = p.analyse(&load_rgb(img, Stamp::ZERO).unwrap()).unwrap();
+    let mut v: Vec<(String, f32)> = faces
+        .iter()
+        .map(|(_, e)| {
+            let m = g.classify(e);
+            (m.name, m.score)
+        })
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+/// Who is in each test photo (from the data set's file names and a look at the pictures).
+const EXPECTED: &[(&str, &[&str])] = &[
+    ("knn_examples/test/alex_lacamoire1.jpg", &["alex_lacamoire"]),
+    ("knn_examples/test/johnsnow_test1.jpg", &["kit_harington"]),
+    (
+        "knn_examples/test/kit_with_rose.jpg",
+        &["kit_harington", "rose_leslie"],
+    ),
+    ("knn_examples/test/obama1.jpg", &["obama"]),
+    // Also a girl in the lower right, who is not enrolled.
+    (
+        "knn_examples/test/obama_and_biden.jpg",
+        &["biden", "obama", "unknown"],
+    ),
+    ("extra/obama-240p.jpg", &["obama"]),
+    ("extra/obama-480p.jpg", &["obama"]),
+    ("extra/obama3.jpg", &["obama"]),
+    ("extra/obama_partial_face.jpg", &["obama"]),
+    ("extra/two_people.jpg", &["biden", "obama"]),
+    ("extra/32bit.png", &["obama"]),
+];
+
+#[test]
+fn every_test_face_is_named_correctly() {
+    let (Some(root), Some(mut p)) = (faces_dir(), pipeline()) else {
+        return;
+    };
+    let train = train_embeddings(&mut p, &root);
+    let g = gallery_of(&train, None);
+    let mut failures = Vec::new();
+    for (rel, want) in EXPECTED {
+        let got = names(&mut p, &g, &root.join(rel));
+        let got_names: Vec<&str> = got.iter().map(|(n, _)| n.as_str()).collect();
+        eprintln!("{rel}: {got:?}");
+        if got_names != *want {
+            failures.push(format!("{rel}: want {want:?}, got {got:?}"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn people_not_enrolled_are_unknown() {
+    let (Some(root), Some(mut p)) = (faces_dir(), pipeline()) else {
+        return;
+    };
+    let train = train_embeddings(&mut p, &root);
+    // Enrol only the Game of Thrones actors and Alex; Obama and Biden are strangers.
+    let g = gallery_of(
+        &train,
+        Some(&["kit_harington", "rose_leslie", "alex_lacamoire"]),
+    );
+    for (rel, want) in [
+        ("knn_examples/test/obama1.jpg", vec![UNKNOWN]),
+        (
+            "knn_examples/test/obama_and_biden.jpg",
+            vec![UNKNOWN, UNKNOWN, UNKNOWN],
+        ),
+        ("extra/obama3.jpg", vec![UNKNOWN]),
+        (
+            "knn_examples/test/kit_with_rose.jpg",
+            vec!["kit_harington", "rose_leslie"],
+        ),
+    ] {
+        let got = names(&mut p, &g, &root.join(rel));
+        let got_names: Vec<&str> = got.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(got_names, want, "{rel}: {got:?}");
+    }
+}
+
+#[test]
+fn same_person_embeddings_are_closer_than_different_people() {
+    let (Some(root), Some(mut p)) = (faces_dir(), pipeline()) else {
+        return;
+    };
+    let train = train_embeddings(&mut p, &root);
+    let all: Vec<(&String, &Vec<f32>)> = train
+        .iter()
+        .flat_map(|(n, v)| v.iter().map(move |e| (n, e)))
+        .collect();
+    let (mut same, mut diff) = (Vec::new(), Vec::new());
+    for i in 0..all.len() {
+        for j in i + 1..all.len() {
+            let s = cosine(all[i].1, all[j].1);
+            if all[i].0 == all[j].0 {
+                same.push(s);
+            } else {
+                diff.push(s);
+            }
+        }
+    }
+    let min_same = same.iter().copied().fold(f32::INFINITY, f32::min);
+    let max_diff = diff.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    eprintln!("same-person cosine >= {min_same:.3}, different people <= {max_diff:.3}");
+    assert!(same.len() >= 4 && diff.len() > 10);
+    assert!(min_same > max_diff, "same {same:?} diff max {max_diff}");
+    // The default threshold sits between them.
+    let t = idtrack_face::gallery::default_threshold(EmbedderKind::MobileFaceNet);
+    assert!(
+        min_same > t && max_diff < t,
+        "threshold {t}: same >= {min_same}, diff <= {max_diff}"
+    );
+    // Embeddings are unit length.
+    for (_, e) in &all {
+        let n: f32 = e.iter().map(|v| v * v).sum::<f32>().sqrt();
+        assert!((n - 1.0).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn odd_images_are_handled() {
+    let (Some(root), Some(mut p)) = (faces_dir(), pipeline()) else {
+        return;
+    };
+    let obama = load_rgb(&root.join("knn_examples/test/obama1.jpg"), Stamp::ZERO).unwrap();
+    let reference = p.analyse(&obama).unwrap();
+    assert_eq!(reference.len(), 1);
+    // Grey: an 8-bit luma JPEG/PNG loads as three equal channels and still gives the face.
+    let grey_path =
+        std::env::temp_dir().join(format!("idtrack-face-grey-{}.png", std::process::id()));
+    let dyn_img = image::open(root.join("knn_examples/test/obama1.jpg")).unwrap();
+    dyn_img.to_luma8().save(&grey_path).unwrap();
+    let grey = load_rgb(&grey_path, Stamp::ZERO).unwrap();
+    std::fs::remove_file(&grey_path).ok();
+    let g = grey.get(grey.width / 2, grey.height / 2);
+    assert!(g[0] == g[1] && g[1] == g[2]);
+    let faces = p.analyse(&grey).unwrap();
+    assert_eq!(faces.len(), 1);
+    assert!(cosine(&faces[0].1, &reference[0].1) > 0.6);
+    // 4-channel PNG.
+    let rgba = load_rgb(&root.join("extra/32bit.png"), Stamp::ZERO).unwrap();
+    assert_eq!(
+        rgba.data.len(),
+        rgba.width as usize * rgba.height as usize * 3
+    );
+    assert!(!p.analyse(&rgba).unwrap().is_empty());
+    // Tiny: smaller than the smallest face; no face, no error.
+    for (w, h) in [(1, 1), (5, 3), (11, 40), (24, 24)] {
+        let img = RgbImage::new(Stamp::ZERO, w, h);
+        assert!(p.analyse(&img).unwrap().is_empty(), "{w}x{h}");
+    }
+    // A buffer that does not match its size is an error, not a panic.
+    let mut bad = RgbImage::new(Stamp::ZERO, 10, 10);
+    bad.data.pop();
+    assert!(p.analyse(&bad).is_err());
+    // Huge: 4x upscaled photo; detected on a shrunk copy, box mapped back to full resolution.
+    let big = image::imageops::resize(
+        &image::RgbImage::from_raw(obama.width, obama.height, obama.data.clone()).unwrap(),
+        obama.width * 4,
+        obama.height * 4,
+        image::imageops::FilterType::Triangle,
+    );
+    let big = RgbImage {
+        stamp: Stamp::ZERO,
+        width: big.width(),
+        height: big.height(),
+        data: big.into_raw(),
+    };
+    let faces = p.analyse(&big).unwrap();
+    assert_eq!(faces.len(), 1);
+    let (a, b) = (reference[0].0.bbox, faces[0].0.bbox);
+    assert!(
+        (b.x / 4.0 - a.x).abs() < 0.1 * a.w && (b.w / 4.0 - a.w).abs() < 0.15 * a.w,
+        "{a:?} vs {b:?}"
+    );
+    assert!(cosine(&faces[0].1, &reference[0].1) > 0.7);
+}
+
+#[test]
+fn streaming_recogniser_gives_stamped_observations() {
+    let (Some(root), Some(m)) = (faces_dir(), models()) else {
+        return;
+    };
+    let mut p = pipeline().unwrap();
+    let train = train_embeddings(&mut p, &root);
+    drop(p);
+    let g = gallery_of(&train, None);
+    let mut rec =
+        FaceRecogniser::with_models(FaceRecogniserConfig::default(), &m, g, &TractBackend).unwrap();
+    let mut img = load_rgb(
+        &root.join("knn_examples/test/obama_and_biden.jpg"),
+        Stamp::ZERO,
+    )
+    .unwrap();
+    img.stamp = Stamp::from_secs_f64(12.5);
+    let cam = CameraInfo::from_hfov(img.width, img.height, 60f64.to_radians());
+    let obs = rec.recognise(&img, &cam).unwrap();
+    assert_eq!(obs.len(), 3);
+    for o in &obs {
+        assert_eq!(o.stamp, img.stamp);
+        let (u, v) = o.bbox.centre();
+        assert_eq!((o.u, o.v), (u, v));
+        assert!(o.u > 0.0 && o.u < img.width as f64 && o.v > 0.0 && o.v < img.height as f64);
+        assert_eq!(o.is_known(), o.score >= 0.45, "{o:?}");
+    }
+    let mut names: Vec<&str> = obs.iter().map(|o| o.name.as_str()).collect();
+    names.sort();
+    assert_eq!(names, ["biden", "obama", UNKNOWN]);
+    // A camera that does not match the image is refused with the field named.
+    let e = rec
+        .recognise(&img, &CameraInfo::d435_640x480())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("width/height"), "{e}");
+    // A threshold override turns everyone unknown.
+    rec.config.threshold = Some(1.01);
+    assert!(rec
+        .recognise(&img, &cam)
+        .unwrap()
+        .iter()
+        .all(|o| !o.is_known()));
+}
+
+#[test]
+fn installed_models_match_their_pins() {
+    if models().is_none() {
+        return;
+    }
+    let store = ModelStore::new(None);
+    for m in idtrack_face::models::ALL_MODELS {
+        assert_eq!(
+            store.state(&m).unwrap(),
+            idtrack_face::models::ModelState::Verified,
+            "{}",
+            m.file
+        );
+    }
+}
