@@ -1,20 +1,869 @@
-//! `idtrack legs ...` and `idtrack track-bag`.
+//! `idtrack legs train|eval` (leg classifier from the leg_tracker bags) and `idtrack track-bag`
+//! (the anonymous person tracker over a recorded bag, CSV and a top-down PNG).
+use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
+use idtrack_core::{LaserScan, SensorMount, Stamp, Track};
+use idtrack_io::Bag;
+use idtrack_track::{
+    BinaryScores, ForestParams, LegDetector, LegDetectorConfig, LegFeatures, PersonTracker,
+    RandomForest, TrackerConfig,
+};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 #[derive(Subcommand)]
 pub enum LegsCommand {
-    /// Train the leg classifier from ROS1 bags.
-    Train,
+    /// Train the leg classifier (random forest) from the leg_tracker ROS1 bags and print held-out
+    /// precision, recall and F1.
+    Train(TrainArgs),
+    /// Score a model on the held-out part of the same data.
+    Eval(EvalArgs),
+    /// Print a bag's scan geometry and the segments and leg probabilities of a few scans.
+    Inspect(InspectArgs),
+}
+
+#[derive(Args)]
+pub struct InspectArgs {
+    pub bag: PathBuf,
+    #[arg(long, default_value = "/scan")]
+    pub scan_topic: String,
+    /// Scans to print (every N-th).
+    #[arg(long, default_value_t = 100)]
+    pub every: usize,
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+}
+
+#[derive(Args, Clone)]
+pub struct DataArgs {
+    /// Folder with `positive_*_extracted.bag` (`/training_scan` + `/leg_cluster_positions`) and
+    /// `negative_*.bag` (`/left_scan`, `/rear_scan`, `/right_scan`). Default: shared/data/leg_tracker.
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// How positives are held out: `blocks` (time blocks within every bag, as the negatives) or
+    /// `bag` (the whole bags named by --test-pos).
+    #[arg(long, default_value = "blocks")]
+    pub pos_split: String,
+    /// Positive bags held out for testing with `--pos-split bag` (file names, comma separated).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "positive_7_extracted.bag"
+    )]
+    pub test_pos: Vec<String>,
+    /// Negative scans are split by time blocks of this many seconds ...
+    #[arg(long, default_value_t = 10.0)]
+    pub block_secs: f64,
+    /// ... and every N-th block is held out for testing.
+    #[arg(long, default_value_t = 5)]
+    pub test_every: u64,
+    /// A segment is a positive when its centroid is this close to a `/leg_cluster_positions` entry
+    /// (leg_tracker's positions are centroids of the same clustering, so matches are near-exact).
+    #[arg(long, default_value_t = 0.1)]
+    pub match_radius: f64,
+    /// Only segments within this range (metres) are used, as the leg detector ignores the rest.
+    #[arg(long, default_value_t = LegDetectorConfig::default().max_range)]
+    pub max_range: f64,
+    /// Decision threshold on the forest's leg probability.
+    #[arg(long, default_value_t = 0.5)]
+    pub threshold: f64,
+}
+
+#[derive(Args)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// Where to write the model (JSON).
+    #[arg(long, default_value = "legs_forest.json")]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = ForestParams::default().n_trees)]
+    pub trees: usize,
+    #[arg(long, default_value_t = ForestParams::default().max_depth)]
+    pub max_depth: usize,
+    #[arg(long, default_value_t = ForestParams::default().min_samples_leaf)]
+    pub min_leaf: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Training-only augmentation: also learn from the scans with every k-th beam kept, for each k
+    /// listed, so the model works on coarser scanners than the 0.33 deg training data.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub decimate: Vec<usize>,
+    /// Features to leave out (comma separated names; they are zeroed so no tree can split on them).
+    #[arg(long, value_delimiter = ',')]
+    pub drop_features: Vec<String>,
+    /// Do not reweight the classes to equal total weight.
+    #[arg(long)]
+    pub no_balance: bool,
+    /// Also write every sample's features as CSV (label, test flag, features) for inspection.
+    #[arg(long)]
+    pub dump: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// Model file (default: the built-in model).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
 }
 
 #[derive(Args)]
 pub struct TrackBagArgs {
-    pub bag: std::path::PathBuf,
+    /// A ROS1 bag (`.bag`).
+    pub bag: PathBuf,
+    /// The `sensor_msgs/LaserScan` topic.
+    #[arg(long, default_value = "/scan")]
+    pub scan_topic: String,
+    /// Optional depth image topic (`sensor_msgs/Image`, 16UC1 mm or 32FC1 m) for the upper-body detector.
+    #[arg(long)]
+    pub camera: Option<String>,
+    /// Camera info topic for `--camera` (default: `<camera's parent>/camera_info`).
+    #[arg(long)]
+    pub camera_info: Option<String>,
+    /// Camera mount in the laser frame: x,y,z,yaw,pitch (metres, radians; pitch > 0 looks down).
+    #[arg(long, value_delimiter = ',', default_value = "0,0,1.2,0,0")]
+    pub camera_mount: Vec<f64>,
+    /// Leg model file (default: the built-in model).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Tracker configuration (JSON of `TrackerConfig`; missing fields take the defaults).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Use global nearest neighbour (Hungarian) instead of greedy association.
+    #[arg(long)]
+    pub hungarian: bool,
+    /// Output CSV: `stamp_ns,scan_index,track_id,x,y,z,occluded`, x and y in the laser frame.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also draw a top-down picture of the tracks over the scans.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// The scan the picture shows (default: the first scan with the most confirmed tracks).
+    #[arg(long)]
+    pub png_scan: Option<usize>,
+    /// Seconds of track history drawn as trails behind each track.
+    #[arg(long, default_value_t = 8.0)]
+    pub png_trail: f64,
 }
 
-pub fn legs(_c: LegsCommand) -> anyhow::Result<()> {
-    anyhow::bail!("`idtrack legs` is not built yet")
+pub fn legs(c: LegsCommand) -> Result<()> {
+    match c {
+        LegsCommand::Train(a) => train(a),
+        LegsCommand::Eval(a) => eval(a),
+        LegsCommand::Inspect(a) => inspect(a),
+    }
 }
-pub fn track_bag(_a: TrackBagArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`idtrack track-bag` is not built yet")
+
+struct Sample {
+    f: LegFeatures,
+    y: bool,
+    test: bool,
+}
+
+fn data_dir(d: &DataArgs) -> PathBuf {
+    d.data
+        .clone()
+        .unwrap_or_else(|| idtrack_core::testdata::shared_dir().join("data/leg_tracker"))
+}
+
+/// Every k-th beam of a scan (a coarser scanner over the same scene).
+fn decimate(scan: &LaserScan, k: usize) -> LaserScan {
+    if k <= 1 {
+        return scan.clone();
+    }
+    let mut s = scan.clone();
+    s.angle_increment *= k as f32;
+    s.ranges = scan.ranges.iter().step_by(k).copied().collect();
+    s.intensities = if scan.intensities.is_empty() {
+        vec![]
+    } else {
+        scan.intensities.iter().step_by(k).copied().collect()
+    };
+    s
+}
+
+#[derive(Default)]
+struct LoadStats {
+    pos_scans: usize,
+    pos_listed: usize,
+    pos_matched: usize,
+    neg_scans: usize,
+}
+
+fn load_samples(
+    d: &DataArgs,
+    det: &LegDetector,
+    factors: &[usize],
+    stats: &mut LoadStats,
+) -> Result<Vec<Sample>> {
+    let dir = data_dir(d);
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .with_context(|| format!("reading data folder {}", dir.display()))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.ends_with(".bag"))
+        .collect();
+    names.sort();
+    let pos: Vec<&String> = names
+        .iter()
+        .filter(|n| n.starts_with("positive_") && n.ends_with("_extracted.bag"))
+        .collect();
+    let neg: Vec<&String> = names
+        .iter()
+        .filter(|n| n.starts_with("negative_"))
+        .collect();
+    if pos.is_empty() || neg.is_empty() {
+        bail!(
+            "{}: need positive_*_extracted.bag and negative_*.bag files",
+            dir.display()
+        );
+    }
+    let by_bag = match d.pos_split.as_str() {
+        "bag" => true,
+        "blocks" => false,
+        o => bail!("--pos-split: expected `bag` or `blocks`, got `{o}`"),
+    };
+    for t in d.test_pos.iter().filter(|_| by_bag) {
+        if !pos.iter().any(|p| *p == t) {
+            bail!("--test-pos {t}: no such positive bag in {}", dir.display());
+        }
+    }
+    let mut out = Vec::new();
+    for name in pos {
+        let path = dir.join(name);
+        let src = path.display().to_string();
+        let bag_test = by_bag && d.test_pos.iter().any(|t| t == name);
+        let scans = idtrack_io::read_laser_scans(&path, "/training_scan")
+            .with_context(|| format!("{src}: /training_scan"))?;
+        let marks = idtrack_io::read_pose_arrays(&path, "/leg_cluster_positions")
+            .with_context(|| format!("{src}: /leg_cluster_positions"))?;
+        if scans.len() != marks.len() {
+            eprintln!(
+                "warning: {src}: {} scans but {} position messages; pairing the first {}",
+                scans.len(),
+                marks.len(),
+                scans.len().min(marks.len())
+            );
+        }
+        let mut n = 0;
+        let t0 = scans.first().map(|s| s.stamp).unwrap_or_default();
+        let mut ntest = 0;
+        for (scan, (_, legs)) in scans.iter().zip(&marks) {
+            stats.pos_scans += 1;
+            let test = bag_test || (!by_bag && is_test_block(d, scan.stamp.secs_since(t0)));
+            // Held-out data is scored at the sensor's own resolution only.
+            let fs: &[usize] = if test { &[1] } else { factors };
+            for &k in fs {
+                let s = decimate(scan, k);
+                let (seg, feats) = det.describe(&s, &src)?;
+                let cents: Vec<_> = seg.segments.iter().map(|s| s.centroid()).collect();
+                for &(lx, ly, _) in legs {
+                    if k == 1 {
+                        stats.pos_listed += 1;
+                    }
+                    let best = cents
+                        .iter()
+                        .enumerate()
+                        .map(|(i, c)| (i, (c.x - lx).hypot(c.y - ly)))
+                        .min_by(|a, b| a.1.total_cmp(&b.1));
+                    if let Some((i, dist)) = best {
+                        if dist <= d.match_radius {
+                            if k == 1 {
+                                stats.pos_matched += 1;
+                            }
+                            out.push(Sample {
+                                f: feats[i],
+                                y: true,
+                                test,
+                            });
+                            n += 1;
+                            ntest += test as usize;
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "{name}: {} scans, {n} leg segments ({ntest} test)",
+            scans.len()
+        );
+    }
+    for name in neg {
+        let path = dir.join(name);
+        let src = path.display().to_string();
+        let bag = Bag::open(&path).with_context(|| src.clone())?;
+        let topics: Vec<String> = bag
+            .topics()
+            .into_iter()
+            .filter(|t| t.msg_type == "sensor_msgs/LaserScan")
+            .map(|t| t.topic)
+            .collect();
+        let mut t0: Option<Stamp> = None;
+        let (mut ntrain, mut ntest) = (0, 0);
+        for topic in &topics {
+            for m in bag
+                .scans(topic)
+                .with_context(|| format!("{src}: {topic}"))?
+            {
+                let scan = m.with_context(|| format!("{src}: {topic}"))?.value;
+                stats.neg_scans += 1;
+                let t0 = *t0.get_or_insert(scan.stamp);
+                let test = is_test_block(d, scan.stamp.secs_since(t0));
+                let fs: &[usize] = if test { &[1] } else { factors };
+                for &k in fs {
+                    let s = decimate(&scan, k);
+                    let (_, feats) = det.describe(&s, &format!("{src}:{topic}"))?;
+                    for f in feats {
+                        if test {
+                            ntest += 1
+                        } else {
+                            ntrain += 1
+                        }
+                        out.push(Sample { f, y: false, test });
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "{name}: topics {topics:?}, {ntrain} training and {ntest} test segments (all negative)"
+        );
+    }
+    Ok(out)
+}
+
+/// Time blocks of `block_secs` from the start of each bag; every `test_every`-th is held out.
+fn is_test_block(d: &DataArgs, secs: f64) -> bool {
+    let block = (secs.max(0.0) / d.block_secs) as u64;
+    d.test_every > 0 && block % d.test_every == d.test_every - 1
+}
+
+fn split_desc(d: &DataArgs) -> String {
+    let pos = if d.pos_split == "bag" {
+        format!("positives by bag (test: {})", d.test_pos.join(","))
+    } else {
+        "positives by time blocks within each bag".to_string()
+    };
+    format!(
+        "{pos}, negatives by time blocks; blocks of {} s, every {}th block is test; match radius {} m",
+        d.block_secs, d.test_every, d.match_radius
+    )
+}
+
+/// Precision/recall at several thresholds, and the same with the held-out negatives reweighted to
+/// as many as the positives (a balanced test set, the usual way detector papers report F1).
+fn print_sweep(clf: &dyn idtrack_track::LegClassifier, x: &[LegFeatures], y: &[bool]) {
+    let p: Vec<f64> = x.iter().map(|f| clf.probability(f)).collect();
+    let npos = y.iter().filter(|&&l| l).count().max(1) as f64;
+    let nneg = (y.len() as f64 - npos).max(1.0);
+    for th in [0.3, 0.4, 0.5, 0.6, 0.7, 0.8] {
+        let tp = p.iter().zip(y).filter(|(p, &l)| l && **p >= th).count() as f64;
+        let fp = p.iter().zip(y).filter(|(p, &l)| !l && **p >= th).count() as f64;
+        let r = tp / npos;
+        let pr = tp / (tp + fp).max(1.0);
+        let fpb = fp * npos / nneg;
+        let prb = tp / (tp + fpb).max(1e-9);
+        eprintln!(
+            "  threshold {th:.1}: precision {pr:.3} recall {r:.3} F1 {:.3} | balanced precision {prb:.3} F1 {:.3} | false positive rate {:.4}",
+            2.0 * pr * r / (pr + r).max(1e-9),
+            2.0 * prb * r / (prb + r).max(1e-9),
+            fp / nneg
+        );
+    }
+}
+
+fn print_scores(label: &str, s: &BinaryScores) {
+    println!(
+        "{label}: precision {:.4}  recall {:.4}  F1 {:.4}  (tp {} fp {} fn {} tn {}); \
+         balanced (negatives weighted to the positives' count): precision {:.4}  F1 {:.4}",
+        s.precision, s.recall, s.f1, s.tp, s.fp, s.fn_, s.tn, s.balanced_precision, s.balanced_f1
+    );
+}
+
+fn train(a: TrainArgs) -> Result<()> {
+    let cfg = LegDetectorConfig::default();
+    // The detector's classifier is not used for describing; any model will do.
+    let det = LegDetector::with_default_model(cfg);
+    let mut st = LoadStats::default();
+    let mut samples = load_samples(&a.data, &det, &a.decimate, &mut st)?;
+    samples.retain(|s| s.f.0[13] <= a.data.max_range);
+    for name in &a.drop_features {
+        let Some(i) = idtrack_track::FEATURE_NAMES.iter().position(|n| n == name) else {
+            bail!(
+                "--drop-features: unknown feature `{name}` (known: {:?})",
+                idtrack_track::FEATURE_NAMES
+            );
+        };
+        for s in samples.iter_mut() {
+            s.f.0[i] = 0.0;
+        }
+    }
+    let (train, test): (Vec<&Sample>, Vec<&Sample>) = samples.iter().partition(|s| !s.test);
+    let xtr: Vec<LegFeatures> = train.iter().map(|s| s.f).collect();
+    let ytr: Vec<bool> = train.iter().map(|s| s.y).collect();
+    let xte: Vec<LegFeatures> = test.iter().map(|s| s.f).collect();
+    let yte: Vec<bool> = test.iter().map(|s| s.y).collect();
+    let npos = ytr.iter().filter(|&&y| y).count();
+    let tpos = yte.iter().filter(|&&y| y).count();
+    eprintln!(
+        "positive bags: {} scans, {} listed legs, {} matched a segment within {} m",
+        st.pos_scans, st.pos_listed, st.pos_matched, a.data.match_radius
+    );
+    eprintln!(
+        "training: {npos} legs, {} non-legs; test: {tpos} legs, {} non-legs",
+        ytr.len() - npos,
+        yte.len() - tpos
+    );
+    let params = ForestParams {
+        n_trees: a.trees,
+        max_depth: a.max_depth,
+        min_samples_leaf: a.min_leaf,
+        seed: a.seed,
+        balance_classes: !a.no_balance,
+        ..Default::default()
+    };
+    if let Some(p) = &a.dump {
+        let mut w = std::io::BufWriter::new(
+            std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?,
+        );
+        writeln!(w, "label,test,{}", idtrack_track::FEATURE_NAMES.join(","))?;
+        for s in &samples {
+            let f: Vec<String> = s.f.0.iter().map(|v| format!("{v:.5}")).collect();
+            writeln!(w, "{},{},{}", s.y as u8, s.test as u8, f.join(","))?;
+        }
+    }
+    let t = std::time::Instant::now();
+    let mut forest = RandomForest::train(&xtr, &ytr, &params);
+    eprintln!(
+        "trained {} trees ({} nodes) in {:.1} s",
+        forest.n_trees(),
+        forest.n_nodes(),
+        t.elapsed().as_secs_f64()
+    );
+    let tr = BinaryScores::compute(&forest, &xtr, &ytr, a.data.threshold);
+    print_scores("train   ", &tr);
+    let te = BinaryScores::compute(&forest, &xte, &yte, a.data.threshold);
+    print_scores("held-out", &te);
+    print_sweep(&forest, &xte, &yte);
+    println!("split: {}", split_desc(&a.data));
+    let args: Vec<String> = std::iter::once("idtrack".to_string())
+        .chain(std::env::args().skip(1))
+        .collect();
+    forest.meta = idtrack_track::forest::ModelMeta {
+        command: args.join(" "),
+        train_positives: npos,
+        train_negatives: ytr.len() - npos,
+        test_positives: tpos,
+        test_negatives: yte.len() - tpos,
+        precision: te.precision,
+        recall: te.recall,
+        f1: te.f1,
+        balanced_f1: te.balanced_f1,
+        split: split_desc(&a.data),
+        params: Some(params),
+        jump_distance: cfg.segment.jump_distance,
+        min_points: cfg.segment.min_points,
+    };
+    forest
+        .save(&a.out)
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+fn load_model(p: &Option<PathBuf>) -> Result<RandomForest> {
+    Ok(match p {
+        Some(p) => RandomForest::load(p)?,
+        None => RandomForest::default_model(),
+    })
+}
+
+fn eval(a: EvalArgs) -> Result<()> {
+    let forest = load_model(&a.model)?;
+    let det = LegDetector::with_default_model(LegDetectorConfig::default());
+    let mut st = LoadStats::default();
+    let samples = load_samples(&a.data, &det, &[1], &mut st)?;
+    let test: Vec<&Sample> = samples
+        .iter()
+        .filter(|s| s.test && s.f.0[13] <= a.data.max_range)
+        .collect();
+    let x: Vec<LegFeatures> = test.iter().map(|s| s.f).collect();
+    let y: Vec<bool> = test.iter().map(|s| s.y).collect();
+    print_scores(
+        "held-out",
+        &BinaryScores::compute(&forest, &x, &y, a.data.threshold),
+    );
+    // The same held-out scans at half the angular resolution.
+    println!("split: {}", split_desc(&a.data));
+    Ok(())
+}
+
+fn inspect(a: InspectArgs) -> Result<()> {
+    let forest = load_model(&a.model)?;
+    let det = LegDetector::new(LegDetectorConfig::default(), Arc::new(forest.clone()));
+    let bag = Bag::open(&a.bag).with_context(|| a.bag.display().to_string())?;
+    for t in bag.topics() {
+        println!("topic {} {} x{}", t.topic, t.msg_type, t.count);
+    }
+    for (i, m) in bag.scans(&a.scan_topic)?.enumerate() {
+        let s = m?.value;
+        if i % a.every.max(1) != 0 {
+            continue;
+        }
+        let (seg, feats) = det.describe(&s, "inspect")?;
+        println!(
+            "scan {i} stamp {} beams {} angle_min {:.4} inc {:.5} ({:.3} deg) range [{}, {}] dropped {:?} segments {}",
+            s.stamp, s.ranges.len(), s.angle_min, s.angle_increment,
+            (s.angle_increment as f64).to_degrees(), s.range_min, s.range_max, seg.dropped, seg.segments.len()
+        );
+        for (g, f) in seg.segments.iter().zip(&feats) {
+            let c = g.centroid();
+            use idtrack_track::LegClassifier;
+            println!(
+                "  seg beams {}..{} n {} at ({:.2},{:.2}) width {:.3} p_leg {:.2}",
+                g.beams[0],
+                g.beams[g.len() - 1],
+                g.len(),
+                c.x,
+                c.y,
+                f.0[3],
+                forest.probability(f)
+            );
+        }
+    }
+    Ok(())
+}
+
+fn mount_from(v: &[f64], what: &str) -> Result<SensorMount> {
+    if v.len() != 5 || v.iter().any(|x| !x.is_finite()) {
+        bail!("{what}: expected 5 finite numbers x,y,z,yaw,pitch, got {v:?}");
+    }
+    Ok(SensorMount {
+        x: v[0],
+        y: v[1],
+        z: v[2],
+        yaw: v[3],
+        pitch: v[4],
+    })
+}
+
+pub fn track_bag(a: TrackBagArgs) -> Result<()> {
+    let src = a.bag.display().to_string();
+    let bag = Bag::open(&a.bag).with_context(|| format!("opening {src}"))?;
+    let topics = bag.topics();
+    if !topics.iter().any(|t| t.topic == a.scan_topic) {
+        let list: Vec<String> = topics
+            .iter()
+            .map(|t| format!("{} ({}, {})", t.topic, t.msg_type, t.count))
+            .collect();
+        bail!(
+            "{src}: no topic {} (topics: {})",
+            a.scan_topic,
+            list.join(", ")
+        );
+    }
+    let mut cfg = match &a.config {
+        Some(p) => {
+            let s =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            serde_json::from_str::<TrackerConfig>(&s)
+                .with_context(|| format!("{}: not a TrackerConfig", p.display()))?
+        }
+        None => TrackerConfig::new(),
+    };
+    if a.hungarian {
+        cfg.association.method = idtrack_track::AssociationMethod::Hungarian;
+    }
+    let forest = load_model(&a.model)?;
+    let mut tracker = PersonTracker::with_classifier(cfg, Arc::new(forest))?;
+    // Tracks come out in the base frame; with an identity laser mount that is the laser frame.
+    let laser_mount = SensorMount {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        yaw: 0.0,
+        pitch: 0.0,
+    };
+    let camera_mount = mount_from(&a.camera_mount, "--camera-mount")?;
+
+    // Depth frames, merged with the scans by stamp.
+    let mut depth_iter = None;
+    let mut camera_info = None;
+    if let Some(cam) = &a.camera {
+        let info_topic = a.camera_info.clone().unwrap_or_else(|| {
+            let parent = cam.rsplit_once('/').map(|(p, _)| p).unwrap_or("");
+            format!("{parent}/camera_info")
+        });
+        let info = bag
+            .camera_infos(&info_topic)
+            .with_context(|| format!("{src}: camera info topic {info_topic}"))?
+            .next()
+            .with_context(|| format!("{src}: {info_topic} has no messages"))?
+            .with_context(|| format!("{src}: {info_topic}"))?
+            .value;
+        camera_info = Some(info);
+        depth_iter = Some(
+            bag.depth_images(cam)
+                .with_context(|| format!("{src}: depth topic {cam}"))?
+                .peekable(),
+        );
+    }
+
+    let mut out = std::io::BufWriter::new(
+        std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?,
+    );
+    writeln!(out, "stamp_ns,scan_index,track_id,x,y,z,occluded")?;
+    let mut history: Vec<(usize, Track)> = Vec::new();
+    let mut scans_for_png: Vec<(usize, LaserScan)> = Vec::new();
+    let mut n_scans = 0usize;
+    let mut bad_scans = 0usize;
+    let mut depth_errors = 0usize;
+    let t_start = std::time::Instant::now();
+    for (idx, m) in bag.scans(&a.scan_topic)?.enumerate() {
+        let scan = m.with_context(|| format!("{src}: {}", a.scan_topic))?.value;
+        if let (Some(it), Some(info)) = (depth_iter.as_mut(), camera_info.as_ref()) {
+            while let Some(Ok(d)) = it.peek() {
+                if d.value.stamp > scan.stamp {
+                    break;
+                }
+                let d = it.next().and_then(|r| r.ok()).map(|m| m.value);
+                if let Some(d) = d {
+                    if let Err(e) = tracker.add_depth(&d, info, &camera_mount, None) {
+                        depth_errors += 1;
+                        if depth_errors <= 3 {
+                            eprintln!("warning: {src}: depth frame skipped: {e}");
+                        }
+                    }
+                }
+            }
+            if let Some(Err(e)) = it.peek() {
+                eprintln!("warning: {src}: depth stream stopped: {e}");
+                depth_iter = None;
+            }
+        }
+        let tracks = match tracker.process_scan(&scan, &laser_mount, None) {
+            Ok(t) => t,
+            Err(e) => {
+                bad_scans += 1;
+                if bad_scans <= 3 {
+                    eprintln!("warning: {src}: scan {idx} skipped: {e}");
+                }
+                continue;
+            }
+        };
+        n_scans += 1;
+        for t in &tracks {
+            let p = idtrack_track::legs::base_to_laser(&laser_mount, t.x, t.y);
+            writeln!(
+                out,
+                "{},{},{},{:.4},{:.4},{:.4},{}",
+                scan.stamp.nanos(),
+                idx,
+                t.id,
+                p.x,
+                p.y,
+                t.z,
+                t.is_occluded as u8
+            )?;
+            history.push((idx, t.clone()));
+        }
+        if a.png.is_some() {
+            scans_for_png.push((idx, scan));
+        }
+    }
+    out.flush()?;
+    let st = tracker.stats();
+    let ids: std::collections::BTreeSet<u64> = history.iter().map(|(_, t)| t.id).collect();
+    let dt = t_start.elapsed().as_secs_f64();
+    eprintln!(
+        "{n_scans} scans ({bad_scans} skipped) in {dt:.2} s ({:.3} ms/scan): {} track rows, {} \
+         confirmed tracks; {} legs, {} laser people, {} depth people in {} frames; {} dropped \
+         beams; {} resets",
+        dt * 1e3 / n_scans.max(1) as f64,
+        history.len(),
+        ids.len(),
+        st.legs,
+        st.laser_people,
+        st.depth_people,
+        st.depth_frames,
+        st.dropped_beams,
+        st.resets
+    );
+    println!("wrote {}", a.out.display());
+    if let Some(png) = &a.png {
+        let pick = match a.png_scan {
+            Some(i) => i,
+            None => {
+                let mut count = std::collections::BTreeMap::<usize, usize>::new();
+                for (i, _) in &history {
+                    *count.entry(*i).or_default() += 1;
+                }
+                let best = count.values().copied().max().unwrap_or(0);
+                count
+                    .iter()
+                    .find(|(_, &c)| c == best)
+                    .map(|(i, _)| *i)
+                    .unwrap_or(0)
+            }
+        };
+        draw_png(png, &scans_for_png, &history, pick, a.png_trail)?;
+        eprintln!("picture of scan {pick}");
+        println!("wrote {}", png.display());
+    }
+    Ok(())
+}
+
+/// A top-down picture of one moment, laser frame, forward (x) up and left (y) left: a 1 m grid, all
+/// scans faded grey (static structure shows dark), the chosen scan in black, and each track
+/// confirmed at that scan as a filled dot (a ring when predicted through an occlusion) with its last
+/// `trail` seconds as a line of the same colour (observed parts solid, predicted parts dotted).
+fn draw_png(
+    path: &Path,
+    scans: &[(usize, LaserScan)],
+    hist: &[(usize, Track)],
+    pick: usize,
+    trail: f64,
+) -> Result<()> {
+    let Some((_, now)) = scans.iter().find(|(i, _)| *i == pick) else {
+        bail!(
+            "--png-scan {pick}: no such scan (the bag has {} usable scans)",
+            scans.len()
+        );
+    };
+    let t_now = now.stamp;
+    let current: Vec<&Track> = hist
+        .iter()
+        .filter(|(i, _)| *i == pick)
+        .map(|(_, t)| t)
+        .collect();
+    let ids: std::collections::BTreeSet<u64> = current.iter().map(|t| t.id).collect();
+    let trails: Vec<&Track> = hist
+        .iter()
+        .filter(|(i, t)| *i <= pick && ids.contains(&t.id) && t_now.secs_since(t.stamp) <= trail)
+        .map(|(_, t)| t)
+        .collect();
+    // Fit the view to the chosen scan and the trails (square, 0.5 m margin).
+    let pts: Vec<(f64, f64)> = now
+        .points()
+        .0
+        .iter()
+        .map(|(_, p)| (p.x, p.y))
+        .chain(trails.iter().map(|t| (t.x, t.y)))
+        .chain(std::iter::once((0.0, 0.0)))
+        .collect();
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in &pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    let half = ((x1 - x0).max(y1 - y0) / 2.0 + 0.5).clamp(1.0, 30.0);
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let size = 900usize;
+    let scale = size as f64 / (2.0 * half);
+    let mut img = vec![255u8; size * size * 3];
+    let to_px = |x: f64, y: f64| -> Option<(usize, usize)> {
+        let c = (size as f64 / 2.0 - (y - cy) * scale).round();
+        let r = (size as f64 / 2.0 - (x - cx) * scale).round();
+        (c >= 0.0 && r >= 0.0 && (c as usize) < size && (r as usize) < size)
+            .then_some((c as usize, r as usize))
+    };
+    let put = |img: &mut Vec<u8>, c: usize, r: usize, col: [u8; 3]| {
+        let i = (r * size + c) * 3;
+        img[i..i + 3].copy_from_slice(&col);
+    };
+    let disc = |img: &mut Vec<u8>, px: (usize, usize), rad: f64, col: [u8; 3], ring: bool| {
+        let ri = rad.ceil() as i64;
+        for dr in -ri..=ri {
+            for dc in -ri..=ri {
+                let d = ((dr * dr + dc * dc) as f64).sqrt();
+                if d > rad || (ring && d < rad - 2.5) {
+                    continue;
+                }
+                let (c, r) = (px.0 as i64 + dc, px.1 as i64 + dr);
+                if c >= 0 && r >= 0 && (c as usize) < size && (r as usize) < size {
+                    put(img, c as usize, r as usize, col);
+                }
+            }
+        }
+    };
+    // Grid every metre.
+    for k in (x0 - half).floor() as i64..=(x1 + half).ceil() as i64 {
+        for t in 0..size {
+            let tt = (t as f64 / scale) - half;
+            for (x, y) in [(k as f64, cy + tt), (cx + tt, k as f64)] {
+                if let Some((c, r)) = to_px(x, y) {
+                    put(&mut img, c, r, [228, 228, 228]);
+                }
+            }
+        }
+    }
+    let step = (scans.len() / 300).max(1);
+    for (_, s) in scans.iter().step_by(step) {
+        for (_, p) in s.points().0 {
+            if let Some((c, r)) = to_px(p.x, p.y) {
+                let i = (r * size + c) * 3;
+                for v in &mut img[i..i + 3] {
+                    *v = v.saturating_sub(12);
+                }
+            }
+        }
+    }
+    let palette: [[u8; 3]; 8] = [
+        [230, 25, 75],
+        [60, 180, 75],
+        [0, 130, 200],
+        [245, 130, 48],
+        [145, 30, 180],
+        [70, 190, 190],
+        [240, 50, 230],
+        [128, 128, 0],
+    ];
+    for t in &current {
+        let col = palette[(t.id as usize) % palette.len()];
+        let mine: Vec<&&Track> = trails.iter().filter(|u| u.id == t.id).collect();
+        for w in mine.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let steps = ((b.x - a.x).hypot(b.y - a.y) * scale).ceil().max(1.0) as usize;
+            for i in 0..=steps {
+                if b.is_occluded && i % 6 > 1 {
+                    continue;
+                }
+                let f = i as f64 / steps as f64;
+                if let Some(px) = to_px(a.x + (b.x - a.x) * f, a.y + (b.y - a.y) * f) {
+                    disc(&mut img, px, 1.5, col, false);
+                }
+            }
+        }
+    }
+    for (_, p) in now.points().0 {
+        if let Some(px) = to_px(p.x, p.y) {
+            disc(&mut img, px, 1.6, [0, 0, 0], false);
+        }
+    }
+    for t in &current {
+        let col = palette[(t.id as usize) % palette.len()];
+        if let Some(px) = to_px(t.x, t.y) {
+            disc(&mut img, px, 9.0, col, t.is_occluded);
+        }
+    }
+    // The sensor: a red triangle pointing forward (up).
+    if let Some((sc, sr)) = to_px(0.0, 0.0) {
+        for dr in 0..14i64 {
+            for dc in -(dr / 2)..=(dr / 2) {
+                let (c, r) = (sc as i64 + dc, sr as i64 - 7 + dr);
+                if c >= 0 && r >= 0 && (c as usize) < size && (r as usize) < size {
+                    put(&mut img, c as usize, r as usize, [200, 0, 0]);
+                }
+            }
+        }
+    }
+    let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(f), size as u32, size as u32);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header()?.write_image_data(&img)?;
+    Ok(())
 }

@@ -1,1 +1,33 @@
-//! idtrack-track (in progress).
+//! Anonymous person tracker, the first half of the paper's pipeline (its "Person Tracker", taken
+//! from SPENCER): laser legs and depth upper bodies are detected, fused, and tracked with a
+//! constant-velocity Kalman filter per person. Output: [`idtrack_core::Track`]s `[id, x, y, z]` in
+//! the robot base frame at the laser rate.
+//!
+//! Stages, each a plain type with one config:
+//! - [`segment`]: scan -> segments (jump distance 0.13 m, min 3 points; bad beams counted)
+//! - [`features`]: segment -> 17 geometric features (Arras et al. 2007 + leg_tracker's)
+//! - [`forest`]: features -> leg probability (random forest trained by `idtrack legs train`)
+//! - [`legs`]: legs -> people (pairing, single legs allowed)
+//! - [`depth`]: depth image -> upper-body detections (any size, u16 mm or f32 m)
+//! - [`fusion`]: laser + depth detections -> fused detections (0.5 m gate)
+//! - [`tracker`]: [`PersonTracker`], everything above plus tracking.
+
+pub mod depth;
+pub mod features;
+pub mod forest;
+pub mod fusion;
+pub mod legs;
+pub mod segment;
+pub mod synth;
+pub mod tracker;
+
+pub use depth::{UpperBodyConfig, UpperBodyDetector};
+pub use features::{compute_features, LegFeatures, FEATURE_NAMES, NUM_FEATURES};
+pub use forest::{BinaryScores, ForestParams, LegClassifier, ModelError, RandomForest};
+pub use fusion::{fuse_detections, FusedDetection, FusionConfig};
+pub use legs::{pair_legs, LaserPerson, LegDetector, LegDetectorConfig, LegScan, PairingConfig};
+pub use segment::{segment_scan, Segment, SegmentConfig, Segmentation};
+pub use tracker::{
+    AssociationConfig, AssociationMethod, EuclideanDistance, KalmanConfig, LifecycleConfig,
+    MahalanobisDistance, PersonTracker, TrackDistance, TrackView, TrackerConfig, TrackerStats,
+};

@@ -1,0 +1,207 @@
+//! Laser leg detection (segment, describe, classify) and pairing of legs into people.
+
+use crate::features::{compute_features, LegFeatures};
+use crate::forest::{LegClassifier, RandomForest};
+use crate::segment::{segment_scan, SegmentConfig, Segmentation};
+use idtrack_core::{
+    DroppedBeams, InputError, LaserScan, LegDetection, Modality, PersonDetection, Stamp,
+};
+use nalgebra::Point2;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Leg detector parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LegDetectorConfig {
+    pub segment: SegmentConfig,
+    /// Segments whose leg probability is below this are not legs. 0.5 is the forest's majority vote.
+    pub min_confidence: f64,
+    /// Segments further than this from the sensor are ignored, metres (few beams hit a leg there).
+    pub max_range: f64,
+}
+
+impl Default for LegDetectorConfig {
+    fn default() -> Self {
+        LegDetectorConfig {
+            segment: SegmentConfig::default(),
+            min_confidence: 0.5,
+            max_range: 12.0,
+        }
+    }
+}
+
+/// What the leg detector found in one scan, plus what it discarded.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LegScan {
+    /// Legs in the scan (laser) frame.
+    pub legs: Vec<LegDetection>,
+    pub segments: usize,
+    pub dropped: DroppedBeams,
+    pub rejected_segments: usize,
+}
+
+/// Segmentation + features + classifier.
+#[derive(Clone)]
+pub struct LegDetector {
+    pub config: LegDetectorConfig,
+    classifier: Arc<dyn LegClassifier>,
+}
+
+impl std::fmt::Debug for LegDetector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LegDetector")
+            .field("config", &self.config)
+            .finish_non_exhaustive()
+    }
+}
+
+impl LegDetector {
+    pub fn new(config: LegDetectorConfig, classifier: Arc<dyn LegClassifier>) -> Self {
+        LegDetector { config, classifier }
+    }
+    /// With the committed forest trained on the leg_tracker data.
+    pub fn with_default_model(config: LegDetectorConfig) -> Self {
+        Self::new(config, Arc::new(RandomForest::default_model()))
+    }
+
+    /// Segments and features of a scan (what training uses).
+    pub fn describe(
+        &self,
+        scan: &LaserScan,
+        source: &str,
+    ) -> Result<(Segmentation, Vec<LegFeatures>), InputError> {
+        let seg = segment_scan(scan, &self.config.segment, source)?;
+        let f = seg
+            .segments
+            .iter()
+            .map(|s| compute_features(s, scan))
+            .collect();
+        Ok((seg, f))
+    }
+
+    pub fn detect(&self, scan: &LaserScan, source: &str) -> Result<LegScan, InputError> {
+        let (seg, feats) = self.describe(scan, source)?;
+        let mut legs = Vec::new();
+        for (s, f) in seg.segments.iter().zip(&feats) {
+            let c = s.centroid();
+            if c.coords.norm() > self.config.max_range {
+                continue;
+            }
+            let p = self.classifier.probability(f);
+            if p >= self.config.min_confidence {
+                legs.push(LegDetection {
+                    x: c.x,
+                    y: c.y,
+                    confidence: p,
+                });
+            }
+        }
+        Ok(LegScan {
+            legs,
+            segments: seg.segments.len(),
+            dropped: seg.dropped,
+            rejected_segments: seg.rejected_segments,
+        })
+    }
+}
+
+/// Leg pairing parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PairingConfig {
+    /// Two legs further apart than this are not one person, metres (leg_tracker's
+    /// `max_leg_pairing_dist` is 0.8 m; a walking stride seen by the laser rarely exceeds 0.7 m).
+    pub max_leg_distance: f64,
+    /// A leg without a partner (the other one occluded) makes a person only above this confidence.
+    pub single_leg_min_confidence: f64,
+    /// Confidence of a single-leg person relative to its leg's confidence.
+    pub single_leg_factor: f64,
+}
+
+impl Default for PairingConfig {
+    fn default() -> Self {
+        PairingConfig {
+            max_leg_distance: 0.7,
+            single_leg_min_confidence: 0.6,
+            single_leg_factor: 0.7,
+        }
+    }
+}
+
+/// A person seen by the laser, and from how many legs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LaserPerson {
+    pub detection: PersonDetection,
+    pub legs: u8,
+}
+
+/// Pairs legs greedily, closest pair first; each leg is used once. A pair becomes a person at the
+/// midpoint with confidence `1 - (1 - c1)(1 - c2)` (two independent pieces of evidence); a single
+/// leg becomes a person at the leg with `c * single_leg_factor`. Positions stay in the legs' frame.
+pub fn pair_legs(legs: &[LegDetection], stamp: Stamp, cfg: &PairingConfig) -> Vec<LaserPerson> {
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for i in 0..legs.len() {
+        for j in i + 1..legs.len() {
+            let d = (legs[i].x - legs[j].x).hypot(legs[i].y - legs[j].y);
+            if d <= cfg.max_leg_distance {
+                pairs.push((d, i, j));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut used = vec![false; legs.len()];
+    let mut out = Vec::new();
+    let modality = Modality {
+        laser: true,
+        depth: false,
+    };
+    for (_, i, j) in pairs {
+        if used[i] || used[j] {
+            continue;
+        }
+        used[i] = true;
+        used[j] = true;
+        let (a, b) = (&legs[i], &legs[j]);
+        out.push(LaserPerson {
+            detection: PersonDetection {
+                stamp,
+                x: 0.5 * (a.x + b.x),
+                y: 0.5 * (a.y + b.y),
+                z: 0.0,
+                confidence: 1.0 - (1.0 - a.confidence) * (1.0 - b.confidence),
+                modality,
+            },
+            legs: 2,
+        });
+    }
+    for (i, l) in legs.iter().enumerate() {
+        if !used[i] && l.confidence >= cfg.single_leg_min_confidence {
+            out.push(LaserPerson {
+                detection: PersonDetection {
+                    stamp,
+                    x: l.x,
+                    y: l.y,
+                    z: 0.0,
+                    confidence: l.confidence * cfg.single_leg_factor,
+                    modality,
+                },
+                legs: 1,
+            });
+        }
+    }
+    out
+}
+
+/// Map a point of the laser frame into the base frame with the mount's planar part.
+pub fn laser_to_base(mount: &idtrack_core::SensorMount, x: f64, y: f64) -> Point2<f64> {
+    let (s, c) = mount.yaw.sin_cos();
+    Point2::new(mount.x + c * x - s * y, mount.y + s * x + c * y)
+}
+
+/// Inverse of [`laser_to_base`].
+pub fn base_to_laser(mount: &idtrack_core::SensorMount, x: f64, y: f64) -> Point2<f64> {
+    let (s, c) = mount.yaw.sin_cos();
+    let (dx, dy) = (x - mount.x, y - mount.y);
+    Point2::new(c * dx + s * dy, -s * dx + c * dy)
+}

@@ -1,0 +1,169 @@
+//! Random forest training on a small labelled set of synthetic segments.
+use idtrack_core::Stamp;
+use idtrack_track::synth::{render_scan, Circle, ScanGeometry, Wall};
+use idtrack_track::{
+    compute_features, segment_scan, BinaryScores, ForestParams, LegClassifier, LegFeatures,
+    RandomForest, SegmentConfig,
+};
+use nalgebra::Point2;
+
+/// Legs (circles r 4-8 cm) vs walls, corners and big pillars at 0.5-6 m, with range noise.
+fn dataset(seed: u64, n: usize) -> (Vec<LegFeatures>, Vec<bool>) {
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    let g = ScanGeometry {
+        noise_std: 0.01,
+        ..ScanGeometry::full(1080)
+    };
+    let mut s = seed;
+    let mut rnd = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for i in 0..n {
+        let d = 0.5 + 5.5 * rnd();
+        let a = (rnd() - 0.5) * 3.0;
+        let (c, sn) = (a.cos(), a.sin());
+        let leg = i % 2 == 0;
+        let (circles, walls) = if leg {
+            (
+                vec![Circle {
+                    x: d * c,
+                    y: d * sn,
+                    r: 0.04 + 0.04 * rnd(),
+                }],
+                vec![],
+            )
+        } else {
+            match i % 6 {
+                1 => {
+                    let len = 0.3 + 1.5 * rnd();
+                    let o = rnd() * 3.0;
+                    let p = Point2::new(d * c, d * sn);
+                    let dir = nalgebra::Vector2::new(o.cos(), o.sin()) * len / 2.0;
+                    (
+                        vec![],
+                        vec![Wall {
+                            a: p - dir,
+                            b: p + dir,
+                        }],
+                    )
+                }
+                3 => {
+                    // A corner.
+                    let p = Point2::new(d * c, d * sn);
+                    let u = nalgebra::Vector2::new(c, sn);
+                    let v = nalgebra::Vector2::new(-sn, c);
+                    (
+                        vec![],
+                        vec![
+                            Wall {
+                                a: p,
+                                b: p + (u + v) * 0.3,
+                            },
+                            Wall {
+                                a: p,
+                                b: p + (u - v) * 0.3,
+                            },
+                        ],
+                    )
+                }
+                _ => (
+                    vec![Circle {
+                        x: d * c,
+                        y: d * sn,
+                        r: 0.25 + 0.3 * rnd(),
+                    }],
+                    vec![],
+                ),
+            }
+        };
+        let scan = render_scan(Stamp::ZERO, &g, &circles, &walls, i as u64);
+        let seg = segment_scan(&scan, &SegmentConfig::default(), "synthetic").unwrap();
+        for sg in &seg.segments {
+            x.push(compute_features(sg, &scan));
+            y.push(leg);
+        }
+    }
+    (x, y)
+}
+
+#[test]
+fn forest_learns_legs_from_a_small_labelled_set() {
+    let (xtr, ytr) = dataset(1, 600);
+    let (xte, yte) = dataset(2, 300);
+    assert!(ytr.iter().filter(|&&l| l).count() > 200);
+    let params = ForestParams {
+        n_trees: 20,
+        ..Default::default()
+    };
+    let f = RandomForest::train(&xtr, &ytr, &params);
+    let tr = BinaryScores::compute(&f, &xtr, &ytr, 0.5);
+    let te = BinaryScores::compute(&f, &xte, &yte, 0.5);
+    assert!(tr.f1 > 0.97, "train {tr:?}");
+    assert!(te.f1 > 0.93, "held-out {te:?}");
+    // Deterministic for a seed, and a round trip through JSON predicts the same.
+    let g = RandomForest::train(&xtr, &ytr, &params);
+    assert_eq!(f, g);
+    let back = RandomForest::from_json(&f.to_json(), "mem").unwrap();
+    for v in xte.iter().take(50) {
+        assert!((f.probability(v) - back.probability(v)).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn one_class_or_empty_training_sets_do_not_panic() {
+    let (x, _) = dataset(3, 10);
+    let f = RandomForest::train(&x, &vec![false; x.len()], &ForestParams::default());
+    assert_eq!(f.probability(&x[0]), 0.0);
+    let e = RandomForest::train(&[], &[], &ForestParams::default());
+    assert!(e.probability(&x[0]).is_finite());
+}
+
+#[test]
+fn corrupt_model_files_are_errors_naming_the_field() {
+    let (x, y) = dataset(4, 40);
+    let f = RandomForest::train(
+        &x,
+        &y,
+        &ForestParams {
+            n_trees: 2,
+            ..Default::default()
+        },
+    );
+    let good = f.to_json();
+    let e = RandomForest::from_json("{", "m.json")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("m.json"), "{e}");
+    let bad = good.replacen("\"num_points\"", "\"n_points\"", 1);
+    let e = RandomForest::from_json(&bad, "m.json")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("feature_names"), "{e}");
+    // A child index pointing backwards would loop forever: rejected.
+    let mut v: serde_json::Value = serde_json::from_str(&good).unwrap();
+    let l = &mut v["trees"][0]["l"];
+    if l.as_array().unwrap().len() > 1 {
+        l[0] = serde_json::json!(0);
+        let e = RandomForest::from_json(&v.to_string(), "m.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("trees[0]"), "{e}");
+    }
+    let e = RandomForest::load(std::path::Path::new("/nonexistent/m.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("/nonexistent/m.json"), "{e}");
+}
+
+#[test]
+fn default_model_loads() {
+    let m = RandomForest::default_model();
+    assert!(m.n_trees() >= 10);
+    // Its provenance travels with it.
+    assert!(m.meta.command.contains("legs train"), "{}", m.meta.command);
+    assert!(m.meta.train_positives > 1000 && m.meta.test_positives > 100);
+}

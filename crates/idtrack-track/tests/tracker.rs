@@ -1,0 +1,246 @@
+//! The tracker on scripted scenes: crossings, occlusions, people standing still, static clutter,
+//! clocks that jump back, a moving robot.
+use idtrack_core::{Modality, PersonDetection, Pose2D, SensorMount, Stamp, Track};
+use idtrack_track::synth::{person_legs, render_scan, Circle, ScanGeometry, Wall};
+use idtrack_track::{
+    AssociationMethod, EuclideanDistance, FusedDetection, PersonTracker, TrackerConfig,
+};
+use nalgebra::Point2;
+
+const DT: f64 = 0.1;
+
+fn laser_det(stamp: Stamp, x: f64, y: f64) -> FusedDetection {
+    FusedDetection {
+        detection: PersonDetection {
+            stamp,
+            x,
+            y,
+            z: 0.0,
+            confidence: 0.9,
+            modality: Modality {
+                laser: true,
+                depth: false,
+            },
+        },
+        legs: 2,
+    }
+}
+
+fn mount0() -> SensorMount {
+    SensorMount {
+        x: 0.0,
+        y: 0.0,
+        z: 0.3,
+        yaw: 0.0,
+        pitch: 0.0,
+    }
+}
+
+/// The confirmed track nearest to (x, y), if within 0.5 m.
+fn near(tracks: &[Track], x: f64, y: f64) -> Option<&Track> {
+    tracks
+        .iter()
+        .filter(|t| (t.x - x).hypot(t.y - y) < 0.5)
+        .min_by(|a, b| {
+            (a.x - x)
+                .hypot(a.y - y)
+                .total_cmp(&(b.x - x).hypot(b.y - y))
+        })
+}
+
+fn crossing(method: AssociationMethod) {
+    // Two people walk towards each other 0.6 m apart laterally and cross at t = 2 s.
+    let mut cfg = TrackerConfig::new();
+    cfg.association.method = method;
+    let mut tr = PersonTracker::new(cfg).unwrap();
+    let (mut id_a, mut id_b) = (None, None);
+    for k in 0..41 {
+        let t = k as f64 * DT;
+        let s = Stamp::from_secs_f64(t);
+        let a = (1.0 + 1.0 * t, 0.3);
+        let b = (5.0 - 1.0 * t, -0.3);
+        let out = tr.process_detections(s, &[laser_det(s, a.0, a.1), laser_det(s, b.0, b.1)], None);
+        if k >= 5 {
+            let ta = near(&out, a.0, a.1).expect("track on A").id;
+            let tb = near(&out, b.0, b.1).expect("track on B").id;
+            assert_ne!(ta, tb);
+            assert_eq!(*id_a.get_or_insert(ta), ta, "A's id changed at t={t}");
+            assert_eq!(*id_b.get_or_insert(tb), tb, "B's id changed at t={t}");
+        }
+    }
+    let tracks = tr.tracks();
+    assert_eq!(tracks.len(), 2);
+    // Velocities were estimated.
+    let ta = tracks.iter().find(|t| Some(t.id) == id_a).unwrap();
+    assert!((ta.vx - 1.0).abs() < 0.15 && ta.vy.abs() < 0.15, "{ta:?}");
+}
+
+#[test]
+fn crossing_people_keep_their_ids_greedy() {
+    crossing(AssociationMethod::Greedy);
+}
+
+#[test]
+fn crossing_people_keep_their_ids_hungarian() {
+    crossing(AssociationMethod::Hungarian);
+}
+
+#[test]
+fn one_second_occlusion_keeps_the_id() {
+    let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
+    let mut id = None;
+    for k in 0..60 {
+        let t = k as f64 * DT;
+        let s = Stamp::from_secs_f64(t);
+        let p = (2.0, -1.5 + 0.8 * t);
+        // Hidden from t = 2.0 to 3.0 s (10 scans without a detection).
+        let hidden = (2.0..3.0).contains(&t);
+        let dets = if hidden {
+            vec![]
+        } else {
+            vec![laser_det(s, p.0, p.1)]
+        };
+        let out = tr.process_detections(s, &dets, None);
+        if k >= 5 {
+            let tk = near(&out, p.0, p.1).unwrap_or_else(|| panic!("no track at t={t}"));
+            assert_eq!(*id.get_or_insert(tk.id), tk.id, "id changed at t={t}");
+            assert_eq!(tk.is_occluded, hidden, "t={t}");
+            if hidden {
+                assert!(tk.misses > 0);
+            }
+        }
+    }
+    // Gone for good: deleted after max_occluded_frames.
+    let mut s = Stamp::from_secs_f64(6.0);
+    let max = TrackerConfig::new().lifecycle.max_occluded_frames;
+    for _ in 0..=max {
+        s = s + DT;
+        tr.process_detections(s, &[], None);
+    }
+    assert!(tr.tracks().is_empty());
+}
+
+#[test]
+fn clock_jump_backwards_resets() {
+    let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
+    for k in 0..10 {
+        let s = Stamp::from_secs_f64(100.0 + k as f64 * DT);
+        tr.process_detections(s, &[laser_det(s, 2.0, 0.0)], None);
+    }
+    let old = tr.tracks()[0].id;
+    let s = Stamp::from_secs_f64(1.0);
+    let out = tr.process_detections(s, &[laser_det(s, 2.0, 0.0)], None);
+    assert!(out.is_empty(), "old tracks survived the reset");
+    assert_eq!(tr.stats().resets, 1);
+    for k in 1..6 {
+        let s = Stamp::from_secs_f64(1.0 + k as f64 * DT);
+        tr.process_detections(s, &[laser_det(s, 2.0, 0.0)], None);
+    }
+    assert_eq!(tr.tracks().len(), 1);
+    assert!(tr.tracks()[0].id > old, "ids are never reused");
+}
+
+#[test]
+fn tracks_follow_people_while_the_robot_turns_and_drives() {
+    // A person stands still at world (3, 1); the robot drives forward and turns. Detections are in
+    // the base frame; with odometry the track must stay put in the world and be reported in base.
+    let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
+    let world = Point2::new(3.0, 1.0);
+    let mut id = None;
+    for k in 0..50 {
+        let t = k as f64 * DT;
+        let s = Stamp::from_secs_f64(t);
+        let odom = Pose2D::new(0.3 * t, 0.0, 0.4 * t);
+        let b = odom.inverse_transform_point(world);
+        let out = tr.process_detections(s, &[laser_det(s, b.x, b.y)], Some(odom));
+        if k >= 5 {
+            let tk = near(&out, b.x, b.y).expect("track");
+            assert_eq!(*id.get_or_insert(tk.id), tk.id);
+            // Standing still in the world, whatever the robot does.
+            let sp = tk.vx.hypot(tk.vy);
+            assert!(sp < 0.2, "speed {sp} at t={t}");
+        }
+    }
+}
+
+#[test]
+fn bad_config_is_an_error_naming_the_field() {
+    let mut cfg = TrackerConfig::new();
+    cfg.kalman.accel_std = -1.0;
+    let e = PersonTracker::new(cfg).unwrap_err().to_string();
+    assert!(e.contains("kalman.accel_std"), "{e}");
+    let mut cfg = TrackerConfig::new();
+    cfg.lifecycle.confirm_hits = 9;
+    let e = PersonTracker::new(cfg).unwrap_err().to_string();
+    assert!(e.contains("confirm_window"), "{e}");
+}
+
+#[test]
+fn swappable_distance_function() {
+    let tr = PersonTracker::new(TrackerConfig::new())
+        .unwrap()
+        .with_distance(Box::new(EuclideanDistance { gate: 0.4 }));
+    let mut tr = tr;
+    for k in 0..10 {
+        let s = Stamp::from_secs_f64(k as f64 * DT);
+        tr.process_detections(s, &[laser_det(s, 2.0 + 0.05 * k as f64, 0.0)], None);
+    }
+    assert_eq!(tr.tracks().len(), 1);
+}
+
+// ---- End to end on rendered scans with the committed leg model ----
+
+fn room() -> Vec<Wall> {
+    let c = [(-4.0, -4.0), (8.0, -4.0), (8.0, 4.0), (-4.0, 4.0)];
+    (0..4)
+        .map(|i| Wall {
+            a: Point2::new(c[i].0, c[i].1),
+            b: Point2::new(c[(i + 1) % 4].0, c[(i + 1) % 4].1),
+        })
+        .collect()
+}
+
+#[test]
+fn scans_of_a_person_standing_still_and_one_walking() {
+    let g = ScanGeometry::full(1600);
+    let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
+    let walls = room();
+    let mut ids_static = std::collections::BTreeSet::new();
+    let mut ids_walk = std::collections::BTreeSet::new();
+    let mut found_static = 0;
+    let mut found_walk = 0;
+    let n = 60;
+    for k in 0..n {
+        let t = k as f64 * DT;
+        let s = Stamp::from_secs_f64(t);
+        let walker = (1.5 + 0.8 * t, -1.5);
+        let stride = (t * 6.0).sin();
+        let mut circles: Vec<Circle> = person_legs(2.5, 1.2, -2.0, 0.0).to_vec();
+        circles.extend(person_legs(walker.0, walker.1, 0.0, stride));
+        let scan = render_scan(s, &g, &circles, &walls, k as u64);
+        let out = tr.process_scan(&scan, &mount0(), None).unwrap();
+        if k >= 10 {
+            if let Some(t) = near(&out, 2.5, 1.2) {
+                ids_static.insert(t.id);
+                found_static += 1;
+            }
+            if let Some(t) = near(&out, walker.0, walker.1) {
+                ids_walk.insert(t.id);
+                found_walk += 1;
+            }
+        }
+    }
+    let frames = n - 10;
+    assert!(
+        found_static >= frames * 9 / 10,
+        "standing person tracked in {found_static}/{frames}"
+    );
+    assert!(
+        found_walk >= frames * 8 / 10,
+        "walker tracked in {found_walk}/{frames}"
+    );
+    assert_eq!(ids_static.len(), 1, "{ids_static:?}");
+    assert_eq!(ids_walk.len(), 1, "{ids_walk:?}");
+    // Nothing on the walls.
+    assert!(tr.tracks().len() <= 2, "{:?}", tr.tracks());
+}
