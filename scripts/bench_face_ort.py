@@ -33,9 +33,14 @@ class OrtNet:
     def __init__(self, path, label):
         self.s = session(path)
         self.name = self.s.get_inputs()[0].name
+        shape = self.s.get_inputs()[0].shape
+        # tflite2onnx writes NCHW; the workload shapes are NHWC.
+        self.nchw = len(shape) == 4 and shape[1] == 3 and shape[3] != 3
         self.label = label
 
     def run(self, x):
+        if self.nchw:
+            x = np.ascontiguousarray(x.transpose(0, 3, 1, 2))
         self.s.run(None, {self.name: x})
 
 

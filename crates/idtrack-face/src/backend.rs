@@ -49,6 +49,9 @@ enum Source {
 
 type Plan = Arc<TypedRunnableModel>;
 
+/// The first op of FaceNet's final L2 normalisation (see `TractNet::load`).
+const L2_NORMALIZE_SQUARE: &str = "embeddings/Square";
+
 /// A tract model with a cache of optimised plans by input shape.
 pub struct TractNet {
     name: String,
@@ -69,11 +72,20 @@ impl TractNet {
                     .model_for_path(path)
                     .map_err(|e| anyhow!("{name}: not a loadable ONNX model: {e:?}"))?,
             ),
-            "pb" => Source::Inference(
-                tract_tensorflow::tensorflow()
+            "pb" => {
+                let mut m = tract_tensorflow::tensorflow()
                     .model_for_path(path)
-                    .map_err(|e| anyhow!("{name}: not a loadable TensorFlow graph: {e:?}"))?,
-            ),
+                    .map_err(|e| anyhow!("{name}: not a loadable TensorFlow graph: {e:?}"))?;
+                // davidsandberg/facenet graphs end in `tf.nn.l2_normalize(name="embeddings")`,
+                // whose `Square` op tract-tensorflow lacks. The embedders L2-normalise anyway, so
+                // the graph is cut at the normalisation's input (the bottleneck).
+                if let Ok(sq) = m.node_by_name(L2_NORMALIZE_SQUARE) {
+                    let before = sq.inputs[0];
+                    m.select_output_outlets(&[before])
+                        .map_err(|e| anyhow!("{name}: cutting at {L2_NORMALIZE_SQUARE}: {e:?}"))?;
+                }
+                Source::Inference(m)
+            }
             "tflite" => Source::Typed(
                 tract_tflite::tflite()
                     .model_for_path(path)
@@ -119,10 +131,20 @@ impl TractNet {
                     m.clone()
                 }
             };
-            let plan = typed
-                .into_optimized()
-                .and_then(|m| m.into_runnable())
-                .map_err(|e| anyhow!("{}: optimising for {shape:?}: {e:?}", self.name))?;
+            // tract's decluttering can fail on some graphs (FaceNet's frozen TF graph trips its
+            // axis-change pass on folded batch-norm biases); then only the codegen passes run.
+            let optimised = match typed.clone().into_optimized() {
+                Ok(m) => m,
+                Err(_) => {
+                    let mut m = typed;
+                    m.optimize()
+                        .map_err(|e| anyhow!("{}: optimising for {shape:?}: {e:?}", self.name))?;
+                    m
+                }
+            };
+            let plan = optimised
+                .into_runnable()
+                .map_err(|e| anyhow!("{}: planning for {shape:?}: {e:?}", self.name))?;
             let state = plan.spawn().map_err(|e| anyhow!("{e:?}"))?;
             self.plans.insert(shape.to_vec(), (plan, state));
         }

@@ -183,6 +183,26 @@ pub fn generate_boxes(prob: &NetOutput, reg: &NetOutput, scale: f64, t: f32) -> 
     out
 }
 
+/// Splits `v` into chunks whose sizes are powers of two up to `max` (for 44: 32, 8, 4), so that
+/// R-/O-Net only ever see a few batch shapes (each needs its own optimised plan) and no compute
+/// is spent on padding.
+pub fn batches<T>(v: &[T], max: usize) -> Vec<&[T]> {
+    let mut out = Vec::new();
+    let mut rest = v;
+    while !rest.is_empty() {
+        // The largest power of two <= min(max, rest).
+        let lim = max.min(rest.len()).max(1);
+        let mut n = 1;
+        while n * 2 <= lim {
+            n *= 2;
+        }
+        let (a, b) = rest.split_at(n);
+        out.push(a);
+        rest = b;
+    }
+    out
+}
+
 /// Index of the output whose last dimension is `last` (the nets' outputs are told apart by size,
 /// not by their order, which differs between exports).
 fn output_with_last_dim(outs: &[NetOutput], last: usize) -> Result<usize> {
@@ -286,10 +306,9 @@ impl Mtcnn {
     }
 
     /// Crops every box (inclusive corners, 1-based as the reference: columns `x1-1 ..= x2-1`),
-    /// resizes to `size`, normalises and transposes into `[n, size(W), size(H), 3]` (`n` padded to a
-    /// power of two so that only a few plan shapes exist).
+    /// resizes to `size`, normalises and transposes into `[n, size(W), size(H), 3]`.
     fn crops(&mut self, boxes: &[Candidate], size: usize, w: usize, h: usize) -> usize {
-        let n = boxes.len().next_power_of_two();
+        let n = boxes.len();
         self.batch.clear();
         self.batch.resize(n * size * size * 3, 0.0);
         for (k, c) in boxes.iter().enumerate() {
@@ -331,7 +350,7 @@ impl Mtcnn {
     /// Stage 2: R-Net on 24x24 crops; keeps score > threshold, NMS, regression, squares.
     fn stage2(&mut self, boxes: Vec<Candidate>, w: usize, h: usize) -> Result<Vec<Candidate>> {
         let mut kept = Vec::new();
-        for chunk in boxes.chunks(64) {
+        for chunk in batches(&boxes, 64) {
             let n = self.crops(chunk, 24, w, h);
             self.rnet
                 .run(&self.batch, &[n, 24, 24, 3], &mut self.outs)?;
@@ -370,7 +389,7 @@ impl Mtcnn {
             .collect();
         let mut kept = Vec::new();
         let mut marks = Vec::new();
-        for chunk in boxes.chunks(32) {
+        for chunk in batches(&boxes, 32) {
             let n = self.crops(chunk, 48, w, h);
             self.onet
                 .run(&self.batch, &[n, 48, 48, 3], &mut self.outs)?;
@@ -507,6 +526,23 @@ mod tests {
         assert_eq!(nms(&c, 0.5, NmsMode::Union), vec![1, 0]);
         assert_eq!(nms(&c, 0.5, NmsMode::Min), vec![1]);
         assert!(nms(&[], 0.5, NmsMode::Union).is_empty());
+    }
+
+    #[test]
+    fn batches_are_powers_of_two_without_padding() {
+        let v: Vec<usize> = (0..44).collect();
+        let b = batches(&v, 32);
+        assert_eq!(
+            b.iter().map(|c| c.len()).collect::<Vec<_>>(),
+            vec![32, 8, 4]
+        );
+        assert_eq!(b.concat(), v);
+        let v: Vec<usize> = (0..130).collect();
+        assert_eq!(
+            batches(&v, 64).iter().map(|c| c.len()).collect::<Vec<_>>(),
+            vec![64, 64, 2]
+        );
+        assert!(batches::<u8>(&[], 64).is_empty());
     }
 
     #[test]

@@ -337,3 +337,73 @@ fn installed_models_match_their_pins() {
         );
     }
 }
+
+/// The paper's FaceNet (run from the frozen TF graph): same person closer than different people,
+/// and the default FaceNet threshold between them. Detection is shared with the MobileFaceNet
+/// pipeline; only the embedder differs.
+#[test]
+fn facenet_separates_people_too() {
+    let (Some(root), Some(mut p)) = (faces_dir(), pipeline()) else {
+        return;
+    };
+    let store = ModelStore::new(None);
+    let path = match store.require(&idtrack_face::models::FACENET) {
+        Ok(p) => p,
+        Err(e) if in_ci() => panic!("{e:#}"),
+        Err(e) => return eprintln!("skipping: {e:#}"),
+    };
+    use idtrack_face::backend::InferenceBackend;
+    use idtrack_face::Embedder;
+    let mut facenet = idtrack_face::FaceNet::new(TractBackend.load(&path).unwrap());
+    let mut all = Vec::new();
+    for (person, file) in [
+        ("obama", "knn_examples/train/obama/obama.jpg"),
+        ("obama", "knn_examples/test/obama1.jpg"),
+        ("biden", "knn_examples/train/biden/biden.jpg"),
+        ("biden", "extra/two_people.jpg"),
+        (
+            "kit_harington",
+            "knn_examples/train/kit_harington/john1.jpeg",
+        ),
+        ("kit_harington", "knn_examples/test/johnsnow_test1.jpg"),
+    ] {
+        let img = load_rgb(&root.join(file), Stamp::ZERO).unwrap();
+        let mut faces = p.detector.detect(&img).unwrap();
+        if file.ends_with("two_people.jpg") {
+            // Biden is the one on the right of that photo.
+            faces.sort_by(|a, b| b.bbox.x.total_cmp(&a.bbox.x));
+        } else {
+            faces.sort_by(|a, b| b.bbox.area().total_cmp(&a.bbox.area()));
+        }
+        let mut f32img = Vec::new();
+        idtrack_face::imgproc::to_f32(&img, &mut f32img);
+        let mut input = Vec::new();
+        facenet.align(
+            &f32img,
+            img.width as usize,
+            img.height as usize,
+            &faces[0],
+            &mut input,
+        );
+        let e = facenet.embed_aligned(&input, 1).unwrap().remove(0);
+        assert_eq!(e.len(), 512);
+        all.push((person, e));
+    }
+    let (mut min_same, mut max_diff) = (f32::INFINITY, f32::NEG_INFINITY);
+    for i in 0..all.len() {
+        for j in i + 1..all.len() {
+            let s = cosine(&all[i].1, &all[j].1);
+            if all[i].0 == all[j].0 {
+                min_same = min_same.min(s);
+            } else {
+                max_diff = max_diff.max(s);
+            }
+        }
+    }
+    eprintln!("facenet: same-person cosine >= {min_same:.3}, different people <= {max_diff:.3}");
+    let t = idtrack_face::gallery::default_threshold(EmbedderKind::FaceNet);
+    assert!(
+        min_same > t && t > max_diff,
+        "same >= {min_same}, diff <= {max_diff}, threshold {t}"
+    );
+}
