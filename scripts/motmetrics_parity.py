@@ -340,25 +340,31 @@ def cmd_bench(a):
               "--format", "positions"]
 
     def timed(cmd, runs):
-        ts, out = [], None
+        """Wall-clock and CPU (user + sys of the child) seconds per run."""
+        import resource
+        wall, cpu, out = [], [], None
         for _ in range(runs):
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             r = subprocess.run(cmd, capture_output=True, text=True, check=True)
-            ts.append(time.perf_counter() - t0)
+            wall.append(time.perf_counter() - t0)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
             out = json.loads(r.stdout)
-        return ts, out
+        return wall, cpu, out
 
-    rt, rs = timed(rust_cmd, a.runs_rust)
-    pt, py = timed(py_cmd, a.runs_py)
+    rw, rc, rs = timed(rust_cmd, a.runs_rust)
+    pw, pc, py = timed(py_cmd, a.runs_py)
     bad = compare(py, rs)
-    rm, pm = statistics.median(rt), statistics.median(pt)
+    med = statistics.median
     rows = sum(1 for _ in open(gt)) - 1, sum(1 for _ in open(hyp)) - 1
-    print(f"input: {a.dir} ({rows[0]} gt rows, {rows[1]} hyp rows, {int(py['num_frames'])} frames)")
-    print(f"| tool                         | runs | median (s) | min (s)  | max (s)  |")
-    print(f"|------------------------------|------|------------|----------|----------|")
-    print(f"| idtrack eval                 | {len(rt):>4} | {rm:>10.4f} | {min(rt):>8.4f} | {max(rt):>8.4f} |")
-    print(f"| py-motmetrics 1.4.0 (scipy)  | {len(pt):>4} | {pm:>10.4f} | {min(pt):>8.4f} | {max(pt):>8.4f} |")
-    print(f"speed-up (median py / median idtrack): {pm / rm:.1f}x")
+    print(f"input: {a.dir} ({rows[0]} gt rows, {rows[1]} hyp rows, {int(py['num_frames'])} frames), "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print("| tool                        | runs | median wall (s) | median CPU (s) | min wall (s) |")
+    print("|-----------------------------|------|-----------------|----------------|--------------|")
+    print(f"| idtrack eval                | {len(rw):>4} | {med(rw):>15.3f} | {med(rc):>14.3f} | {min(rw):>12.3f} |")
+    print(f"| py-motmetrics 1.4.0 (scipy) | {len(pw):>4} | {med(pw):>15.3f} | {med(pc):>14.3f} | {min(pw):>12.3f} |")
+    print(f"speed-up, median wall: {med(pw) / med(rw):.1f}x; median CPU: {med(pc) / med(rc):.1f}x")
     print("results equal: " + ("yes" if not bad else "NO: " + "; ".join(bad)))
     return 0 if not bad else 1
 
