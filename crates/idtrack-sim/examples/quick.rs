@@ -28,6 +28,21 @@ fn main() {
                 SensorMessage::Depth(d) => depth = Some(d),
                 SensorMessage::GroundTruth(g) => {
                     faces += g.people.iter().filter(|p| p.face_visible).count();
+                    if std::env::var("LIST").is_ok() && (g.stamp.secs_f64() * 2.0).fract() < 0.01 {
+                        let f: Vec<String> = g
+                            .people
+                            .iter()
+                            .map(|p| {
+                                format!(
+                                    "{}{}{}",
+                                    &p.name[..3],
+                                    if p.face_visible { "F" } else { "-" },
+                                    if p.visible_to_camera { "C" } else { "-" }
+                                )
+                            })
+                            .collect();
+                        println!("{:.1} {}", g.stamp.secs_f64(), f.join(" "));
+                    }
                     for (i, p) in g.people.iter().enumerate() {
                         per[i].0 += p.face_visible as usize;
                         per[i].1 += p.visible_to_camera as usize;

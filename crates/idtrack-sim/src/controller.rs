@@ -11,7 +11,8 @@ pub struct GtControllerConfig {
     pub k_angular: f64,
     /// Speed gain on the distance error, 1/s.
     pub k_linear: f64,
-    /// Distance kept to the followed person, metres (issue 6: about 1 m).
+    /// Distance kept to the followed person, metres. 1.3 m keeps a 1.85 m tall person's face
+    /// inside the image of a camera at 1.2 m (vertical field of view 55 deg).
     pub follow_distance: f64,
     pub max_linear: f64,
     pub max_angular: f64,
@@ -24,7 +25,7 @@ impl Default for GtControllerConfig {
         GtControllerConfig {
             k_angular: 2.0,
             k_linear: 0.8,
-            follow_distance: 1.0,
+            follow_distance: 1.3,
             max_linear: 0.8,
             max_angular: 2.0,
             safety_distance: 0.5,
@@ -62,7 +63,7 @@ impl Controller for GroundTruthController {
         }
         let people = input.ground_truth.people_in_base();
         let pick = match self.kind {
-            ControllerKind::Stationary => return Some(Twist::ZERO),
+            ControllerKind::Stationary => return None,
             ControllerKind::FaceTarget | ControllerKind::FollowTarget => {
                 let t = self.target.as_deref()?;
                 people.iter().find(|p| p.1 == t).copied()

@@ -9,8 +9,7 @@ use serde::Deserialize;
 use std::path::Path;
 
 /// A scenario file could not be used. The message names the file, the line and the field.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}:{line}:{column}: field `{field}`: {message}")]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ScenarioError {
     pub file: String,
     /// 1-based line (0 when unknown).
@@ -21,6 +20,21 @@ pub struct ScenarioError {
     pub field: String,
     pub message: String,
 }
+
+impl std::fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.file)?;
+        if self.line > 0 {
+            write!(f, ":{}:{}", self.line, self.column)?;
+        }
+        if !self.field.is_empty() {
+            write!(f, ": field `{}`", self.field)?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for ScenarioError {}
 
 /// What drives the robot in a scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
@@ -571,8 +585,8 @@ impl Scenario {
             file: file.clone(),
             line: 0,
             column: 0,
-            field: "(file)".into(),
-            message: format!("cannot read: {e}"),
+            field: String::new(),
+            message: format!("cannot read the scenario file: {e}"),
         })?;
         Scenario::from_toml_str(&text, &file)
     }

@@ -51,6 +51,13 @@ impl Canvas {
             }
         }
     }
+    fn ring(&mut self, x: f64, y: f64, r: f64, c: [u8; 3]) {
+        let w = 2.5 / self.scale;
+        self.fill_world([x - r - w, y - r - w, x + r + w, y + r + w], c, |px, py| {
+            let d = ((px - x).powi(2) + (py - y).powi(2)).sqrt();
+            (d - r).abs() < w
+        });
+    }
     fn shape(&mut self, s: &Shape, c: [u8; 3]) {
         match *s {
             Shape::Circle { c: ctr, r } => {
@@ -161,7 +168,15 @@ pub fn top_down(sim: &Simulator, size: u32) -> image::RgbImage {
     );
     // People.
     let mut parts = Vec::new();
-    for p in sim.people() {
+    let target = sc.target_index();
+    for (i, p) in sim.people().iter().enumerate() {
+        // Rings: yellow around the target, green when the camera shows the face.
+        if target == Some(i) {
+            cv.ring(p.x, p.y, 0.42, [240, 190, 0]);
+        }
+        if sim.face_boxes().get(i).is_some_and(|b| b.is_some()) {
+            cv.ring(p.x, p.y, 0.34, [30, 170, 60]);
+        }
         parts.clear();
         p.parts(&mut parts);
         for part in &parts {
@@ -226,7 +241,7 @@ pub fn depth_to_image(d: &DepthImage, max_m: f32) -> image::RgbImage {
 
 /// A compact rainbow colour map (red near to blue far), good enough to read depth by eye.
 fn turbo(t: f32) -> [u8; 3] {
-    let h = (1.0 - t) * 0.0 + t * 0.7; // hue 0 (red) .. 0.7 (blue)
+    let h = 0.7 * t; // hue 0 (red) .. 0.7 (blue)
     let x = h * 6.0;
     let f = x - x.floor();
     let (r, g, b) = match x as i32 {
@@ -239,7 +254,38 @@ fn turbo(t: f32) -> [u8; 3] {
     [(r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8]
 }
 
-/// Write `top_NNN.png`, `rgb_NNN.png` and `depth_NNN.png` for the current state into `dir`.
+/// One picture of the moment: the top-down map (480 x 480) beside the RGB image over the
+/// colourised depth (each 320 x 240). Small enough for a README.
+pub fn panel(
+    sim: &Simulator,
+    rgb: Option<&RgbImage>,
+    depth: Option<&DepthImage>,
+) -> image::RgbImage {
+    use image::imageops::{overlay, resize, FilterType};
+    let mut out = image::RgbImage::from_pixel(800, 480, image::Rgb([30, 30, 30]));
+    overlay(&mut out, &top_down(sim, 480), 0, 0);
+    if let Some(img) = rgb.and_then(rgb_to_image) {
+        overlay(
+            &mut out,
+            &resize(&img, 320, 240, FilterType::Triangle),
+            480,
+            0,
+        );
+    }
+    if let Some(d) = depth {
+        let img = depth_to_image(d, sim.scenario().camera.depth_max as f32);
+        overlay(
+            &mut out,
+            &resize(&img, 320, 240, FilterType::Nearest),
+            480,
+            240,
+        );
+    }
+    out
+}
+
+/// Write `top_NNN.png`, `rgb_NNN.png`, `depth_NNN.png` and `panel_NNN.png` (all three in one
+/// small picture) for the current state into `dir`.
 pub fn write_snapshot(
     dir: &Path,
     index: usize,
@@ -262,5 +308,8 @@ pub fn write_snapshot(
         depth_to_image(d, sim.scenario().camera.depth_max as f32).save(&p)?;
         written.push(p);
     }
+    let p = dir.join(format!("panel_{index:03}.png"));
+    panel(sim, rgb, depth).save(&p)?;
+    written.push(p);
     Ok(written)
 }
