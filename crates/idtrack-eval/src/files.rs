@@ -16,11 +16,12 @@
 
 use crate::error::EvalError;
 use crate::identity::{IdentityConfig, IdentityMetrics, IdentityScorer};
+use crate::mot::IdMap;
 use crate::mot::{MotAccumulator, MotConfig, MotMetrics};
 use idtrack_core::BoundingBox;
 use nalgebra::Point2;
 use serde::Serialize;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Input file format.
@@ -132,7 +133,7 @@ fn parse_id(path: &Path, line: usize, s: &str) -> Result<u64, EvalError> {
 
 fn push_entry(
     seq: &mut Sequence,
-    seen: &mut HashMap<(i64, u64), usize>,
+    seen: &mut IdMap<(i64, u64), usize>,
     frame: i64,
     e: Entry,
 ) -> Result<(), EvalError> {
@@ -157,7 +158,7 @@ pub fn read_motchallenge(path: &Path, min_confidence: f64) -> Result<Sequence, E
         path: path.to_path_buf(),
         ..Default::default()
     };
-    let mut seen = HashMap::new();
+    let mut seen = IdMap::default();
     for (ln, l) in content_lines(&text) {
         let fields: Vec<&str> = if l.contains(',') {
             l.split(',').map(str::trim).collect()
@@ -244,7 +245,7 @@ pub fn read_positions(path: &Path) -> Result<Sequence, EvalError> {
     let (cf, ci, cx, cy) = (need("frame")?, need("id")?, need("x")?, need("y")?);
     let cn = col("name");
     seq.has_names = cn.is_some();
-    let mut seen = HashMap::new();
+    let mut seen = IdMap::default();
     for (ln, l) in lines {
         let fields: Vec<&str> = l.split(',').map(unquote).collect();
         let get = |c: usize| fields.get(c).copied().unwrap_or("");

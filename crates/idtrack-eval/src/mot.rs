@@ -20,6 +20,35 @@ use idtrack_core::BoundingBox;
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// A fast hasher for the integer ids the accumulator looks up several times per object per frame
+/// (FxHash's multiply-rotate; ids are not attacker-controlled, so SipHash's protection is moot).
+#[derive(Default, Clone, Copy)]
+pub(crate) struct IdHasher(u64);
+
+impl Hasher for IdHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_i64(&mut self, v: i64) {
+        self.write_u64(v as u64);
+    }
+    fn write_usize(&mut self, v: usize) {
+        self.write_u64(v as u64);
+    }
+}
+
+pub(crate) type IdMap<K, V> = HashMap<K, V, BuildHasherDefault<IdHasher>>;
+type IdSet<K> = HashSet<K, BuildHasherDefault<IdHasher>>;
 
 /// Ground-truth object id (for example `GroundTruthPerson::id`).
 pub type ObjId = u64;
@@ -217,18 +246,18 @@ pub struct MotAccumulator {
     last_frame: Option<i64>,
     num_frames: u64,
     /// Object -> hypothesis of its last match (py `m`).
-    m: HashMap<ObjId, HypId>,
+    m: IdMap<ObjId, HypId>,
     /// Hypothesis -> object it was last assigned to by step 2 (py `res_m`).
-    res_m: HashMap<HypId, ObjId>,
-    last_occurrence: HashMap<ObjId, i64>,
+    res_m: IdMap<HypId, ObjId>,
+    last_occurrence: IdMap<ObjId, i64>,
     /// Objects matched at least once (py `last_match` keys).
-    ever_matched: HashSet<ObjId>,
+    ever_matched: IdSet<ObjId>,
     /// Hypotheses matched at least once (py `hypHistory` keys).
-    hyp_history: HashSet<HypId>,
-    objects: HashMap<ObjId, ObjStats>,
-    hyp_frames: HashMap<HypId, u64>,
+    hyp_history: IdSet<HypId>,
+    objects: IdMap<ObjId, ObjStats>,
+    hyp_frames: IdMap<HypId, u64>,
     /// Frames in which (object, hypothesis) were within the gate (py RAW events with a distance).
-    pairs: HashMap<(ObjId, HypId), u64>,
+    pairs: IdMap<(ObjId, HypId), u64>,
     matches: u64,
     switches: u64,
     transfers: u64,
@@ -250,14 +279,14 @@ impl MotAccumulator {
             cfg,
             last_frame: None,
             num_frames: 0,
-            m: HashMap::new(),
-            res_m: HashMap::new(),
-            last_occurrence: HashMap::new(),
-            ever_matched: HashSet::new(),
-            hyp_history: HashSet::new(),
-            objects: HashMap::new(),
-            hyp_frames: HashMap::new(),
-            pairs: HashMap::new(),
+            m: IdMap::default(),
+            res_m: IdMap::default(),
+            last_occurrence: IdMap::default(),
+            ever_matched: IdSet::default(),
+            hyp_history: IdSet::default(),
+            objects: IdMap::default(),
+            hyp_frames: IdMap::default(),
+            pairs: IdMap::default(),
             matches: 0,
             switches: 0,
             transfers: 0,
@@ -554,8 +583,8 @@ impl MotAccumulator {
         // IDF1: the global min-cost matching of trajectories has cost
         // sum(object frames) + sum(hypothesis frames) - 2 * (frames shared by matched pairs), so it
         // is a maximum-weight matching on the shared-frame counts.
-        let mut oidx: HashMap<ObjId, usize> = HashMap::new();
-        let mut hidx: HashMap<HypId, usize> = HashMap::new();
+        let mut oidx: IdMap<ObjId, usize> = IdMap::default();
+        let mut hidx: IdMap<HypId, usize> = IdMap::default();
         let mut edges = Vec::with_capacity(self.pairs.len());
         for (&(o, h), &n) in &self.pairs {
             let k = oidx.len();
@@ -621,7 +650,7 @@ fn check_unique(frame: i64, side: &'static str, ids: &[u64]) -> Result<(), EvalE
             .find(|(i, a)| ids[..*i].contains(a))
             .map(|(_, a)| *a)
     } else {
-        let mut seen = HashSet::with_capacity(ids.len());
+        let mut seen = IdSet::default();
         ids.iter().find(|a| !seen.insert(**a)).copied()
     };
     match dup {
