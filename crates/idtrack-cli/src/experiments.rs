@@ -1,12 +1,252 @@
-//! `idtrack experiments`.
-use clap::Args;
+//! `idtrack experiments`: the paper's five experiments with every method, tables, charts, JSON.
+use anyhow::{bail, Context};
+use clap::{Args, Subcommand, ValueEnum};
+use idtrack_experiments::face_model::FaceModelParams;
+use idtrack_experiments::runner::{
+    gallery_names, run_plan, FaceSource, ModelFaces, Plan, RunSettings,
+};
+use idtrack_experiments::Method;
+use std::path::PathBuf;
+use std::time::Instant;
 
 #[derive(Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct ExperimentsArgs {
-    #[arg(long)]
-    pub out: Option<std::path::PathBuf>,
+    #[command(subcommand)]
+    pub command: Option<ExperimentsCommand>,
+    #[command(flatten)]
+    pub run: RunArgs,
 }
 
-pub fn run(_a: ExperimentsArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`idtrack experiments` is not built yet")
+#[derive(Subcommand)]
+pub enum ExperimentsCommand {
+    /// Measure the real face networks on simulator images and write the `--faces model` parameters.
+    CalibrateFaces(CalibrateArgs),
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FacesArg {
+    /// Fast statistical model of the recogniser (parameters measured by `calibrate-faces`).
+    Model,
+    /// The real networks (MTCNN + embedder) on every rendered image: slow.
+    Real,
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// Folder for report.md, results.json and the charts.
+    #[arg(long, default_value = "experiments-out")]
+    pub out: PathBuf,
+    /// A fast run (< 2 min): one seed, 20 s per experiment, camera at 10 Hz.
+    #[arg(long)]
+    pub quick: bool,
+    /// Number of seeds (1..=N). Default 3, or 1 with --quick.
+    #[arg(long)]
+    pub seeds: Option<u64>,
+    /// Face recognition: the statistical model or the real networks.
+    #[arg(long, value_enum, default_value = "model")]
+    pub faces: FacesArg,
+    /// Parameter file of the face model (default: the measured file shipped with idtrack).
+    #[arg(long)]
+    pub face_params: Option<PathBuf>,
+    /// Experiments to run, comma-separated (default exp1,...,exp5).
+    #[arg(long, value_delimiter = ',')]
+    pub exp: Vec<String>,
+    /// Methods to run, comma-separated (facenet_depth, tracker_first_frame_ids, snnts, improved).
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Vec<String>,
+    /// Cut each experiment to this many seconds.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Camera rate override, Hz.
+    #[arg(long)]
+    pub camera_rate: Option<f64>,
+    /// Gallery file for `--faces real` (default: enrol the shared face set's train/ folder).
+    #[arg(long)]
+    pub gallery: Option<PathBuf>,
+    /// Face models directory for `--faces real`.
+    #[arg(long)]
+    pub models_dir: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct CalibrateArgs {
+    /// Where to write the parameters (JSON).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Simulated seconds per experiment measured.
+    #[arg(long, default_value_t = 60.0)]
+    pub seconds: f64,
+    /// Camera rate while measuring, Hz (every image goes through the networks).
+    #[arg(long, default_value_t = 3.0)]
+    pub camera_rate: f64,
+    /// Experiments to measure on.
+    #[arg(long, value_delimiter = ',', default_value = "exp1,exp2,exp3,exp5")]
+    pub exp: Vec<String>,
+    #[arg(long, default_value_t = 1)]
+    pub seeds: u64,
+    #[arg(long)]
+    pub gallery: Option<PathBuf>,
+    #[arg(long)]
+    pub models_dir: Option<PathBuf>,
+}
+
+pub fn run(a: ExperimentsArgs) -> anyhow::Result<()> {
+    match a.command {
+        Some(ExperimentsCommand::CalibrateFaces(c)) => calibrate(c),
+        None => run_experiments(a.run),
+    }
+}
+
+fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
+    let seeds = a.seeds.unwrap_or(if a.quick { 1 } else { 3 });
+    if seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    let exps: Vec<String> = if a.exp.is_empty() {
+        idtrack_experiments::report::EXPS
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    } else {
+        a.exp.clone()
+    };
+    let methods: Vec<Method> = if a.methods.is_empty() {
+        Method::ALL.to_vec()
+    } else {
+        a.methods
+            .iter()
+            .map(|m| {
+                Method::from_key(m).with_context(|| {
+                    format!("--methods: unknown method `{m}` (facenet_depth, tracker_first_frame_ids, snnts, improved)")
+                })
+            })
+            .collect::<anyhow::Result<_>>()?
+    };
+    let duration = a.duration.or(a.quick.then_some(20.0));
+    let camera_rate = a.camera_rate.or(a.quick.then_some(10.0));
+    let plan = Plan {
+        exps: exps.clone(),
+        seeds: (1..=seeds).collect(),
+        settings: RunSettings {
+            duration_s: duration,
+            camera_rate_hz: camera_rate,
+            methods,
+        },
+    };
+    let params = match &a.face_params {
+        Some(p) => FaceModelParams::load(p)?,
+        None => FaceModelParams::default_params(),
+    };
+    let faces_desc = match a.faces {
+        FacesArg::Model => {
+            if params.is_placeholder() {
+                eprintln!("WARNING: the face model uses PLACEHOLDER parameters (not measured from the networks); run `idtrack experiments calibrate-faces`.");
+            }
+            format!("model: {}", params.source)
+        }
+        FacesArg::Real => "real networks on every rendered image".to_string(),
+    };
+    let t0 = Instant::now();
+    let mut make: Box<idtrack_experiments::runner::MakeFaces<'_>> = match a.faces {
+        FacesArg::Model => Box::new(move |sc, seed| {
+            Ok(
+                Box::new(ModelFaces::new(params.clone(), gallery_names(sc), seed))
+                    as Box<dyn FaceSource>,
+            )
+        }),
+        FacesArg::Real => real_faces(a.gallery.clone(), a.models_dir.clone())?,
+    };
+    let total_runs: usize = exps.len() * seeds as usize;
+    let mut done = 0usize;
+    let mut results = run_plan(&plan, make.as_mut(), &mut |line| {
+        if !line.contains(" seed ") {
+            return;
+        }
+        done += 1;
+        eprintln!("[{:>5.0} s] {line}", t0.elapsed().as_secs_f64());
+        let _ = total_runs;
+    })?;
+    let wall = t0.elapsed().as_secs_f64();
+    let s = &mut results.settings;
+    s.insert("faces".into(), faces_desc);
+    s.insert("seeds".into(), format!("{seeds} (1..={seeds})"));
+    s.insert(
+        "duration".into(),
+        match duration {
+            Some(d) => format!("each experiment cut to {d} s"),
+            None => {
+                "full scenarios (exp1 60 s .. exp5 120 s, see crates/idtrack-sim/scenarios)".into()
+            }
+        },
+    );
+    s.insert(
+        "camera rate".into(),
+        camera_rate.map_or("scenario default (30 Hz)".into(), |r| format!("{r} Hz")),
+    );
+    s.insert("wall clock".into(), format!("{wall:.0} s"));
+    s.insert(
+        "command".into(),
+        std::env::args().collect::<Vec<_>>().join(" "),
+    );
+    let charts = results.write(&a.out)?;
+    println!("{}", results.table1());
+    println!("{}", results.table2());
+    println!("{}", results.table_extra());
+    for (text, ok) in results.checks() {
+        println!("[{}] {text}", if ok { "ok" } else { "FAIL" });
+    }
+    println!(
+        "\nwrote {} (report.md, results.json, {}) in {wall:.0} s",
+        a.out.display(),
+        charts.join(", ")
+    );
+    Ok(())
+}
+
+#[cfg(not(feature = "face"))]
+fn real_faces(
+    _gallery: Option<PathBuf>,
+    _models: Option<PathBuf>,
+) -> anyhow::Result<Box<idtrack_experiments::runner::MakeFaces<'static>>> {
+    bail!("--faces real needs idtrack built with the `face` feature")
+}
+
+#[cfg(not(feature = "face"))]
+fn calibrate(_a: CalibrateArgs) -> anyhow::Result<()> {
+    bail!("calibrate-faces needs idtrack built with the `face` feature")
+}
+
+#[cfg(feature = "face")]
+fn real_faces(
+    gallery: Option<PathBuf>,
+    models: Option<PathBuf>,
+) -> anyhow::Result<Box<idtrack_experiments::runner::MakeFaces<'static>>> {
+    let rec = idtrack_experiments::real_faces::recogniser(gallery.as_deref(), models.as_deref())?;
+    let rec = std::rc::Rc::new(std::cell::RefCell::new(rec));
+    Ok(Box::new(move |_sc, _seed| {
+        Ok(Box::new(idtrack_experiments::real_faces::RealFaces::shared(
+            rec.clone(),
+        )) as Box<dyn FaceSource>)
+    }))
+}
+
+#[cfg(feature = "face")]
+fn calibrate(a: CalibrateArgs) -> anyhow::Result<()> {
+    let rec =
+        idtrack_experiments::real_faces::recogniser(a.gallery.as_deref(), a.models_dir.as_deref())?;
+    let t0 = Instant::now();
+    let (params, report) = idtrack_experiments::calibrate::calibrate(
+        &a.exp,
+        (1..=a.seeds).collect(),
+        a.seconds,
+        a.camera_rate,
+        rec,
+        &mut |line| eprintln!("[{:>5.0} s] {line}", t0.elapsed().as_secs_f64()),
+    )?;
+    let text = serde_json::to_string_pretty(&params)?;
+    std::fs::write(&a.out, text).with_context(|| format!("{}", a.out.display()))?;
+    println!("{report}");
+    println!("wrote {}", a.out.display());
+    Ok(())
 }

@@ -41,6 +41,18 @@ fn main() -> anyhow::Result<()> {
     )?;
     eprintln!("total {:.1} s", t.elapsed().as_secs_f64());
     for (m, seeds) in &r.runs[&exp] {
+        println!("{m}: {:?}", seeds[0].diagnostics);
+        for (n, st) in &seeds[0].metrics.identity.per_person {
+            println!(
+                "   {n:16} present {} correct {} incorrect {} unidentified {} missed {} err {:.2}",
+                st.frames_present,
+                st.correct,
+                st.incorrect,
+                st.unidentified,
+                st.missed,
+                st.mean_abs_error_m
+            );
+        }
         let s = &seeds[0].metrics;
         println!(
             "{m:26} mota {:6.1} objs {:5} match {:5} fp {:5} miss {:5} sw {:4} motp {:.3} | err {:.2} cov {:.2} allok {:.2} inc {:.2} miss {:.2} tgt {:.2} | tracker mota {:.1} fp {} sw {} preds {}",

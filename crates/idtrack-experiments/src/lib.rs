@@ -6,6 +6,7 @@
 //! * [`scoring`]: per-run scoring with idtrack-eval.
 //! * [`report`], [`charts`]: tables, JSON, Markdown, PNG.
 
+pub mod calibrate;
 pub mod charts;
 pub mod face_model;
 pub mod report;
@@ -60,4 +61,6 @@ impl Method {
 }
 
 pub mod pipeline;
+#[cfg(feature = "real-faces")]
+pub mod real_faces;
 pub mod runner;

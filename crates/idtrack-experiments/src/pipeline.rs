@@ -105,6 +105,28 @@ impl Pipeline {
         }
     }
 
+    /// Counters of the fusion stage (what each method did with its input), for the report.
+    pub fn diagnostics(&self) -> std::collections::BTreeMap<String, f64> {
+        let v = match &self.fusion {
+            Fusion::FaceDepth(f) => serde_json::to_value(f.stats),
+            Fusion::FirstFrame(_) => Ok(serde_json::json!({})),
+            Fusion::Snnts(f) => serde_json::to_value(f.stats),
+            Fusion::Improved(f) => serde_json::to_value(f.stats),
+        }
+        .unwrap_or_default();
+        let mut out = std::collections::BTreeMap::new();
+        if let serde_json::Value::Object(m) = v {
+            for (k, v) in m {
+                if let Some(x) = v.as_f64() {
+                    out.insert(k, x);
+                }
+            }
+        }
+        out.insert("bad_scans".into(), self.errors.bad_scans as f64);
+        out.insert("bad_depth".into(), self.errors.bad_depth as f64);
+        out
+    }
+
     /// Recognised faces of the image taken at `stamp`.
     pub fn on_faces(&mut self, stamp: Stamp, faces: &[FaceObservation]) {
         let Some(camera) = self.camera else {

@@ -33,6 +33,9 @@ pub struct SeedResult {
     pub follow: Option<FollowOutcome>,
     /// Wall-clock seconds of the run (simulation and all perception).
     pub wall_s: f64,
+    /// What the method's fusion stage counted (faces assigned, handovers, ...).
+    #[serde(default)]
+    pub diagnostics: BTreeMap<String, f64>,
 }
 
 impl SeedResult {

@@ -296,6 +296,7 @@ pub fn run_seed(
                         metrics: s.metrics(),
                         follow: None,
                         wall_s: wall,
+                        diagnostics: p.diagnostics(),
                     },
                 ));
             }
@@ -341,6 +342,7 @@ pub fn run_seed(
                         metrics: scorers[0].metrics(),
                         follow: Some(follow),
                         wall_s: wall,
+                        diagnostics: robot.perception.diagnostics(),
                     },
                 ));
             }
