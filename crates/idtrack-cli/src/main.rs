@@ -32,6 +32,8 @@ enum Command {
     Legs(track::LegsCommand),
     /// Run the anonymous person tracker over a ROS1 bag or MCAP file.
     TrackBag(track::TrackBagArgs),
+    /// Score laser-only, depth-only and fused tracking on simulated scenarios (CLEAR-MOT).
+    TrackSim(track::TrackSimArgs),
     /// Face model files: install and list.
     #[command(subcommand)]
     Models(face::ModelsCommand),
@@ -51,6 +53,7 @@ fn main() {
         Command::Bench(a) => sim::bench(a),
         Command::Legs(c) => track::legs(c),
         Command::TrackBag(a) => track::track_bag(a),
+        Command::TrackSim(a) => track::track_sim(a),
         Command::Models(c) => face::models(c),
         Command::Face(c) => face::face(c),
         Command::Eval(a) => eval::run(a),

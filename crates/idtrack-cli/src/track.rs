@@ -226,7 +226,7 @@ fn load_samples(
         o => bail!("--pos-split: expected `bag` or `blocks`, got `{o}`"),
     };
     for t in d.test_pos.iter().filter(|_| by_bag) {
-        if !pos.iter().any(|p| *p == t) {
+        if !pos.contains(&t) {
             bail!("--test-pos {t}: no such positive bag in {}", dir.display());
         }
     }
@@ -865,5 +865,163 @@ fn draw_png(
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     enc.write_header()?.write_image_data(&img)?;
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct TrackSimArgs {
+    /// Scenarios (built-in names or TOML files).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "exp1,exp2,exp3,exp4,exp5"
+    )]
+    pub scenarios: Vec<String>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Stop each run after this many simulated seconds (default: the scenario's duration).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// CLEAR-MOT matching distance, metres.
+    #[arg(long, default_value_t = 0.75)]
+    pub max_dist: f64,
+    /// Also write the table as Markdown here.
+    #[arg(long)]
+    pub markdown: Option<PathBuf>,
+}
+
+/// One tracker variant being scored: its tracker and CLEAR-MOT accumulator.
+struct Scored {
+    name: &'static str,
+    tracker: PersonTracker,
+    acc: idtrack_eval::MotAccumulator,
+    pending: Option<(Stamp, Vec<Track>)>,
+}
+
+impl Scored {
+    fn score(
+        &mut self,
+        gt: &idtrack_core::GroundTruthFrame,
+        laser: bool,
+        depth: bool,
+    ) -> Result<()> {
+        let Some((stamp, tracks)) = self.pending.take_if(|(s, _)| *s == gt.stamp) else {
+            return Ok(());
+        };
+        let _ = stamp;
+        let vis: Vec<(u64, nalgebra::Point2<f64>)> = gt
+            .people
+            .iter()
+            .filter(|p| (laser && p.visible_to_laser) || (depth && p.visible_to_camera))
+            .map(|p| {
+                let q = gt
+                    .robot
+                    .inverse_transform_point(nalgebra::Point2::new(p.x, p.y));
+                (p.id as u64, q)
+            })
+            .collect();
+        let hyps: Vec<(u64, nalgebra::Point2<f64>)> = tracks
+            .iter()
+            .map(|t| (t.id, nalgebra::Point2::new(t.x, t.y)))
+            .collect();
+        self.acc.update_points(&vis, &hyps)?;
+        Ok(())
+    }
+}
+
+/// Laser-only, depth-only and fused tracking on simulated scenarios, scored with CLEAR-MOT against
+/// the people each sensor can see.
+pub fn track_sim(a: TrackSimArgs) -> Result<()> {
+    use idtrack_core::SensorMessage;
+    let mut rows = Vec::new();
+    for name in &a.scenarios {
+        let sc = if name.ends_with(".toml") {
+            idtrack_sim::Scenario::from_file(Path::new(name))?
+        } else {
+            idtrack_sim::Scenario::builtin(name)?
+        };
+        let mut sim = idtrack_sim::Simulator::new(&sc, a.seed)?;
+        let mut ctrl = idtrack_sim::GroundTruthController::for_scenario(&sc);
+        let laser_mount = sim.laser_mount();
+        let camera_mount = sim.camera_mount();
+        let mut info = sim.camera_info();
+        let mot = idtrack_eval::MotConfig {
+            max_dist: a.max_dist,
+            ..Default::default()
+        };
+        let mk = |name| -> Result<Scored> {
+            Ok(Scored {
+                name,
+                tracker: PersonTracker::new(TrackerConfig::new())?,
+                acc: idtrack_eval::MotAccumulator::new(mot)?,
+                pending: None,
+            })
+        };
+        let (mut laser, mut depth, mut fused) = (mk("laser")?, mk("depth")?, mk("fused")?);
+        let mut odom = None;
+        let t0 = std::time::Instant::now();
+        let limit = a.seconds.unwrap_or(f64::INFINITY);
+        while !sim.is_done() && sim.time() < limit {
+            for m in sim.step(&mut ctrl) {
+                match &m {
+                    SensorMessage::Robot(r) => odom = Some(r.odom),
+                    SensorMessage::CameraInfo { info: i, .. } => info = *i,
+                    SensorMessage::Scan(s) => {
+                        let t = laser.tracker.process_scan(s, &laser_mount, odom)?;
+                        laser.pending = Some((s.stamp, t));
+                        let t = fused.tracker.process_scan(s, &laser_mount, odom)?;
+                        fused.pending = Some((s.stamp, t));
+                    }
+                    SensorMessage::Depth(d) => {
+                        let t = depth.tracker.process_depth(d, &info, &camera_mount, odom)?;
+                        depth.pending = Some((d.stamp, t));
+                        fused.tracker.add_depth(d, &info, &camera_mount, odom)?;
+                    }
+                    SensorMessage::GroundTruth(gt) => {
+                        laser.score(gt, true, false)?;
+                        depth.score(gt, false, true)?;
+                        fused.score(gt, true, true)?;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        eprintln!(
+            "{name}: {:.0} s simulated in {:.1} s",
+            sim.time(),
+            t0.elapsed().as_secs_f64()
+        );
+        for s in [&laser, &depth, &fused] {
+            let st = s.tracker.stats();
+            eprintln!(
+                "  {}: {} legs, {} laser people, {} depth people, {} tracks created, {} confirmed",
+                s.name,
+                st.legs,
+                st.laser_people,
+                st.depth_people,
+                st.tracks_created,
+                st.tracks_confirmed
+            );
+            let m = s.acc.metrics();
+            rows.push(format!(
+                "| {name} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |",
+                s.name,
+                m.mota,
+                m.motp,
+                m.precision,
+                m.recall,
+                m.num_switches,
+                m.num_false_positives,
+                m.num_misses,
+                m.num_frames
+            ));
+        }
+    }
+    let head = "| scenario | sensors | MOTA | MOTP (m) | precision | recall | ID switches | false positives | misses | frames |\n|---|---|---|---|---|---|---|---|---|---|";
+    let table = format!("{head}\n{}\n", rows.join("\n"));
+    print!("{table}");
+    if let Some(p) = &a.markdown {
+        std::fs::write(p, &table).with_context(|| format!("writing {}", p.display()))?;
+    }
     Ok(())
 }

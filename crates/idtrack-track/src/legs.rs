@@ -36,6 +36,9 @@ impl Default for LegDetectorConfig {
 pub struct LegScan {
     /// Legs in the scan (laser) frame.
     pub legs: Vec<LegDetection>,
+    /// Width (first-to-last return) of each leg's segment, metres: a segment much wider than a leg
+    /// is both legs of a person standing with their feet together, merged into one segment.
+    pub widths: Vec<f64>,
     pub segments: usize,
     pub dropped: DroppedBeams,
     pub rejected_segments: usize,
@@ -83,6 +86,7 @@ impl LegDetector {
     pub fn detect(&self, scan: &LaserScan, source: &str) -> Result<LegScan, InputError> {
         let (seg, feats) = self.describe(scan, source)?;
         let mut legs = Vec::new();
+        let mut widths = Vec::new();
         for (s, f) in seg.segments.iter().zip(&feats) {
             let c = s.centroid();
             if c.coords.norm() > self.config.max_range {
@@ -95,10 +99,12 @@ impl LegDetector {
                     y: c.y,
                     confidence: p,
                 });
+                widths.push(f.0[3]);
             }
         }
         Ok(LegScan {
             legs,
+            widths,
             segments: seg.segments.len(),
             dropped: seg.dropped,
             rejected_segments: seg.rejected_segments,
@@ -117,6 +123,10 @@ pub struct PairingConfig {
     pub single_leg_min_confidence: f64,
     /// Confidence of a single-leg person relative to its leg's confidence.
     pub single_leg_factor: f64,
+    /// A leg segment at least this wide is two legs merged (feet together, or legs 10 cm apart with
+    /// the 0.13 m jump distance): a person on its own, counted as seen with both legs. Metres; a
+    /// leg seen by a laser is 0.08-0.15 m wide.
+    pub merged_pair_min_width: f64,
 }
 
 impl Default for PairingConfig {
@@ -125,6 +135,7 @@ impl Default for PairingConfig {
             max_leg_distance: 0.7,
             single_leg_min_confidence: 0.6,
             single_leg_factor: 0.7,
+            merged_pair_min_width: 0.22,
         }
     }
 }
@@ -137,12 +148,24 @@ pub struct LaserPerson {
 }
 
 /// Pairs legs greedily, closest pair first; each leg is used once. A pair becomes a person at the
-/// midpoint with confidence `1 - (1 - c1)(1 - c2)` (two independent pieces of evidence); a single
-/// leg becomes a person at the leg with `c * single_leg_factor`. Positions stay in the legs' frame.
-pub fn pair_legs(legs: &[LegDetection], stamp: Stamp, cfg: &PairingConfig) -> Vec<LaserPerson> {
+/// midpoint with confidence `1 - (1 - c1)(1 - c2)` (two independent pieces of evidence); a segment
+/// as wide as two legs (`widths[i] >= merged_pair_min_width`) is a person by itself with its leg
+/// confidence; a remaining single leg becomes a person at the leg with `c * single_leg_factor`.
+/// `widths` may be empty (no merged pairs). Positions stay in the legs' frame.
+pub fn pair_legs(
+    legs: &[LegDetection],
+    widths: &[f64],
+    stamp: Stamp,
+    cfg: &PairingConfig,
+) -> Vec<LaserPerson> {
+    let merged = |i: usize| {
+        widths
+            .get(i)
+            .is_some_and(|w| *w >= cfg.merged_pair_min_width)
+    };
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-    for i in 0..legs.len() {
-        for j in i + 1..legs.len() {
+    for i in (0..legs.len()).filter(|&i| !merged(i)) {
+        for j in (i + 1..legs.len()).filter(|&j| !merged(j)) {
             let d = (legs[i].x - legs[j].x).hypot(legs[i].y - legs[j].y);
             if d <= cfg.max_leg_distance {
                 pairs.push((d, i, j));
@@ -156,6 +179,17 @@ pub fn pair_legs(legs: &[LegDetection], stamp: Stamp, cfg: &PairingConfig) -> Ve
         laser: true,
         depth: false,
     };
+    let person = |x: f64, y: f64, confidence: f64, legs: u8| LaserPerson {
+        detection: PersonDetection {
+            stamp,
+            x,
+            y,
+            z: 0.0,
+            confidence,
+            modality,
+        },
+        legs,
+    };
     for (_, i, j) in pairs {
         if used[i] || used[j] {
             continue;
@@ -163,31 +197,14 @@ pub fn pair_legs(legs: &[LegDetection], stamp: Stamp, cfg: &PairingConfig) -> Ve
         used[i] = true;
         used[j] = true;
         let (a, b) = (&legs[i], &legs[j]);
-        out.push(LaserPerson {
-            detection: PersonDetection {
-                stamp,
-                x: 0.5 * (a.x + b.x),
-                y: 0.5 * (a.y + b.y),
-                z: 0.0,
-                confidence: 1.0 - (1.0 - a.confidence) * (1.0 - b.confidence),
-                modality,
-            },
-            legs: 2,
-        });
+        let c = 1.0 - (1.0 - a.confidence) * (1.0 - b.confidence);
+        out.push(person(0.5 * (a.x + b.x), 0.5 * (a.y + b.y), c, 2));
     }
     for (i, l) in legs.iter().enumerate() {
-        if !used[i] && l.confidence >= cfg.single_leg_min_confidence {
-            out.push(LaserPerson {
-                detection: PersonDetection {
-                    stamp,
-                    x: l.x,
-                    y: l.y,
-                    z: 0.0,
-                    confidence: l.confidence * cfg.single_leg_factor,
-                    modality,
-                },
-                legs: 1,
-            });
+        if merged(i) {
+            out.push(person(l.x, l.y, l.confidence, 2));
+        } else if !used[i] && l.confidence >= cfg.single_leg_min_confidence {
+            out.push(person(l.x, l.y, l.confidence * cfg.single_leg_factor, 1));
         }
     }
     out

@@ -280,7 +280,7 @@ pub struct TrackerStats {
     pub laser_people: u64,
     pub depth_frames: u64,
     pub depth_people: u64,
-    /// Depth detections that found no scan within `depth_max_age`.
+    /// Buffered depth detections dropped unused (an older frame than the one fused, or too old).
     pub depth_expired: u64,
     pub resets: u64,
     pub tracks_created: u64,
@@ -410,28 +410,41 @@ impl PersonTracker {
                 }
             })
             .collect();
-        let people = pair_legs(&legs_base, scan.stamp, &self.config.pairing);
+        let people = pair_legs(&legs_base, &ls.widths, scan.stamp, &self.config.pairing);
         self.stats.laser_people += people.len() as u64;
         let odom_now = odom.unwrap_or(self.last_odom);
-        // Depth detections within the time window, moved into the current base frame.
+        // The depth frame nearest in time to the scan (within the window) is fused; it and every
+        // older frame are then dropped, so each depth frame is used at most once.
         let window = self.config.depth_max_age;
-        let mut depth_now = Vec::new();
-        let before = self.depth_buffer.len();
-        self.depth_buffer.retain(|d| {
-            let dt = scan.stamp.secs_since(d.stamp);
-            if dt.abs() <= window {
+        let best = self
+            .depth_buffer
+            .iter()
+            .map(|d| d.stamp)
+            .filter(|s| scan.stamp.secs_since(*s).abs() <= window)
+            .min_by(|a, b| {
+                scan.stamp
+                    .secs_since(*a)
+                    .abs()
+                    .total_cmp(&scan.stamp.secs_since(*b).abs())
+            });
+        let depth_now: Vec<PersonDetection> = self
+            .depth_buffer
+            .iter()
+            .filter(|d| Some(d.stamp) == best)
+            .map(|d| {
                 let p = odom_now.inverse_transform_point(Point2::new(d.x, d.y));
-                depth_now.push(PersonDetection {
+                PersonDetection {
                     x: p.x,
                     y: p.y,
                     ..*d
-                });
-                false
-            } else {
-                dt < 0.0 // keep future ones
-            }
-        });
-        self.stats.depth_expired += (before - self.depth_buffer.len() - depth_now.len()) as u64;
+                }
+            })
+            .collect();
+        let cut = best.map_or(scan.stamp, |b| b.max(scan.stamp));
+        let before = self.depth_buffer.len();
+        self.depth_buffer.retain(|d| d.stamp > cut);
+        let unused = before - self.depth_buffer.len() - depth_now.len();
+        self.stats.depth_expired += unused as u64;
         let fused = fuse_detections(&people, &depth_now, &self.config.fusion);
         Ok(self.process_detections(scan.stamp, &fused, odom))
     }

@@ -244,3 +244,85 @@ fn scans_of_a_person_standing_still_and_one_walking() {
     // Nothing on the walls.
     assert!(tr.tracks().len() <= 2, "{:?}", tr.tracks());
 }
+
+#[test]
+fn static_furniture_legs_do_not_become_people() {
+    // A table with 3 cm metal legs (0.8 x 0.9 m, too far apart to pair) and a chair with 2 cm legs,
+    // static, while one person walks past.
+    let g = ScanGeometry::full(1600);
+    let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
+    let mut furniture = Vec::new();
+    for (x, y) in [(2.0, 1.0), (2.8, 1.0), (2.0, 1.9), (2.8, 1.9)] {
+        furniture.push(Circle { x, y, r: 0.015 });
+    }
+    for (x, y) in [(1.5, -2.0), (1.9, -2.0)] {
+        furniture.push(Circle { x, y, r: 0.01 });
+    }
+    for k in 0..80 {
+        let t = k as f64 * DT;
+        let s = Stamp::from_secs_f64(t);
+        let mut circles = furniture.clone();
+        circles.extend(person_legs(-2.0 + 0.6 * t, -0.8, 0.0, (t * 6.0).sin()));
+        let scan = render_scan(s, &g, &circles, &room(), k as u64);
+        let out = tr.process_scan(&scan, &mount0(), None).unwrap();
+        for f in &furniture {
+            assert!(
+                near(&out, f.x, f.y).is_none_or(|t| (t.x - f.x).hypot(t.y - f.y) > 0.3),
+                "furniture leg at ({}, {}) became a person at t={t}: {out:?}",
+                f.x,
+                f.y
+            );
+        }
+    }
+}
+
+#[test]
+fn fusion_keeps_modality_and_gates_at_half_a_metre() {
+    use idtrack_track::{fuse_detections, FusionConfig, LaserPerson};
+    let s = Stamp::ZERO;
+    let laser = [
+        LaserPerson {
+            detection: laser_det(s, 2.0, 0.0).detection,
+            legs: 2,
+        },
+        LaserPerson {
+            detection: laser_det(s, 4.0, 1.0).detection,
+            legs: 1,
+        },
+    ];
+    let depth = [
+        PersonDetection {
+            stamp: s,
+            x: 2.3,
+            y: 0.1,
+            z: 1.6,
+            confidence: 0.8,
+            modality: Modality {
+                laser: false,
+                depth: true,
+            },
+        },
+        PersonDetection {
+            stamp: s,
+            x: 4.0,
+            y: 1.6,
+            z: 1.5,
+            confidence: 0.8,
+            modality: Modality {
+                laser: false,
+                depth: true,
+            },
+        },
+    ];
+    let f = fuse_detections(&laser, &depth, &FusionConfig::default());
+    assert_eq!(f.len(), 3);
+    let both: Vec<_> = f
+        .iter()
+        .filter(|d| d.detection.modality.laser && d.detection.modality.depth)
+        .collect();
+    assert_eq!(both.len(), 1);
+    let b = &both[0].detection;
+    assert_eq!((b.x, b.y, b.z), (2.0, 0.0, 1.6), "laser x, y and depth z");
+    assert!(b.confidence > 0.9);
+    assert_eq!(f.iter().filter(|d| !d.detection.modality.laser).count(), 1);
+}
