@@ -16,7 +16,6 @@
 
 use crate::error::EvalError;
 use crate::identity::{IdentityConfig, IdentityMetrics, IdentityScorer};
-use crate::mot::IdMap;
 use crate::mot::{MotAccumulator, MotConfig, MotMetrics};
 use idtrack_core::BoundingBox;
 use nalgebra::Point2;
@@ -131,24 +130,32 @@ fn parse_id(path: &Path, line: usize, s: &str) -> Result<u64, EvalError> {
     u64::try_from(v).map_err(|_| perr(path, line, format!("field `id`: `{s}` is negative")))
 }
 
-fn push_entry(
-    seq: &mut Sequence,
-    seen: &mut IdMap<(i64, u64), usize>,
-    frame: i64,
-    e: Entry,
-) -> Result<(), EvalError> {
-    if let Some(first) = seen.insert((frame, e.id), e.line) {
-        return Err(perr(
-            &seq.path,
-            e.line,
-            format!(
-                "id {} appears twice in frame {frame} (first on line {first})",
-                e.id
-            ),
-        ));
-    }
+fn push_entry(seq: &mut Sequence, frame: i64, e: Entry) {
     seq.frames.entry(frame).or_default().push(e);
-    Ok(())
+}
+
+/// The same id twice in one frame is an error on the later line (checked per frame after
+/// reading: frames are small, and a file-wide map of (frame, id) would dominate the run time).
+fn check_duplicates(seq: &Sequence) -> Result<(), EvalError> {
+    let mut first: Option<(usize, usize, u64, i64)> = None; // (line, first line, id, frame)
+    for (&frame, entries) in &seq.frames {
+        let mut idx: Vec<usize> = (0..entries.len()).collect();
+        idx.sort_by_key(|&i| (entries[i].id, entries[i].line));
+        for w in idx.windows(2) {
+            let (a, b) = (&entries[w[0]], &entries[w[1]]);
+            if a.id == b.id && !matches!(first, Some(f) if f.0 <= b.line) {
+                first = Some((b.line, a.line, a.id, frame));
+            }
+        }
+    }
+    match first {
+        Some((line, first_line, id, frame)) => Err(perr(
+            &seq.path,
+            line,
+            format!("id {id} appears twice in frame {frame} (first on line {first_line})"),
+        )),
+        None => Ok(()),
+    }
 }
 
 /// Read a MOTChallenge file (see the module docs).
@@ -158,7 +165,6 @@ pub fn read_motchallenge(path: &Path, min_confidence: f64) -> Result<Sequence, E
         path: path.to_path_buf(),
         ..Default::default()
     };
-    let mut seen = IdMap::default();
     for (ln, l) in content_lines(&text) {
         let fields: Vec<&str> = if l.contains(',') {
             l.split(',').map(str::trim).collect()
@@ -197,7 +203,6 @@ pub fn read_motchallenge(path: &Path, min_confidence: f64) -> Result<Sequence, E
         };
         push_entry(
             &mut seq,
-            &mut seen,
             frame,
             Entry {
                 id,
@@ -205,8 +210,9 @@ pub fn read_motchallenge(path: &Path, min_confidence: f64) -> Result<Sequence, E
                 name: None,
                 line: ln,
             },
-        )?;
+        );
     }
+    check_duplicates(&seq)?;
     Ok(seq)
 }
 
@@ -245,7 +251,6 @@ pub fn read_positions(path: &Path) -> Result<Sequence, EvalError> {
     let (cf, ci, cx, cy) = (need("frame")?, need("id")?, need("x")?, need("y")?);
     let cn = col("name");
     seq.has_names = cn.is_some();
-    let mut seen = IdMap::default();
     for (ln, l) in lines {
         let fields: Vec<&str> = l.split(',').map(unquote).collect();
         let get = |c: usize| fields.get(c).copied().unwrap_or("");
@@ -286,7 +291,6 @@ pub fn read_positions(path: &Path) -> Result<Sequence, EvalError> {
         let name = cn.map(get).filter(|n| !n.is_empty()).map(str::to_string);
         push_entry(
             &mut seq,
-            &mut seen,
             frame,
             Entry {
                 id,
@@ -294,8 +298,9 @@ pub fn read_positions(path: &Path) -> Result<Sequence, EvalError> {
                 name,
                 line: ln,
             },
-        )?;
+        );
     }
+    check_duplicates(&seq)?;
     Ok(seq)
 }
 
