@@ -19,6 +19,10 @@ pub struct LegDetectorConfig {
     pub min_confidence: f64,
     /// Segments further than this from the sensor are ignored, metres (few beams hit a leg there).
     pub max_range: f64,
+    /// Segments wider than this (first to last return) are not legs and are not classified, metres.
+    /// Saves the feature and forest time of walls; the widest leg_tracker positives (two legs merged
+    /// into one segment) are about 0.4 m.
+    pub max_segment_width: f64,
 }
 
 impl Default for LegDetectorConfig {
@@ -27,6 +31,7 @@ impl Default for LegDetectorConfig {
             segment: SegmentConfig::default(),
             min_confidence: 0.5,
             max_range: 12.0,
+            max_segment_width: 0.8,
         }
     }
 }
@@ -84,15 +89,20 @@ impl LegDetector {
     }
 
     pub fn detect(&self, scan: &LaserScan, source: &str) -> Result<LegScan, InputError> {
-        let (seg, feats) = self.describe(scan, source)?;
+        let seg = segment_scan(scan, &self.config.segment, source)?;
         let mut legs = Vec::new();
         let mut widths = Vec::new();
-        for (s, f) in seg.segments.iter().zip(&feats) {
+        for s in &seg.segments {
+            let n = s.len();
+            if n == 0 || (s.points[0] - s.points[n - 1]).norm() > self.config.max_segment_width {
+                continue;
+            }
             let c = s.centroid();
             if c.coords.norm() > self.config.max_range {
                 continue;
             }
-            let p = self.classifier.probability(f);
+            let f = compute_features(s, scan);
+            let p = self.classifier.probability(&f);
             if p >= self.config.min_confidence {
                 legs.push(LegDetection {
                     x: c.x,
