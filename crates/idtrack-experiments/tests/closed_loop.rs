@@ -1,0 +1,64 @@
+//! The whole chain in closed loop on the simulator: tracker + face model + fusion + follower.
+//! Short runs (20 s, camera at 10 Hz) so that the test takes seconds.
+use idtrack_experiments::face_model::FaceModelParams;
+use idtrack_experiments::runner::{
+    gallery_names, run_plan, FaceSource, ModelFaces, Plan, RunSettings,
+};
+use idtrack_experiments::Method;
+
+fn run(exp: &str, methods: Vec<Method>) -> idtrack_experiments::report::Results {
+    let plan = Plan {
+        exps: vec![exp.to_string()],
+        seeds: vec![1],
+        settings: RunSettings {
+            duration_s: Some(20.0),
+            camera_rate_hz: Some(10.0),
+            methods,
+        },
+    };
+    run_plan(
+        &plan,
+        &mut |sc, seed| {
+            Ok(Box::new(ModelFaces::new(
+                FaceModelParams::default_params(),
+                gallery_names(sc),
+                seed,
+            )) as Box<dyn FaceSource>)
+        },
+        &mut |_| {},
+    )
+    .unwrap()
+}
+
+#[test]
+fn follow_target_ends_near_the_target() {
+    let r = run("exp5", vec![Method::Improved]);
+    let s = &r.runs["exp5"]["improved"][0];
+    let f = s.follow.as_ref().unwrap();
+    assert!(
+        f.final_target_distance_m < 1.5,
+        "ended {} m from the target",
+        f.final_target_distance_m
+    );
+    assert!(f.following_at_end);
+    assert!(s.metrics.identity.target_frames_correct > 0.3);
+}
+
+#[test]
+fn face_target_turns_to_the_target_and_open_loop_scores_every_method() {
+    let r = run("exp3", vec![Method::Snnts]);
+    let f = r.runs["exp3"]["snnts"][0].follow.clone().unwrap();
+    assert!(f.following_at_end, "{f:?}");
+    let r = run("exp1", Method::ALL.to_vec());
+    for m in Method::ALL {
+        let s = &r.runs["exp1"][m.key()][0];
+        assert!(s.metrics.frames > 100);
+        // Three people stand facing the robot: every method names someone correctly.
+        assert!(
+            s.metrics.identity.frames_all_correct > 0.2,
+            "{}: {:?}",
+            m.key(),
+            s.metrics.identity.frames_all_correct
+        );
+    }
+}
