@@ -14,13 +14,19 @@ pub enum SensorMessage {
     Rgb(RgbImage),
     Depth(DepthImage),
     /// Camera intrinsics (sent once at the start and whenever they change).
-    CameraInfo { stamp: Stamp, info: CameraInfo },
+    CameraInfo {
+        stamp: Stamp,
+        info: CameraInfo,
+    },
     /// Odometry and true robot state.
     Robot(RobotState),
     /// Ground truth of all people at this stamp (not visible to perception methods).
     GroundTruth(GroundTruthFrame),
     /// A velocity command sent to the base.
-    Command { stamp: Stamp, twist: Twist },
+    Command {
+        stamp: Stamp,
+        twist: Twist,
+    },
 }
 
 impl SensorMessage {
