@@ -125,6 +125,7 @@ pub fn margin_box(
 }
 
 /// Margin crop resized to `size x size` (values 0..255).
+#[allow(clippy::too_many_arguments)] // image buffer, its size, the box and the output: all needed
 pub fn margin_crop(
     img: &[f32],
     iw: usize,

@@ -63,7 +63,7 @@ pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
 
 /// Splits a `[n, dim]` output into normalised rows, checking its size.
 fn rows(o: &NetOutput, n: usize, dim: usize, what: &str) -> Result<Vec<Vec<f32>>> {
-    if o.data.len() < n * dim || o.data.len() % dim != 0 {
+    if o.data.len() < n * dim || !o.data.len().is_multiple_of(dim) {
         bail!("{what}: output shape {:?} is not [{n}, {dim}]", o.shape);
     }
     Ok((0..n)

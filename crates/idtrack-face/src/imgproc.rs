@@ -107,6 +107,7 @@ pub fn to_f32(img: &RgbImage, out: &mut Vec<f32>) {
 
 /// A crop of rows `y0..y0+h` and columns `x0..x0+w` (may extend past the image: zero there), as
 /// `f32` HWC.
+#[allow(clippy::too_many_arguments)] // image buffer, its size, the window and the output
 pub fn crop_f32(
     img: &[f32],
     iw: usize,

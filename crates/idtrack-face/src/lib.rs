@@ -29,6 +29,9 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+/// A detected face with its L2-normalised embedding.
+pub type EmbeddedFace = (FaceDetection, Vec<f32>);
+
 /// One detected face: its box (pixels, top-left + size), detector score and five landmarks
 /// (left eye, right eye, nose, left and right mouth corner as seen in the image; `[x, y]` pixels).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -118,10 +121,7 @@ impl FacePipeline {
     }
 
     /// Every face with its L2-normalised embedding, and the time of each stage.
-    pub fn analyse_timed(
-        &mut self,
-        img: &RgbImage,
-    ) -> Result<(Vec<(FaceDetection, Vec<f32>)>, StageTimes)> {
+    pub fn analyse_timed(&mut self, img: &RgbImage) -> Result<(Vec<EmbeddedFace>, StageTimes)> {
         let t0 = Instant::now();
         let faces = self.detector.detect(img)?;
         let t1 = Instant::now();
