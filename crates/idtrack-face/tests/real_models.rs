@@ -88,7 +88,7 @@ fn compute_train_embeddings(p: &mut FacePipeline, root: &Path) -> BTreeMap<Strin
 fn gallery_of(train: &BTreeMap<String, Vec<Vec<f32>>>, only: Option<&[&str]>) -> Gallery {
     let mut g = Gallery::new(EmbedderKind::MobileFaceNet, 192);
     for (n, v) in train {
-        if only.map_or(true, |o| o.contains(&n.as_str())) {
+        if only.is_none_or(|o| o.contains(&n.as_str())) {
             g.add(n, v.clone()).unwrap();
         }
     }
