@@ -41,6 +41,23 @@ pub struct RobotState {
     pub twist: Twist,
 }
 
+impl RobotState {
+    /// Every number of the state (pose, odometry, twist) in a fixed order, for checks that must
+    /// cover all of them at once (finiteness before recording, bit-exact round trips).
+    pub fn values(&self) -> [f64; 8] {
+        [
+            self.pose.x,
+            self.pose.y,
+            self.pose.theta,
+            self.odom.x,
+            self.odom.y,
+            self.odom.theta,
+            self.twist.linear,
+            self.twist.angular,
+        ]
+    }
+}
+
 /// Ground truth at one instant: the robot and all people.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroundTruthFrame {

@@ -489,16 +489,7 @@ impl RunWriter {
                 self.put(Stream::CameraInfo, stamp, b)
             }
             SensorMessage::Robot(r) => {
-                let vals = [
-                    r.pose.x,
-                    r.pose.y,
-                    r.pose.theta,
-                    r.odom.x,
-                    r.odom.y,
-                    r.odom.theta,
-                    r.twist.linear,
-                    r.twist.angular,
-                ];
+                let vals = r.values();
                 if vals.iter().any(|v| !v.is_finite()) {
                     return Err(self.unrecordable(
                         what,

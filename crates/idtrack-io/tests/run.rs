@@ -160,19 +160,7 @@ fn same(a: &SensorMessage, b: &SensorMessage) -> bool {
             _ => a == b,
         },
         (SensorMessage::Robot(x), SensorMessage::Robot(y)) => {
-            let f = |r: &RobotState| {
-                [
-                    r.pose.x,
-                    r.pose.y,
-                    r.pose.theta,
-                    r.odom.x,
-                    r.odom.y,
-                    r.odom.theta,
-                    r.twist.linear,
-                    r.twist.angular,
-                ]
-                .map(f64::to_bits)
-            };
+            let f = |r: &RobotState| r.values().map(f64::to_bits);
             x.stamp == y.stamp && f(x) == f(y)
         }
         (SensorMessage::GroundTruth(x), SensorMessage::GroundTruth(y)) => {
