@@ -9,10 +9,24 @@
 //! the side, a stop (decelerating within the limits) when the target is lost or its identity is
 //! uncertain, and an immediate safety stop of forward motion when anything is closer than
 //! `safety_distance_m`.
+//!
+//! **Search.** A named target can only be (re)identified when its face is in the camera's view:
+//! a robot that merely stands still when it does not know its target may never see the face again
+//! (the target walked past, or behind it). So while the target is lost or uncertain the robot does
+//! not translate, but it turns in place to bring faces into view ([`SearchPhase`]): first to the
+//! target's track if it is still there with a doubtful name (for `search_hold_last_track_s`), else to the *candidates* (people
+//! without a confident, unique name), the one nearest to where the target was last seen first,
+//! each held in view for `search_dwell_s`; with no candidate left it turns to the last known
+//! heading and then sweeps slowly. Where the target was last seen is kept in the odometry frame
+//! ([`FollowController::set_odometry`]), or from the commands themselves when there is none.
 
 use crate::snnts::positive;
-use idtrack_core::{FollowCommand, IdentifiedPerson, InputError, Stamp, StopReason, Twist};
+use idtrack_core::{
+    wrap_angle, FollowCommand, IdentifiedPerson, InputError, Pose2D, Stamp, StopReason, Twist,
+};
+use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 
 /// Which person the robot attends to.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -63,6 +77,26 @@ pub struct FollowConfig {
     pub closest_switch_margin_m: f64,
     /// Bearing dead band for facing, radians (avoids hunting).
     pub bearing_deadband_rad: f64,
+    /// Turn in place to look for a lost or uncertain target (see the module docs). Off: stand.
+    pub search: bool,
+    /// How long a search candidate is held in view (a person must turn to the camera), seconds.
+    pub search_dwell_s: f64,
+    /// How long the target's own last track is held in view when it is still there under a
+    /// doubtful name (a duplicate, or below the confidence threshold), seconds. It is the most
+    /// likely target: the fusion may have renamed it from a neighbour's face.
+    pub search_hold_last_track_s: f64,
+    /// A candidate looked at is not looked at again for this long, seconds.
+    pub search_revisit_s: f64,
+    /// A candidate is "in view" within this bearing (well inside the camera's 69 deg), radians.
+    pub search_view_rad: f64,
+    /// Yaw rate of the sweep when there is no candidate to look at, rad/s.
+    pub search_sweep_rps: f64,
+    /// Largest yaw rate while searching (the face must stay sharp), rad/s.
+    pub search_max_rps: f64,
+    /// How long the last known position of the target guides the search, seconds.
+    pub search_memory_s: f64,
+    /// Candidates farther than this are looked at last (faces too small to recognise), metres.
+    pub search_max_range_m: f64,
 }
 
 impl Default for FollowConfig {
@@ -82,6 +116,15 @@ impl Default for FollowConfig {
             safety_distance_m: 0.45,
             closest_switch_margin_m: 0.3,
             bearing_deadband_rad: 0.03,
+            search: true,
+            search_dwell_s: 2.5,
+            search_hold_last_track_s: 10.0,
+            search_revisit_s: 12.0,
+            search_view_rad: 15f64.to_radians(),
+            search_sweep_rps: 0.5,
+            search_max_rps: 1.2,
+            search_memory_s: 30.0,
+            search_max_range_m: 4.0,
         }
     }
 }
@@ -106,6 +149,13 @@ impl FollowConfig {
             ("max_angular_accel", self.max_angular_accel),
             ("drive_bearing_limit_rad", self.drive_bearing_limit_rad),
             ("safety_distance_m", self.safety_distance_m),
+            ("search_dwell_s", self.search_dwell_s),
+            ("search_hold_last_track_s", self.search_hold_last_track_s),
+            ("search_view_rad", self.search_view_rad),
+            ("search_sweep_rps", self.search_sweep_rps),
+            ("search_max_rps", self.search_max_rps),
+            ("search_memory_s", self.search_memory_s),
+            ("search_max_range_m", self.search_max_range_m),
         ] {
             positive(src, f, v)?;
         }
@@ -123,6 +173,13 @@ impl FollowConfig {
                 "must be smaller than follow_distance_m",
             ));
         }
+        if !(self.search_revisit_s.is_finite() && self.search_revisit_s >= 0.0) {
+            return Err(InputError::bad_field(
+                src,
+                "search_revisit_s",
+                "must be >= 0",
+            ));
+        }
         if let Some("") = self.mode.target() {
             return Err(InputError::bad_field(src, "mode", "target name is empty"));
         }
@@ -130,13 +187,45 @@ impl FollowConfig {
     }
 }
 
+/// What the robot does while it has no confident target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchPhase {
+    /// Not searching: following, or nothing to search for.
+    Idle,
+    /// Turning to (or holding in view) a person whose face would settle who the target is.
+    LookAt { track_id: u64 },
+    /// Turning to where the target was last seen.
+    LastSeen,
+    /// Turning slowly in place.
+    Sweep,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Look {
+    track_id: u64,
+    /// When the candidate first came within `search_view_rad`.
+    in_view_since: Option<Stamp>,
+}
+
 /// The following controller.
 #[derive(Debug, Clone)]
 pub struct FollowController {
     cfg: FollowConfig,
     last: Option<(Stamp, Twist)>,
-    /// Follow-closest: the person being followed (track id, last position).
+    /// Follow-closest / named target: the person being followed (track id, last position).
     current: Option<(Option<u64>, f64, f64)>,
+    /// The robot's pose in its odometry frame (given, or integrated from the commands).
+    pose: Pose2D,
+    odometry_given: bool,
+    /// Where the named target was last followed: stamp, odometry-frame position, track id.
+    last_seen: Option<(Stamp, Point2<f64>, Option<u64>)>,
+    look: Option<Look>,
+    /// When each track was last looked at by the search.
+    looked_at: HashMap<u64, Stamp>,
+    /// The last-seen heading has been faced since the target was lost.
+    faced_last_seen: bool,
+    phase: SearchPhase,
 }
 
 impl FollowController {
@@ -146,11 +235,183 @@ impl FollowController {
             cfg,
             last: None,
             current: None,
+            pose: Pose2D::default(),
+            odometry_given: false,
+            last_seen: None,
+            look: None,
+            looked_at: HashMap::new(),
+            faced_last_seen: false,
+            phase: SearchPhase::Idle,
         })
     }
 
     pub fn config(&self) -> &FollowConfig {
         &self.cfg
+    }
+
+    /// What the search is doing (after the last command).
+    pub fn search_phase(&self) -> SearchPhase {
+        self.phase
+    }
+
+    /// The robot's odometry pose at the next command (so that the last known position of a lost
+    /// target stays put while the robot turns). Without it the controller integrates its own
+    /// commands. Non-finite poses are ignored.
+    pub fn set_odometry(&mut self, pose: Pose2D) {
+        if pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite() {
+            self.pose = pose;
+            self.odometry_given = true;
+        }
+    }
+
+    /// Dead reckoning from the last command when no odometry comes in.
+    fn advance_pose(&mut self, stamp: Stamp) {
+        if self.odometry_given {
+            return;
+        }
+        if let Some((t0, tw)) = self.last {
+            let dt = stamp.secs_since(t0).clamp(0.0, 0.5);
+            let th = self.pose.theta + 0.5 * tw.angular * dt;
+            self.pose.x += tw.linear * th.cos() * dt;
+            self.pose.y += tw.linear * th.sin() * dt;
+            self.pose.theta = wrap_angle(self.pose.theta + tw.angular * dt);
+        }
+    }
+
+    /// People who, seen face on, could turn out to be the target: no name, a name below the
+    /// confidence threshold, or a name another person carries too.
+    fn is_candidate(&self, p: &IdentifiedPerson, people: &[IdentifiedPerson]) -> bool {
+        match p.name.as_deref() {
+            None => true,
+            Some(n) => {
+                p.name_confidence < self.cfg.min_name_confidence
+                    || self.cfg.mode.target() == Some(n)
+                    || people
+                        .iter()
+                        .filter(|q| q.name.as_deref() == Some(n))
+                        .count()
+                        > 1
+            }
+        }
+    }
+
+    /// The yaw rate of the search for this instant (no translation while searching).
+    fn search_turn(
+        &mut self,
+        stamp: Stamp,
+        people: &[IdentifiedPerson],
+        uncertain: Option<&IdentifiedPerson>,
+    ) -> f64 {
+        let cfg = &self.cfg;
+        let limit = cfg.search_max_rps.min(cfg.max_angular_rps);
+        let turn_to = |bearing: f64| {
+            if bearing.abs() < cfg.bearing_deadband_rad {
+                0.0
+            } else {
+                (cfg.kp_angular * bearing).clamp(-limit, limit)
+            }
+        };
+        // The target itself, with a doubtful name: look at it until the name settles.
+        if let Some(p) = uncertain {
+            self.phase = p
+                .track_id
+                .map_or(SearchPhase::LastSeen, |track_id| SearchPhase::LookAt {
+                    track_id,
+                });
+            return turn_to(p.y.atan2(p.x));
+        }
+        let last_seen = self
+            .last_seen
+            .filter(|(t, _, _)| stamp.secs_since(*t) <= cfg.search_memory_s)
+            .map(|(_, w, id)| (self.pose.inverse_transform_point(w), id));
+        let finite = |p: &&IdentifiedPerson| p.x.is_finite() && p.y.is_finite();
+        let candidates: Vec<&IdentifiedPerson> = people
+            .iter()
+            .filter(finite)
+            .filter(|p| p.track_id.is_some() && self.is_candidate(p, people))
+            .collect();
+        // Keep looking at the current candidate until it has been in view for the dwell time.
+        if let Some(look) = self.look {
+            let p = candidates
+                .iter()
+                .find(|p| p.track_id == Some(look.track_id));
+            let hold = match last_seen {
+                Some((_, Some(id))) if id == look.track_id => cfg.search_hold_last_track_s,
+                _ => cfg.search_dwell_s,
+            };
+            let done = look
+                .in_view_since
+                .is_some_and(|t| stamp.secs_since(t) >= hold);
+            if p.is_none() || done {
+                self.looked_at.insert(look.track_id, stamp);
+                self.look = None;
+            }
+        }
+        if self.look.is_none() {
+            let revisit = cfg.search_revisit_s;
+            let looked = &self.looked_at;
+            let score = |p: &IdentifiedPerson| -> f64 {
+                let range = p.x.hypot(p.y);
+                let far = if range > cfg.search_max_range_m {
+                    10.0
+                } else {
+                    0.0
+                };
+                let near_last = match last_seen {
+                    Some((_, Some(id))) if p.track_id == Some(id) => 0.0,
+                    Some((w, _)) => (p.x - w.x).hypot(p.y - w.y),
+                    // Nothing known: the least turning first.
+                    None => p.y.atan2(p.x).abs(),
+                };
+                far + near_last
+            };
+            self.look = candidates
+                .iter()
+                .filter(|p| {
+                    p.track_id
+                        .and_then(|id| looked.get(&id))
+                        .is_none_or(|t| stamp.secs_since(*t) >= revisit)
+                })
+                .min_by(|a, b| score(a).total_cmp(&score(b)))
+                .and_then(|p| p.track_id)
+                .map(|track_id| Look {
+                    track_id,
+                    in_view_since: None,
+                });
+        }
+        if let Some(look) = self.look.as_mut() {
+            if let Some(p) = candidates
+                .iter()
+                .find(|p| p.track_id == Some(look.track_id))
+            {
+                let bearing = p.y.atan2(p.x);
+                if bearing.abs() < cfg.search_view_rad && look.in_view_since.is_none() {
+                    look.in_view_since = Some(stamp);
+                }
+                self.phase = SearchPhase::LookAt {
+                    track_id: look.track_id,
+                };
+                return turn_to(bearing);
+            }
+        }
+        // No one to look at: the last known heading, then a slow sweep towards its side.
+        let last_bearing = last_seen.map(|(w, _)| w.y.atan2(w.x));
+        if let Some(b) = last_bearing {
+            if !self.faced_last_seen {
+                if b.abs() < cfg.search_view_rad {
+                    self.faced_last_seen = true;
+                } else {
+                    self.phase = SearchPhase::LastSeen;
+                    return turn_to(b);
+                }
+            }
+        }
+        self.phase = SearchPhase::Sweep;
+        let side = match last_bearing {
+            Some(b) if b < 0.0 => -1.0,
+            _ => 1.0,
+        };
+        side * cfg.search_sweep_rps.min(limit)
     }
 
     /// The person chosen as target, or why there is none.
@@ -209,6 +470,7 @@ impl FollowController {
                 });
                 let p = named[0];
                 if p.name_confidence < self.cfg.min_name_confidence {
+                    self.current = Some((p.track_id, p.x, p.y));
                     return Err(StopReason::IdentityUncertain);
                 }
                 self.current = Some((p.track_id, p.x, p.y));
@@ -217,7 +479,22 @@ impl FollowController {
         }
     }
 
-    /// The command for this instant.
+    /// The target person as selected, when its name is below the confidence threshold.
+    fn uncertain_target(&self, people: &[IdentifiedPerson]) -> Option<IdentifiedPerson> {
+        let (id, x, y) = self.current?;
+        let name = self.cfg.mode.target()?;
+        people
+            .iter()
+            .filter(|p| p.name.as_deref() == Some(name))
+            .find(|p| match (id, p.track_id) {
+                (Some(a), Some(b)) => a == b,
+                _ => p.x == x && p.y == y,
+            })
+            .cloned()
+    }
+
+    /// The command for this instant. While the target is lost or uncertain `stop` says why and
+    /// the twist has no translation, but it may turn in place (the search).
     pub fn command(
         &mut self,
         stamp: Stamp,
@@ -225,8 +502,17 @@ impl FollowController {
         obstacles_closest_m: Option<f64>,
     ) -> FollowCommand {
         let yaw_only = matches!(self.cfg.mode, FollowMode::FaceTarget(_));
+        self.advance_pose(stamp);
         let (desired, mut stop) = match self.select(people) {
             Ok(p) => {
+                if self.cfg.mode.target().is_some() {
+                    let w = self.pose.transform_point(Point2::new(p.x, p.y));
+                    self.last_seen = Some((stamp, w, p.track_id));
+                    self.look = None;
+                    self.looked_at.clear();
+                    self.faced_last_seen = false;
+                }
+                self.phase = SearchPhase::Idle;
                 let bearing = p.y.atan2(p.x);
                 let range = p.x.hypot(p.y);
                 let angular = if bearing.abs() < self.cfg.bearing_deadband_rad {
@@ -242,7 +528,18 @@ impl FollowController {
                 };
                 (Twist::new(linear, angular), None)
             }
-            Err(reason) => (Twist::ZERO, Some(reason)),
+            Err(reason) => {
+                let turn = if self.cfg.search && self.cfg.mode.target().is_some() {
+                    let uncertain = (reason == StopReason::IdentityUncertain)
+                        .then(|| self.uncertain_target(people))
+                        .flatten();
+                    self.search_turn(stamp, people, uncertain.as_ref())
+                } else {
+                    self.phase = SearchPhase::Idle;
+                    0.0
+                };
+                (Twist::new(0.0, turn), Some(reason))
+            }
         };
         let desired = Twist::new(
             desired

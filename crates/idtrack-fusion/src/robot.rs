@@ -2,8 +2,9 @@
 //! simulator's (or a robot's) [`Controller`] hook.
 //!
 //! Perception sees every message except ground truth; the controller is asked for a command on each
-//! laser scan (the tracker's rate), with the closest laser return as the safety input. Nothing here
-//! reads [`ControlInput::ground_truth`].
+//! laser scan (the tracker's rate), with the closest laser return as the safety input; odometry
+//! (`SensorMessage::Robot`) goes to the controller's search memory. Nothing here reads
+//! [`ControlInput::ground_truth`] (nor the true pose in `RobotState`).
 
 use crate::follow::FollowController;
 use idtrack_core::{
@@ -61,6 +62,9 @@ impl<P: Perception> FollowingRobot<P> {
             return None;
         }
         self.perception.on_message(msg);
+        if let SensorMessage::Robot(r) = msg {
+            self.controller.set_odometry(r.odom);
+        }
         let SensorMessage::Scan(scan) = msg else {
             return None;
         };

@@ -1,7 +1,7 @@
 //! The following controllers: on synthetic inputs, and in closed loop with a small kinematic
 //! world (the simulator crate is tested with them in idtrack-experiments).
 use idtrack_core::{IdentifiedPerson, Stamp, StopReason, Twist};
-use idtrack_fusion::{FollowConfig, FollowController, FollowMode};
+use idtrack_fusion::{FollowConfig, FollowController, FollowMode, SearchPhase};
 
 fn person(name: Option<&str>, id: u64, x: f64, y: f64, conf: f64) -> IdentifiedPerson {
     IdentifiedPerson {
@@ -89,7 +89,11 @@ fn turns_before_driving_to_a_target_behind() {
 
 #[test]
 fn stops_when_the_target_is_lost_or_uncertain() {
-    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let mut c = FollowController::new(FollowConfig {
+        search: false,
+        ..FollowConfig::with_mode(FollowMode::FollowTarget("alice".into()))
+    })
+    .unwrap();
     let alice = [person(Some("alice"), 1, 3.0, 0.0, 0.9)];
     for k in 0..30 {
         c.command(s(k as f64 * 0.1), &alice, None);
@@ -105,6 +109,134 @@ fn stops_when_the_target_is_lost_or_uncertain() {
     assert_eq!(t, Twist::ZERO);
     let cmd = c.command(s(5.0), &[person(Some("alice"), 1, 3.0, 0.0, 0.2)], None);
     assert_eq!(cmd.stop, Some(StopReason::IdentityUncertain));
+}
+
+/// Run the controller for `secs` at 10 Hz on a robot turning in place; people are given in the
+/// world frame and seen in the base frame. Returns the final yaw.
+fn turn_in_place(
+    c: &mut FollowController,
+    t0: f64,
+    secs: f64,
+    yaw: &mut f64,
+    world: &dyn Fn(f64) -> Vec<IdentifiedPerson>,
+    mut each: impl FnMut(&idtrack_core::FollowCommand, SearchPhase, f64),
+) {
+    let dt = 0.1;
+    for k in 0..(secs / dt) as usize {
+        let t = t0 + k as f64 * dt;
+        let people: Vec<IdentifiedPerson> = world(t)
+            .into_iter()
+            .map(|mut p| {
+                let (x, y) = (p.x, p.y);
+                p.x = x * yaw.cos() + y * yaw.sin();
+                p.y = -x * yaw.sin() + y * yaw.cos();
+                p
+            })
+            .collect();
+        c.set_odometry(idtrack_core::Pose2D::new(0.0, 0.0, *yaw));
+        let cmd = c.command(s(t), &people, None);
+        *yaw = idtrack_core::wrap_angle(*yaw + cmd.twist.angular * dt);
+        each(&cmd, c.search_phase(), *yaw);
+    }
+}
+
+fn bearing_of(x: f64, y: f64, yaw: f64) -> f64 {
+    idtrack_core::wrap_angle(y.atan2(x) - yaw)
+}
+
+#[test]
+fn lost_target_is_searched_for_without_driving() {
+    // Alice is followed ahead, then her track is lost and an unnamed person stands behind the
+    // robot (her new track): the robot turns to look at it and never translates.
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let mut yaw = 0.0;
+    turn_in_place(
+        &mut c,
+        0.0,
+        2.0,
+        &mut yaw,
+        &|_| vec![person(Some("alice"), 1, 2.0, 0.0, 0.9)],
+        |_, _, _| {},
+    );
+    let behind = |_: f64| {
+        vec![
+            person(None, 7, -1.5, -0.8, 0.0),
+            person(Some("bob"), 2, 0.0, 2.0, 0.9),
+        ]
+    };
+    let mut last_lin = f64::INFINITY;
+    turn_in_place(&mut c, 2.0, 4.0, &mut yaw, &behind, |cmd, _, _| {
+        assert_eq!(cmd.stop, Some(StopReason::TargetLost));
+        // It brakes within the limits and never speeds up again.
+        assert!(cmd.twist.linear >= 0.0 && cmd.twist.linear <= last_lin);
+        last_lin = cmd.twist.linear;
+    });
+    assert_eq!(last_lin, 0.0);
+    let b = bearing_of(-1.5, -0.8, yaw);
+    assert!(b.abs() < 0.2, "looks at the unnamed person: bearing {b}");
+    assert_eq!(c.search_phase(), SearchPhase::LookAt { track_id: 7 });
+}
+
+#[test]
+fn search_visits_candidates_nearest_to_the_last_seen_first_then_the_others() {
+    let mut c = ctl(FollowMode::FaceTarget("alice".into()));
+    let dwell = c.config().search_dwell_s;
+    let mut yaw = 0.0;
+    // Alice seen to the left, then lost.
+    turn_in_place(
+        &mut c,
+        0.0,
+        3.0,
+        &mut yaw,
+        &|_| vec![person(Some("alice"), 1, 1.0, 2.0, 0.9)],
+        |_, _, _| {},
+    );
+    // Two unnamed people, one near where Alice was (6) and one to the right (5); a name carried
+    // twice (8, 9: one of them is wrong, so both are candidates); and Carol, named once and
+    // confidently, who is never looked at.
+    let world = |_: f64| {
+        vec![
+            person(None, 5, 0.0, -2.0, 0.0),
+            person(None, 6, 0.5, 2.5, 0.0),
+            person(Some("bob"), 8, -2.0, 0.1, 0.9),
+            person(Some("bob"), 9, 3.0, 3.0, 0.9),
+            person(Some("carol"), 10, -1.0, -2.0, 0.9),
+        ]
+    };
+    let mut order: Vec<u64> = Vec::new();
+    let mut in_view_s = std::collections::HashMap::<u64, f64>::new();
+    turn_in_place(
+        &mut c,
+        3.0,
+        4.0 * (dwell + 3.0),
+        &mut yaw,
+        &world,
+        |cmd, phase, yaw| {
+            assert_eq!(cmd.twist.linear, 0.0);
+            assert_eq!(cmd.stop, Some(StopReason::TargetLost));
+            if let SearchPhase::LookAt { track_id } = phase {
+                if order.last() != Some(&track_id) {
+                    order.push(track_id);
+                }
+                let p = world(0.0)
+                    .into_iter()
+                    .find(|p| p.track_id == Some(track_id))
+                    .unwrap();
+                if bearing_of(p.x, p.y, yaw).abs() < 0.3 {
+                    *in_view_s.entry(track_id).or_default() += 0.1;
+                }
+            }
+        },
+    );
+    assert_eq!(order.first(), Some(&6), "{order:?}");
+    let mut seen = order.clone();
+    seen.sort();
+    seen.dedup();
+    assert_eq!(seen, vec![5, 6, 8, 9], "{order:?}");
+    // Each was held in view for the dwell time, so a face turned to the robot can be seen.
+    for id in [5, 6, 8, 9] {
+        assert!(in_view_s[&id] >= dwell - 0.15, "{id}: {in_view_s:?}");
+    }
 }
 
 #[test]

@@ -1,0 +1,140 @@
+//! Trace one closed-loop run second by second: where the target really is (base frame), whether
+//! its face is visible, what the method believes, and what the follower commands.
+//! `cargo run --release -p idtrack-experiments --example trace_follow -- exp5 snnts [seconds] [camera_hz] [seed]`
+//! (owned by the fusion engineer; a diagnostic, not part of the experiments).
+use idtrack_core::{ControlInput, Controller, SensorMessage, Twist};
+use idtrack_experiments::face_model::FaceModelParams;
+use idtrack_experiments::pipeline::Pipeline;
+use idtrack_experiments::runner::{
+    follow_mode, gallery_names, scenario, FaceSource, ModelFaces, RunSettings,
+};
+use idtrack_experiments::Method;
+use idtrack_fusion::{CameraGeometry, FollowConfig, FollowController, FollowingRobot, Perception};
+use idtrack_sim::{FaceSet, Simulator};
+use std::sync::Arc;
+
+struct Rig {
+    robot: FollowingRobot<Pipeline>,
+    faces: ModelFaces,
+    camera: Option<CameraGeometry>,
+    mount: idtrack_core::SensorMount,
+    known_faces_seen: usize,
+    target_faces_seen: usize,
+    target: String,
+}
+
+impl Controller for Rig {
+    fn on_message(&mut self, input: &ControlInput<'_>) -> Option<Twist> {
+        let msg = input.message;
+        if let SensorMessage::CameraInfo { info, .. } = msg {
+            self.camera = Some(CameraGeometry::new(*info, self.mount));
+        }
+        let cmd = self.robot.step(msg);
+        if let (SensorMessage::Rgb(img), Some(cam)) = (msg, self.camera) {
+            let f = self.faces.faces(img, input.ground_truth, &cam);
+            for x in &f {
+                if x.is_known() {
+                    self.known_faces_seen += 1;
+                    if x.name == self.target {
+                        self.target_faces_seen += 1;
+                    }
+                }
+            }
+            self.robot.perception.on_faces(img.stamp, &f);
+        }
+        cmd
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let a: Vec<String> = std::env::args().collect();
+    let exp = a.get(1).cloned().unwrap_or("exp5".into());
+    let method = a
+        .get(2)
+        .and_then(|s| Method::from_key(s))
+        .unwrap_or(Method::Snnts);
+    let dur: Option<f64> = a.get(3).and_then(|s| s.parse().ok());
+    let cam: Option<f64> = a.get(4).and_then(|s| s.parse().ok()).filter(|v| *v > 0.0);
+    let seed: u64 = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let settings = RunSettings {
+        duration_s: dur,
+        camera_rate_hz: cam,
+        methods: vec![method],
+    };
+    let sc = scenario(&exp, &settings)?;
+    let mode = follow_mode(&sc)?.expect("a closed-loop experiment");
+    let target = sc.target.clone().unwrap_or_default();
+    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let mut sim = Simulator::with_faces(&sc, seed, face_set)?;
+    let ctl = FollowController::new(FollowConfig::with_mode(mode))?;
+    let pipeline = Pipeline::new(method, sim.laser_mount(), sim.camera_mount())?;
+    let mut rig = Rig {
+        robot: FollowingRobot::new(pipeline, ctl, sim.laser_mount()),
+        faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(&sc), seed),
+        camera: None,
+        mount: sim.camera_mount(),
+        known_faces_seen: 0,
+        target_faces_seen: 0,
+        target: target.clone(),
+    };
+    let mut next = 0.0;
+    println!("   t | target gt r/brg  face | est(target) r/brg conf tid | others | cmd v w stop");
+    while !sim.is_done() {
+        let msgs = sim.step(&mut rig);
+        let Some(gt) = msgs.iter().find_map(|m| match m {
+            SensorMessage::GroundTruth(g) => Some(g),
+            _ => None,
+        }) else {
+            continue;
+        };
+        let t = gt.stamp.secs_f64();
+        if t < next {
+            continue;
+        }
+        next = t + 1.0;
+        let gtp = gt.people.iter().find(|p| p.name == target);
+        let gtb = gt.people_in_base();
+        let tb = gtb.iter().find(|p| p.1 == target);
+        let people = rig.robot.perception.people(gt.stamp);
+        let est = people
+            .iter()
+            .find(|p| p.name.as_deref() == Some(target.as_str()));
+        let others: Vec<String> = people
+            .iter()
+            .filter(|p| p.name.as_deref() != Some(target.as_str()))
+            .map(|p| {
+                format!(
+                    "{}@{:.1}/{:.0}",
+                    p.name.as_deref().unwrap_or("-"),
+                    p.x.hypot(p.y),
+                    p.y.atan2(p.x).to_degrees()
+                )
+            })
+            .collect();
+        let cmd = rig.robot.commands.last();
+        println!(
+            "{t:5.1} | {:4.1} {:5.0} {:5} | {} | {} | {:5.2} {:5.2} {:?}",
+            tb.map_or(f64::NAN, |p| p.2.hypot(p.3)),
+            tb.map_or(f64::NAN, |p| p.3.atan2(p.2).to_degrees()),
+            gtp.is_some_and(|p| p.face_visible),
+            est.map_or("-".to_string(), |p| format!(
+                "{:4.1} {:5.0} {:.2} {:?}",
+                p.x.hypot(p.y),
+                p.y.atan2(p.x).to_degrees(),
+                p.name_confidence,
+                p.track_id
+            )),
+            others.join(" "),
+            cmd.map_or(0.0, |c| c.twist.linear),
+            cmd.map_or(0.0, |c| c.twist.angular),
+            cmd.and_then(|c| c.stop),
+        );
+    }
+    println!(
+        "known faces {} of the target {}; diagnostics {:?}",
+        rig.known_faces_seen,
+        rig.target_faces_seen,
+        rig.robot.perception.diagnostics()
+    );
+    Ok(())
+}
