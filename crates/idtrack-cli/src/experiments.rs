@@ -2,9 +2,7 @@
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use idtrack_experiments::face_model::FaceModelParams;
-use idtrack_experiments::runner::{
-    gallery_names, run_plan, FaceSource, ModelFaces, Plan, RunSettings,
-};
+use idtrack_experiments::runner::{model_faces, run_plan, FaceSource, Plan, RunSettings};
 use idtrack_experiments::Method;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -149,24 +147,15 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
     };
     let t0 = Instant::now();
     let mut make: Box<idtrack_experiments::runner::MakeFaces<'_>> = match a.faces {
-        FacesArg::Model => Box::new(move |sc, seed| {
-            Ok(
-                Box::new(ModelFaces::new(params.clone(), gallery_names(sc), seed))
-                    as Box<dyn FaceSource>,
-            )
-        }),
+        FacesArg::Model => Box::new(model_faces(params)),
         FacesArg::Real => real_faces(a.gallery.clone(), a.models_dir.clone())?,
     };
-    let total_runs: usize = exps.len() * seeds as usize;
-    let mut done = 0usize;
-    let mut results = run_plan(&plan, make.as_mut(), &mut |line| {
-        if !line.contains(" seed ") {
-            return;
-        }
-        done += 1;
-        eprintln!("[{:>5.0} s] {line}", t0.elapsed().as_secs_f64());
-        let _ = total_runs;
-    })?;
+    eprintln!(
+        "running {} simulated seconds ({} experiments x {seeds} seeds; closed-loop experiments once per method)",
+        plan.simulated_seconds()?,
+        exps.len()
+    );
+    let mut results = run_plan(&plan, make.as_mut(), &mut |line| eprintln!("{line}"))?;
     let wall = t0.elapsed().as_secs_f64();
     let s = &mut results.settings;
     s.insert("faces".into(), faces_desc);
@@ -236,7 +225,7 @@ fn calibrate(a: CalibrateArgs) -> anyhow::Result<()> {
     let rec =
         idtrack_experiments::real_faces::recogniser(a.gallery.as_deref(), a.models_dir.as_deref())?;
     let t0 = Instant::now();
-    let (params, report) = idtrack_experiments::calibrate::calibrate(
+    let (mut params, report) = idtrack_experiments::calibrate::calibrate(
         &a.exp,
         (1..=a.seeds).collect(),
         a.seconds,
@@ -244,6 +233,12 @@ fn calibrate(a: CalibrateArgs) -> anyhow::Result<()> {
         rec,
         &mut |line| eprintln!("[{:>5.0} s] {line}", t0.elapsed().as_secs_f64()),
     )?;
+    // The exact command (with --out) that measured them.
+    params.source = format!(
+        "measured by `idtrack {}` ({})",
+        std::env::args().skip(1).collect::<Vec<_>>().join(" "),
+        params.source
+    );
     let text = serde_json::to_string_pretty(&params)?;
     std::fs::write(&a.out, text).with_context(|| format!("{}", a.out.display()))?;
     println!("{report}");

@@ -1,9 +1,7 @@
 //! Diagnostics of one run: MOT counts per method. `cargo run --release -p idtrack-experiments
 //! --example diag -- exp2 20 [camera_hz] [methods,comma,separated]`.
 use idtrack_experiments::face_model::FaceModelParams;
-use idtrack_experiments::runner::{
-    gallery_names, run_plan, FaceSource, ModelFaces, Plan, RunSettings,
-};
+use idtrack_experiments::runner::{model_faces, run_plan, Plan};
 use idtrack_experiments::Method;
 
 fn main() -> anyhow::Result<()> {
@@ -18,27 +16,10 @@ fn main() -> anyhow::Result<()> {
         .get(4)
         .map(|s| s.split(',').filter_map(Method::from_key).collect())
         .unwrap_or_else(|| Method::ALL.to_vec());
-    let plan = Plan {
-        exps: vec![exp.clone()],
-        seeds: vec![1],
-        settings: RunSettings {
-            duration_s: Some(dur),
-            camera_rate_hz: cam,
-            methods,
-        },
-    };
+    let plan = Plan::short(&exp, dur, cam, methods);
     let t = std::time::Instant::now();
-    let r = run_plan(
-        &plan,
-        &mut |sc, seed| {
-            Ok(Box::new(ModelFaces::new(
-                FaceModelParams::default_params(),
-                gallery_names(sc),
-                seed,
-            )) as Box<dyn FaceSource>)
-        },
-        &mut |s| eprintln!("{s}"),
-    )?;
+    let mut faces = model_faces(FaceModelParams::default_params());
+    let r = run_plan(&plan, &mut faces, &mut |s| eprintln!("{s}"))?;
     eprintln!("total {:.1} s", t.elapsed().as_secs_f64());
     for (m, seeds) in &r.runs[&exp] {
         println!("{m}: {:?}", seeds[0].diagnostics);

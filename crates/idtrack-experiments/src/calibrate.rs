@@ -7,7 +7,7 @@
 //! are false detections. Bins with fewer than [`MIN_SAMPLES`] trials take the values of the
 //! nearest measured bin of the same distance (then the same yaw), and say so in the report.
 
-use crate::face_model::{face_view, FaceModelParams, FaceOutcome};
+use crate::face_model::{forget_hidden, BinnedView, FaceModelParams, FaceOutcome};
 use idtrack_core::{
     CameraInfo, ControlInput, Controller, FaceObservation, RgbImage, SensorMessage, Twist,
 };
@@ -85,15 +85,10 @@ impl Tally {
     ) {
         self.frames += 1;
         let mut used = vec![false; faces.len()];
-        for (k, person) in gt.people.iter().enumerate() {
-            if !person.face_visible {
-                self.last.remove(&person.id);
-                continue;
-            }
-            let Some(view) = face_view(gt, k, camera) else {
-                continue;
-            };
-            let bin = self.template.bin(view.distance_m, view.yaw_deg);
+        let views = self.template.visible_faces(gt, camera);
+        forget_hidden(&mut self.last, gt, &views);
+        for BinnedView { person, view, bin } in views {
+            let person = &gt.people[person];
             // The recognised face for this person: box contains the head, or nearest centre.
             let best = faces
                 .iter()
@@ -328,21 +323,12 @@ impl Controller for Passthrough<'_> {
 mod tests {
     use super::*;
     use crate::face_model::FaceModel;
-    use idtrack_core::{GroundTruthFrame, GroundTruthPerson, Pose2D, SensorMount, Stamp};
+    use idtrack_core::{GroundTruthFrame, GroundTruthPerson, Pose2D, Stamp};
 
     /// Calibrating against the statistical model itself must give back its own parameters.
     #[test]
     fn recovers_the_model_it_measures() {
-        let cam = CameraGeometry::new(
-            CameraInfo::d435_640x480(),
-            SensorMount {
-                x: 0.05,
-                y: 0.0,
-                z: 1.2,
-                yaw: 0.0,
-                pitch: 0.0,
-            },
-        );
+        let cam = crate::face_model::tests::cam();
         let mut truth = FaceModelParams::placeholder();
         truth.persistence = 0.0;
         truth.false_detections_per_frame = 0.0;

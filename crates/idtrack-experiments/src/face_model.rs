@@ -61,30 +61,31 @@ impl FaceModelParams {
     pub fn placeholder() -> Self {
         let d = vec![1.5, 2.5, 3.5, 4.5, 6.0, 1e9];
         let y = vec![15.0, 30.0, 45.0, 1e9];
-        let detect = vec![
-            vec![0.97, 0.95, 0.85, 0.6],
-            vec![0.95, 0.92, 0.8, 0.5],
-            vec![0.9, 0.85, 0.7, 0.4],
-            vec![0.75, 0.7, 0.55, 0.3],
-            vec![0.45, 0.4, 0.3, 0.15],
-            vec![0.15, 0.12, 0.08, 0.05],
-        ];
-        let correct = vec![
-            vec![0.95, 0.92, 0.8, 0.6],
-            vec![0.93, 0.9, 0.75, 0.55],
-            vec![0.88, 0.84, 0.7, 0.45],
-            vec![0.78, 0.72, 0.6, 0.4],
-            vec![0.6, 0.55, 0.45, 0.3],
-            vec![0.4, 0.35, 0.3, 0.2],
-        ];
-        let wrong = vec![
-            vec![0.01, 0.02, 0.04, 0.08],
-            vec![0.015, 0.025, 0.05, 0.1],
-            vec![0.02, 0.03, 0.06, 0.12],
-            vec![0.04, 0.05, 0.08, 0.14],
-            vec![0.07, 0.08, 0.1, 0.15],
-            vec![0.1, 0.1, 0.12, 0.15],
-        ];
+        // Rates as a product of a distance profile and a yaw profile.
+        let table = |by_d: [f64; 6], by_y: [f64; 4], combine: fn(f64, f64) -> f64| {
+            by_d.iter()
+                .map(|a| {
+                    by_y.iter()
+                        .map(|b| combine(*a, *b).clamp(0.0, 1.0))
+                        .collect()
+                })
+                .collect::<Vec<Vec<f64>>>()
+        };
+        let detect = table(
+            [0.97, 0.95, 0.9, 0.75, 0.45, 0.15],
+            [1.0, 0.96, 0.85, 0.6],
+            |a, b| a * b,
+        );
+        let correct = table(
+            [0.95, 0.93, 0.88, 0.78, 0.6, 0.4],
+            [1.0, 0.96, 0.83, 0.6],
+            |a, b| a * b,
+        );
+        let wrong = table(
+            [0.01, 0.015, 0.02, 0.04, 0.07, 0.1],
+            [0.0, 0.01, 0.03, 0.07],
+            |a, b| a + b,
+        );
         FaceModelParams {
             source:
                 "PLACEHOLDER: not measured; shaped like MTCNN + MobileFaceNet, see face_model.rs"
@@ -237,6 +238,38 @@ pub fn face_view(
     })
 }
 
+/// A person whose face the simulator pasted into the image: index in the frame, view, model bin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BinnedView {
+    pub person: usize,
+    pub view: FaceView,
+    pub bin: (usize, usize),
+}
+
+impl FaceModelParams {
+    /// Every visible face of `gt` in the image with its distance/yaw bin (the one place the
+    /// model and the calibration tally decide what is a trial and which bin it falls in).
+    pub fn visible_faces(&self, gt: &GroundTruthFrame, camera: &CameraGeometry) -> Vec<BinnedView> {
+        (0..gt.people.len())
+            .filter(|&k| gt.people[k].face_visible)
+            .filter_map(|k| {
+                let view = face_view(gt, k, camera)?;
+                Some(BinnedView {
+                    person: k,
+                    view,
+                    bin: self.bin(view.distance_m, view.yaw_deg),
+                })
+            })
+            .collect()
+    }
+}
+
+/// Keep the last outcomes only of the people whose face is in this image (an outcome persists
+/// only while the face stays in view).
+pub fn forget_hidden<T>(last: &mut HashMap<u32, T>, gt: &GroundTruthFrame, views: &[BinnedView]) {
+    last.retain(|id, _| views.iter().any(|v| gt.people[v.person].id == *id));
+}
+
 /// The statistical recogniser. Deterministic for a seed.
 #[derive(Debug, Clone)]
 pub struct FaceModel {
@@ -294,15 +327,10 @@ impl FaceModel {
         gallery: &[String],
     ) -> Vec<FaceObservation> {
         let mut out = Vec::new();
-        for (k, person) in gt.people.iter().enumerate() {
-            if !person.face_visible {
-                self.last.remove(&person.id);
-                continue;
-            }
-            let Some(view) = face_view(gt, k, camera) else {
-                continue;
-            };
-            let bin = self.params.bin(view.distance_m, view.yaw_deg);
+        let views = self.params.visible_faces(gt, camera);
+        forget_hidden(&mut self.last, gt, &views);
+        for BinnedView { person, view, bin } in views {
+            let person = &gt.people[person];
             let outcome = match self.last.get(&person.id) {
                 Some((b, o)) if *b == bin && self.rng.gen::<f64>() < self.params.persistence => *o,
                 _ => self.draw(bin),
@@ -368,11 +396,12 @@ impl FaceModel {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use idtrack_core::{CameraInfo, GroundTruthPerson, Pose2D, SensorMount};
 
-    fn cam() -> CameraGeometry {
+    /// A D435 at 1.2 m, 5 cm ahead of the base, looking forward.
+    pub(crate) fn cam() -> CameraGeometry {
         CameraGeometry::new(
             CameraInfo::d435_640x480(),
             SensorMount {

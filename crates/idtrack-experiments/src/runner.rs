@@ -396,10 +396,63 @@ pub struct Plan {
     pub settings: RunSettings,
 }
 
+impl Plan {
+    /// One experiment, seed 1, cut to `duration_s`, camera at `camera_rate_hz` (tests, examples).
+    pub fn short(
+        exp: &str,
+        duration_s: f64,
+        camera_rate_hz: Option<f64>,
+        methods: Vec<Method>,
+    ) -> Self {
+        Plan {
+            exps: vec![exp.to_string()],
+            seeds: vec![1],
+            settings: RunSettings {
+                duration_s: Some(duration_s),
+                camera_rate_hz,
+                methods,
+            },
+        }
+    }
+
+    /// Simulated seconds of every simulation of the plan (closed-loop experiments run once per
+    /// method), for progress and time estimates.
+    pub fn simulated_seconds(&self) -> anyhow::Result<f64> {
+        let mut total = 0.0;
+        for exp in &self.exps {
+            let sc = scenario(exp, &self.settings)?;
+            total += sc.duration_s * self.seeds.len() as f64 * self.runs_per_seed(&sc)? as f64;
+        }
+        Ok(total)
+    }
+
+    fn runs_per_seed(&self, sc: &Scenario) -> anyhow::Result<usize> {
+        Ok(if follow_mode(sc)?.is_some() {
+            self.settings.methods.len()
+        } else {
+            1
+        })
+    }
+}
+
+/// `make_faces` for `--faces model`: a [`ModelFaces`] per simulation, seeded by its seed.
+pub fn model_faces(
+    params: FaceModelParams,
+) -> impl FnMut(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> {
+    move |sc, seed| {
+        Ok(
+            Box::new(ModelFaces::new(params.clone(), gallery_names(sc), seed))
+                as Box<dyn FaceSource>,
+        )
+    }
+}
+
 /// Builds the face source of one simulation from its scenario and seed.
 pub type MakeFaces<'a> = dyn FnMut(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> + 'a;
 
 /// Run the plan. `make_faces(exp scenario, seed)` builds the face source of each simulation.
+/// Each progress line (one per simulation) starts with the share of simulated time done and an
+/// estimate of the wall-clock time left.
 pub fn run_plan(
     plan: &Plan,
     make_faces: &mut MakeFaces<'_>,
@@ -407,11 +460,24 @@ pub fn run_plan(
 ) -> anyhow::Result<crate::report::Results> {
     let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
     let mut results = crate::report::Results::default();
+    let total = plan.simulated_seconds()?.max(1e-9);
+    let mut done = 0.0;
+    let t0 = Instant::now();
     for exp in &plan.exps {
         let sc = scenario(exp, &plan.settings)?;
         for &seed in &plan.seeds {
             let mut mk = |s: u64| make_faces(&sc, s);
-            let rs = run_seed(exp, seed, &plan.settings, &mut mk, &face_set, progress)?;
+            let mut line = |text: &str| {
+                done += sc.duration_s;
+                let wall = t0.elapsed().as_secs_f64();
+                let left = wall * (total - done).max(0.0) / done.max(1e-9);
+                progress(&format!(
+                    "[{:>3.0}% of {:.0} simulated s, {wall:.0} s elapsed, ~{left:.0} s left] {text}",
+                    100.0 * done / total,
+                    total
+                ))
+            };
+            let rs = run_seed(exp, seed, &plan.settings, &mut mk, &face_set, &mut line)?;
             for (m, r) in rs {
                 results
                     .runs

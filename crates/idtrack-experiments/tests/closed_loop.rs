@@ -1,33 +1,13 @@
 //! The whole chain in closed loop on the simulator: tracker + face model + fusion + follower.
 //! Short runs (20 s, camera at 10 Hz) so that the test takes seconds.
 use idtrack_experiments::face_model::FaceModelParams;
-use idtrack_experiments::runner::{
-    gallery_names, run_plan, FaceSource, ModelFaces, Plan, RunSettings,
-};
+use idtrack_experiments::runner::{model_faces, run_plan, Plan};
 use idtrack_experiments::Method;
 
 fn run(exp: &str, methods: Vec<Method>) -> idtrack_experiments::report::Results {
-    let plan = Plan {
-        exps: vec![exp.to_string()],
-        seeds: vec![1],
-        settings: RunSettings {
-            duration_s: Some(20.0),
-            camera_rate_hz: Some(10.0),
-            methods,
-        },
-    };
-    run_plan(
-        &plan,
-        &mut |sc, seed| {
-            Ok(Box::new(ModelFaces::new(
-                FaceModelParams::default_params(),
-                gallery_names(sc),
-                seed,
-            )) as Box<dyn FaceSource>)
-        },
-        &mut |_| {},
-    )
-    .unwrap()
+    let plan = Plan::short(exp, 20.0, Some(10.0), methods);
+    let mut faces = model_faces(FaceModelParams::default_params());
+    run_plan(&plan, &mut faces, &mut |_| {}).unwrap()
 }
 
 #[test]
