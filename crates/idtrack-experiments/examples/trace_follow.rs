@@ -21,6 +21,8 @@ struct Rig {
     known_faces_seen: usize,
     target_faces_seen: usize,
     target: String,
+    /// Stationary experiments: perceive only, never move.
+    drive: bool,
 }
 
 impl Controller for Rig {
@@ -42,7 +44,7 @@ impl Controller for Rig {
             }
             self.robot.perception.on_faces(img.stamp, &f);
         }
-        cmd
+        cmd.filter(|_| self.drive)
     }
 }
 
@@ -62,8 +64,13 @@ fn main() -> anyhow::Result<()> {
         methods: vec![method],
     };
     let sc = scenario(&exp, &settings)?;
-    let mode = follow_mode(&sc)?.expect("a closed-loop experiment");
-    let target = sc.target.clone().unwrap_or_default();
+    let mode = follow_mode(&sc)?;
+    let drive = mode.is_some();
+    let target = std::env::var("TRACE_TARGET")
+        .ok()
+        .or(sc.target.clone())
+        .unwrap_or_default();
+    let mode = mode.unwrap_or(idtrack_fusion::FollowMode::FollowTarget(target.clone()));
     let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
     let mut sim = Simulator::with_faces(&sc, seed, face_set)?;
     let ctl = FollowController::new(FollowConfig::with_mode(mode))?;
@@ -76,6 +83,7 @@ fn main() -> anyhow::Result<()> {
         known_faces_seen: 0,
         target_faces_seen: 0,
         target: target.clone(),
+        drive,
     };
     let mut next = 0.0;
     println!("   t | target gt r/brg  face | est(target) r/brg conf tid | others | cmd v w stop");
@@ -103,8 +111,15 @@ fn main() -> anyhow::Result<()> {
             .iter()
             .filter(|p| p.name.as_deref() != Some(target.as_str()))
             .map(|p| {
+                // The true person nearest to the estimate.
+                let truth = gtb
+                    .iter()
+                    .map(|g| ((g.2 - p.x).hypot(g.3 - p.y), g.1))
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .filter(|g| g.0 < 0.75)
+                    .map_or("?", |g| &g.1[..3]);
                 format!(
-                    "{}@{:.1}/{:.0}",
+                    "{}[{truth}]@{:.1}/{:.0}",
                     p.name.as_deref().unwrap_or("-"),
                     p.x.hypot(p.y),
                     p.y.atan2(p.x).to_degrees()

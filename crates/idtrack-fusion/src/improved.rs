@@ -24,6 +24,14 @@
 //!    a track that starts (or started shortly before) within a velocity-grown radius of the lost
 //!    track's predicted position inherits it. The tracker losing someone in a crowd no longer loses
 //!    the name until the next face.
+//! 8. **Elimination.** A person recognised earlier in the session whose name no track holds now is
+//!    most likely one of the tracks that hold no name (their track was lost beyond the handover,
+//!    or their evidence was worn down by other people's faces). Those names go to the unnamed
+//!    tracks as *guesses* with a low confidence (`elimination_confidence`, below the follower's
+//!    threshold: it will not follow a guess, but it looks at that person first), by the tracks'
+//!    weak evidence and by where each name was last seen; a guess stays on its track while it is
+//!    still free (no hopping between tracks). SNNTS does the same by accident (the last face
+//!    near a track names it); here it is explicit and scored by its confidence.
 
 use crate::geometry::{head_height, CameraGeometry};
 use crate::history::TrackHistory;
@@ -76,6 +84,14 @@ pub struct ImprovedConfig {
     pub handover_max_radius_m: f64,
     /// Share of the evidence a successor inherits.
     pub handover_keep: f64,
+    /// Give the names seen this session that no track holds to the unnamed tracks, as guesses.
+    pub elimination: bool,
+    /// Confidence reported with a guess (keep it below the follower's `min_name_confidence`).
+    pub elimination_confidence: f64,
+    /// Evidence a name must have gathered in the session to be guessed.
+    pub elimination_min_session_evidence: f64,
+    /// Half-life of the session memory of names, seconds (people leave for good eventually).
+    pub elimination_half_life_s: f64,
     pub history_s: f64,
     pub max_extrapolation_s: f64,
     pub require_confirmed: bool,
@@ -104,6 +120,10 @@ impl Default for ImprovedConfig {
             handover_speed_mps: 0.8,
             handover_max_radius_m: 2.0,
             handover_keep: 0.8,
+            elimination: true,
+            elimination_confidence: 0.2,
+            elimination_min_session_evidence: 1.5,
+            elimination_half_life_s: 300.0,
             history_s: 2.0,
             max_extrapolation_s: 0.3,
             require_confirmed: true,
@@ -130,6 +150,11 @@ impl ImprovedConfig {
             ("handover_radius_m", self.handover_radius_m),
             ("handover_max_radius_m", self.handover_max_radius_m),
             ("history_s", self.history_s),
+            (
+                "elimination_min_session_evidence",
+                self.elimination_min_session_evidence,
+            ),
+            ("elimination_half_life_s", self.elimination_half_life_s),
         ] {
             positive(src, f, v)?;
         }
@@ -150,6 +175,7 @@ impl ImprovedConfig {
         for (f, v) in [
             ("exclusion", self.exclusion),
             ("handover_keep", self.handover_keep),
+            ("elimination_confidence", self.elimination_confidence),
         ] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(InputError::bad_field(
@@ -178,9 +204,19 @@ pub struct ImprovedStats {
     pub rejected_by_occlusion: usize,
     /// Identities carried from a lost track to a new one.
     pub handovers: usize,
+    /// Guesses by elimination made (a name put on a track that held none).
+    pub guesses: usize,
 }
 
 type Evidence = BTreeMap<String, f64>;
+
+/// What the session remembers of a name: how much evidence it gathered, where it was last seen.
+#[derive(Debug, Clone)]
+struct SeenName {
+    evidence: f64,
+    x: f64,
+    y: f64,
+}
 
 #[derive(Debug, Clone)]
 struct Lost {
@@ -198,6 +234,10 @@ pub struct ImprovedFusion {
     first_seen: HashMap<u64, Stamp>,
     lost: Vec<Lost>,
     labels: HashMap<u64, (String, f64)>,
+    /// Names recognised this session (for elimination).
+    session: BTreeMap<String, SeenName>,
+    /// The guess each track holds (kept while it stays free).
+    guesses: HashMap<u64, String>,
     last_decay: Option<Stamp>,
     pub stats: ImprovedStats,
 }
@@ -212,6 +252,8 @@ impl ImprovedFusion {
             first_seen: HashMap::new(),
             lost: Vec::new(),
             labels: HashMap::new(),
+            session: BTreeMap::new(),
+            guesses: HashMap::new(),
             last_decay: None,
             stats: ImprovedStats::default(),
         })
@@ -252,6 +294,68 @@ impl ImprovedFusion {
         for l in &mut self.lost {
             l.evidence.values_mut().for_each(|v| *v *= k);
         }
+        let ks = 0.5f64.powf(dt / self.cfg.elimination_half_life_s);
+        self.session.values_mut().for_each(|n| n.evidence *= ks);
+    }
+
+    /// Elimination (change 8): free names of the session onto unnamed tracks, as guesses.
+    fn guess(&mut self, tracks: &[&Track]) {
+        let before = std::mem::take(&mut self.guesses);
+        if !self.cfg.elimination {
+            return;
+        }
+        let held: Vec<&str> = self.labels.values().map(|(n, _)| n.as_str()).collect();
+        let mut free: Vec<&String> = self
+            .session
+            .iter()
+            .filter(|(n, s)| {
+                s.evidence >= self.cfg.elimination_min_session_evidence
+                    && !held.contains(&n.as_str())
+            })
+            .map(|(n, _)| n)
+            .collect();
+        let mut open: Vec<&Track> = tracks
+            .iter()
+            .copied()
+            .filter(|t| !self.labels.contains_key(&t.id))
+            .collect();
+        if free.is_empty() || open.is_empty() {
+            return;
+        }
+        let mut guesses = HashMap::new();
+        // A guess stays on its track while the name is still free.
+        open.retain(|t| match before.get(&t.id) {
+            Some(g) if free.contains(&g) => {
+                free.retain(|n| *n != g);
+                guesses.insert(t.id, g.clone());
+                false
+            }
+            _ => true,
+        });
+        if !free.is_empty() && !open.is_empty() {
+            let (nr, nc) = (open.len(), free.len());
+            let mut m = vec![0.0; nr * nc];
+            for (i, t) in open.iter().enumerate() {
+                for (j, n) in free.iter().enumerate() {
+                    let weak = self.evidence_of(t.id, n);
+                    let seen = &self.session[n.as_str()];
+                    let d = (t.x - seen.x).hypot(t.y - seen.y);
+                    // Evidence first; among equals, nearer to where the name was last seen.
+                    m[i * nc + j] = 10.0 * weak + 1.0 / (1.0 + d);
+                }
+            }
+            if let Ok((rows, cols)) = lsap::solve(nr, nc, &m, true) {
+                for (r, c) in rows.into_iter().zip(cols) {
+                    guesses.insert(open[r].id, free[c].clone());
+                    self.stats.guesses += 1;
+                }
+            }
+        }
+        for (id, n) in &guesses {
+            self.labels
+                .insert(*id, (n.clone(), self.cfg.elimination_confidence));
+        }
+        self.guesses = guesses;
     }
 
     fn usable(&self, t: &Track) -> bool {
@@ -335,7 +439,9 @@ impl ImprovedFusion {
             .collect();
         names.sort();
         names.dedup();
+        let usable: Vec<Track> = tracks.iter().filter(|t| self.usable(t)).cloned().collect();
         if ids.is_empty() || names.is_empty() {
+            self.guess(&usable.iter().collect::<Vec<_>>());
             return;
         }
         let ev = |id: u64, n: &str| -> f64 {
@@ -379,6 +485,7 @@ impl ImprovedFusion {
             labels.insert(id, (name.to_string(), conf));
         }
         self.labels = labels;
+        self.guess(&usable.iter().collect::<Vec<_>>());
     }
 }
 
@@ -396,6 +503,8 @@ impl IdentityFusion for ImprovedFusion {
             self.evidence.clear();
             self.first_seen.clear();
             self.lost.clear();
+            self.session.clear();
+            self.guesses.clear();
             self.last_decay = None;
         }
         self.decay_to(stamp);
@@ -530,6 +639,14 @@ impl IdentityFusion for ImprovedFusion {
                     *v *= keep;
                 }
             }
+            let seen = self.session.entry(name.clone()).or_insert(SeenName {
+                evidence: 0.0,
+                x: 0.0,
+                y: 0.0,
+            });
+            seen.evidence += w;
+            seen.x = tracks[c].x;
+            seen.y = tracks[c].y;
             let e = self.evidence.entry(id).or_default();
             for (n, v) in e.iter_mut() {
                 if *n != name {

@@ -162,6 +162,79 @@ fn a_lost_track_hands_its_name_to_its_successor() {
 #[test]
 fn no_handover_after_the_gap() {
     let cam = camera();
+    let mut a = ImprovedFusion::new(ImprovedConfig {
+        elimination: false,
+        ..ImprovedConfig::default()
+    })
+    .unwrap();
+    let p = at(2.0, 0.0);
+    for k in 0..3 {
+        let t = 0.1 * k as f64;
+        a.on_tracks(s(t), &[tr(1, t, p)]);
+        a.on_faces(s(t), &[face("alice", t, p)], &cam);
+    }
+    a.on_tracks(s(0.5), &[]);
+    a.on_tracks(s(6.0), &[tr(7, 6.0, p)]);
+    assert_eq!(name_of(&a, 7), None);
+    assert_eq!(a.stats.handovers, 0);
+}
+
+#[test]
+fn a_name_no_track_holds_is_guessed_onto_an_unnamed_track_with_low_confidence() {
+    let cam = camera();
+    let mut a = improved();
+    let (pa, pb) = (at(2.0, 0.0), at(3.0, -20.0));
+    // Alice (track 1) and Bob (track 2) are both recognised a few times.
+    for k in 0..3 {
+        let t = 0.1 * k as f64;
+        a.on_tracks(s(t), &[tr(1, t, pa), tr(2, t, pb)]);
+        a.on_faces(s(t), &[face("alice", t, pa), face("bob", t, pb)], &cam);
+    }
+    // Alice's track is lost; 10 s later (past any handover) two unnamed tracks exist: one near
+    // where she was last seen (7), one far off (8).
+    a.on_tracks(s(0.5), &[tr(2, 0.5, pb)]);
+    let far = at(5.0, 30.0);
+    a.on_tracks(
+        s(10.0),
+        &[
+            tr(2, 10.0, pb),
+            tr(7, 10.0, (pa.0 + 0.8, pa.1)),
+            tr(8, 10.0, far),
+        ],
+    );
+    assert_eq!(a.stats.handovers, 0);
+    let (n, c) = a.label_of(7).expect("a guess");
+    assert_eq!(n, "alice");
+    assert!((c - ImprovedConfig::default().elimination_confidence).abs() < 1e-12);
+    assert_eq!(name_of(&a, 8), None, "one free name, one guess");
+    assert_eq!(name_of(&a, 2).as_deref(), Some("bob"));
+    // The guess does not hop when the other unnamed track comes nearer to where she was.
+    a.on_tracks(
+        s(10.1),
+        &[tr(2, 10.1, pb), tr(7, 10.1, at(3.5, 15.0)), tr(8, 10.1, pa)],
+    );
+    assert_eq!(name_of(&a, 7).as_deref(), Some("alice"));
+    assert_eq!(name_of(&a, 8), None);
+    // A face settles it: track 8 is Alice after all, track 7 loses the guess.
+    for k in 0..2 {
+        let t = 10.2 + 0.1 * k as f64;
+        a.on_tracks(s(t), &[tr(2, t, pb), tr(7, t, at(3.5, 15.0)), tr(8, t, pa)]);
+        a.on_faces(s(t), &[face("alice", t, pa)], &cam);
+    }
+    let (n, c) = a.label_of(8).unwrap();
+    assert_eq!(n, "alice");
+    assert!(c > 0.4, "{c}");
+    assert_eq!(name_of(&a, 7), None);
+    // The follower does not follow a guess (it is below its confidence threshold).
+    assert!(
+        ImprovedConfig::default().elimination_confidence
+            < idtrack_fusion::FollowConfig::default().min_name_confidence
+    );
+}
+
+#[test]
+fn a_single_face_is_not_enough_to_guess_from() {
+    let cam = camera();
     let mut a = improved();
     let p = at(2.0, 0.0);
     a.on_tracks(s(0.0), &[tr(1, 0.0, p)]);
