@@ -20,6 +20,32 @@ pub struct ExperimentsArgs {
 pub enum ExperimentsCommand {
     /// Measure the real face networks on simulator images and write the `--faces model` parameters.
     CalibrateFaces(CalibrateArgs),
+    /// Draw one frame of a follow run where SNNTS and the improved fusion disagree (top-down PNG).
+    HardMoment(HardMomentArgs),
+}
+
+#[derive(Args)]
+pub struct HardMomentArgs {
+    /// The PNG to write.
+    #[arg(long, default_value = "docs/img/experiments_hard_moment.png")]
+    pub out: PathBuf,
+    /// A follow experiment (the improved fusion drives, SNNTS runs beside it on the same data).
+    #[arg(long, default_value = "exp5")]
+    pub exp: String,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Cut the experiment to this many seconds.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Camera rate override, Hz.
+    #[arg(long)]
+    pub camera_rate: Option<f64>,
+    /// Parameter file of the face model (default: the measured file shipped with idtrack).
+    #[arg(long)]
+    pub face_params: Option<PathBuf>,
+    /// Seconds of trail drawn behind everyone.
+    #[arg(long, default_value_t = 4.0)]
+    pub trail: f64,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -92,6 +118,7 @@ pub struct CalibrateArgs {
 pub fn run(a: ExperimentsArgs) -> anyhow::Result<()> {
     match a.command {
         Some(ExperimentsCommand::CalibrateFaces(c)) => calibrate(c),
+        Some(ExperimentsCommand::HardMoment(h)) => hard_moment(h),
         None => run_experiments(a.run),
     }
 }
@@ -189,6 +216,34 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
         "\nwrote {} (report.md, results.json, {}) in {wall:.0} s",
         a.out.display(),
         charts.join(", ")
+    );
+    Ok(())
+}
+
+fn hard_moment(a: HardMomentArgs) -> anyhow::Result<()> {
+    let params = match &a.face_params {
+        Some(p) => FaceModelParams::load(p)?,
+        None => FaceModelParams::default_params(),
+    };
+    let settings = RunSettings {
+        duration_s: a.duration,
+        camera_rate_hz: a.camera_rate,
+        methods: vec![],
+    };
+    let target = idtrack_experiments::runner::scenario(&a.exp, &settings)?
+        .target
+        .unwrap_or_default();
+    let t0 = Instant::now();
+    let (m, trail) =
+        idtrack_experiments::hard_moment::find(&a.exp, a.seed, &settings, params, a.trail)?;
+    idtrack_experiments::hard_moment::draw(&m, &trail, &a.exp, &target, &a.out)?;
+    println!(
+        "{}: t = {:.1} s ({}); wrote {} in {:.0} s",
+        a.exp,
+        m.t,
+        m.why.join("; "),
+        a.out.display(),
+        t0.elapsed().as_secs_f64()
     );
     Ok(())
 }

@@ -5,7 +5,9 @@
 //! centre lies within 0.7 of a face height of it), and then *correct*, *wrong* or *unknown* by the
 //! name. Trials are binned by distance and face yaw as the model is. Detections matching nobody
 //! are false detections. Bins with fewer than [`MIN_SAMPLES`] trials take the values of the
-//! nearest measured bin of the same distance (then the same yaw), and say so in the report.
+//! nearest measured bin of the same distance (then the same yaw), bounded by the bins one step
+//! nearer and one step more frontal ([`FaceModelParams::bound_unmeasured`]), and the report says
+//! how many did.
 
 use crate::face_model::{forget_hidden, BinnedView, FaceModelParams, FaceOutcome};
 use idtrack_core::{
@@ -218,6 +220,7 @@ impl Tally {
             };
         }
         p.source = source;
+        p.bound_unmeasured(MIN_SAMPLES);
         for i in 0..nd {
             let _ = write!(report, "  < {:>4.1} m:", p.distance_edges_m[i].min(99.0));
             for j in 0..ny {
@@ -309,7 +312,9 @@ pub fn calibrate(
         seeds.len(),
         tally.frames
     );
-    Ok(tally.params(source))
+    let (mut p, report) = tally.params(source);
+    p.persistence_interval_s = 1.0 / camera_rate_hz;
+    Ok((p, report))
 }
 
 struct Passthrough<'a>(&'a mut GroundTruthController);

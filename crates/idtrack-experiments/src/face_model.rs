@@ -45,8 +45,14 @@ pub struct FaceModelParams {
     /// Detections per image that match no person (reported as `unknown` or, at `wrong` rates,
     /// a random name).
     pub false_detections_per_frame: f64,
-    /// Probability of repeating the last frame's outcome for the same person and bin.
+    /// Probability of repeating the last frame's outcome for the same person and bin, for frames
+    /// `persistence_interval_s` apart.
     pub persistence: f64,
+    /// The image interval at which `persistence` was measured, seconds; at another interval `dt`
+    /// the model uses `persistence^(dt / interval)` (the same correlation time at any camera rate).
+    /// 0: use `persistence` per frame as it is.
+    #[serde(default)]
+    pub persistence_interval_s: f64,
     /// Faces measured per bin (0 for placeholder parameters).
     pub samples: Vec<Vec<u64>>,
     /// Recognition scores reported for correct / wrong / unknown faces.
@@ -100,6 +106,7 @@ impl FaceModelParams {
             box_scale: 1.0,
             false_detections_per_frame: 0.01,
             persistence: 0.6,
+            persistence_interval_s: 0.0,
             score_known: 0.7,
             score_unknown: 0.3,
         }
@@ -171,11 +178,38 @@ impl FaceModelParams {
         if !(0.0..=1.0).contains(&self.persistence) {
             return Err("field `persistence`: must be in [0, 1]".into());
         }
+        if !(self.persistence_interval_s.is_finite() && self.persistence_interval_s >= 0.0) {
+            return Err("field `persistence_interval_s`: must be >= 0".into());
+        }
         if !(self.false_detections_per_frame.is_finite() && self.false_detections_per_frame >= 0.0)
         {
             return Err("field `false_detections_per_frame`: must be >= 0".into());
         }
         Ok(())
+    }
+
+    /// Bins measured on fewer than `min_samples` faces may not be better than the bin one step
+    /// nearer or one step more frontal (detection and recognition do not improve as a face gets
+    /// smaller or turns away): without this, a far bin borrowing from a near one would be easier
+    /// than its measured neighbour.
+    pub fn bound_unmeasured(&mut self, min_samples: u64) {
+        let (nd, ny) = (self.distance_edges_m.len(), self.yaw_edges_deg.len());
+        for i in 0..nd {
+            for j in 0..ny {
+                if self.samples[i][j] >= min_samples {
+                    continue;
+                }
+                for (di, dj) in [(1, 0), (0, 1)] {
+                    if i < di || j < dj {
+                        continue;
+                    }
+                    let (a, b) = (i - di, j - dj);
+                    self.detect[i][j] = self.detect[i][j].min(self.detect[a][b]);
+                    self.correct[i][j] = self.correct[i][j].min(self.correct[a][b]);
+                }
+                self.wrong[i][j] = self.wrong[i][j].min(1.0 - self.correct[i][j]);
+            }
+        }
     }
 
     /// Bin of a distance and a yaw (degrees).
@@ -275,8 +309,8 @@ pub fn forget_hidden<T>(last: &mut HashMap<u32, T>, gt: &GroundTruthFrame, views
 pub struct FaceModel {
     params: FaceModelParams,
     rng: ChaCha8Rng,
-    /// Per person: last bin and outcome.
-    last: HashMap<u32, ((usize, usize), FaceOutcome)>,
+    /// Per person: last bin, outcome and stamp.
+    last: HashMap<u32, ((usize, usize), FaceOutcome, Stamp)>,
 }
 
 impl FaceModel {
@@ -298,6 +332,17 @@ impl FaceModel {
         let u1: f64 = self.rng.gen_range(1e-12..1.0);
         let u2: f64 = self.rng.gen_range(0.0..1.0);
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    /// Probability of keeping an outcome drawn at `then` until `now`.
+    fn keep(&self, now: Stamp, then: Stamp) -> f64 {
+        let p = &self.params;
+        let dt = now.secs_since(then).max(0.0);
+        if p.persistence_interval_s > 0.0 {
+            p.persistence.powf(dt / p.persistence_interval_s)
+        } else {
+            p.persistence
+        }
     }
 
     fn draw(&mut self, bin: (usize, usize)) -> FaceOutcome {
@@ -331,11 +376,11 @@ impl FaceModel {
         forget_hidden(&mut self.last, gt, &views);
         for BinnedView { person, view, bin } in views {
             let person = &gt.people[person];
-            let outcome = match self.last.get(&person.id) {
-                Some((b, o)) if *b == bin && self.rng.gen::<f64>() < self.params.persistence => *o,
+            let outcome = match self.last.get(&person.id).copied() {
+                Some((b, o, t)) if b == bin && self.rng.gen::<f64>() < self.keep(stamp, t) => o,
                 _ => self.draw(bin),
             };
-            self.last.insert(person.id, (bin, outcome));
+            self.last.insert(person.id, (bin, outcome, stamp));
             let name = match outcome {
                 FaceOutcome::NotDetected => continue,
                 FaceOutcome::Correct => person.name.clone(),
@@ -472,6 +517,48 @@ pub(crate) mod tests {
         // An invisible face is never reported.
         let hidden = gt(2.05, std::f64::consts::PI, false);
         assert!(m.observe(Stamp::ZERO, &hidden, &cam(), &gallery).is_empty());
+    }
+
+    /// The shipped file is measured and says what the networks do on the simulator's images:
+    /// near frontal faces are recognised, far ones mostly not, and names are rarely wrong.
+    #[test]
+    fn shipped_parameters_are_measured_and_plausible() {
+        let p = FaceModelParams::measured().expect("data/face_model.json is measured");
+        assert!(p.source.contains("calibrate-faces --out"), "{}", p.source);
+        let near = p.bin(2.0, 0.0);
+        let far = p.bin(5.0, 0.0);
+        assert!(p.samples[near.0][near.1] >= 50);
+        assert!(p.detect[near.0][near.1] * p.correct[near.0][near.1] > 0.8);
+        assert!(p.detect[far.0][far.1] * p.correct[far.0][far.1] < 0.5);
+        assert!(p.wrong.iter().flatten().all(|w| *w < 0.05));
+        assert!(p.persistence_interval_s > 0.0);
+    }
+
+    #[test]
+    fn unmeasured_bins_are_no_better_than_nearer_ones() {
+        let mut p = FaceModelParams::placeholder();
+        p.samples = vec![vec![100; 4]; 6];
+        p.samples[5] = vec![0; 4];
+        p.detect[5] = vec![1.0; 4];
+        p.correct[5] = vec![1.0; 4];
+        p.bound_unmeasured(8);
+        for j in 0..4 {
+            assert!(p.detect[5][j] <= p.detect[4][j]);
+            assert!(p.correct[5][j] <= p.correct[4][j]);
+        }
+        // Measured bins keep their values.
+        assert_eq!(p.detect[4], FaceModelParams::placeholder().detect[4]);
+    }
+
+    #[test]
+    fn persistence_is_per_time_not_per_frame() {
+        let mut p = FaceModelParams::placeholder();
+        p.persistence = 0.5;
+        p.persistence_interval_s = 0.5;
+        let m = FaceModel::new(p, 1);
+        let t0 = Stamp::from_secs_f64(10.0);
+        assert!((m.keep(Stamp::from_secs_f64(10.5), t0) - 0.5).abs() < 1e-9);
+        assert!((m.keep(Stamp::from_secs_f64(10.05), t0) - 0.5f64.powf(0.1)).abs() < 1e-9);
     }
 
     #[test]

@@ -5,10 +5,12 @@
 //! * [`face_model`]: the fast statistical recogniser for `--faces model`.
 //! * [`scoring`]: per-run scoring with idtrack-eval.
 //! * [`report`], [`charts`]: tables, JSON, Markdown, PNG.
+//! * [`hard_moment`]: the README's top-down picture of a frame where SNNTS and ours disagree.
 
 pub mod calibrate;
 pub mod charts;
 pub mod face_model;
+pub mod hard_moment;
 pub mod report;
 pub mod scoring;
 

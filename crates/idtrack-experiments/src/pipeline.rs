@@ -81,6 +81,17 @@ impl Pipeline {
         })
     }
 
+    /// The improved fusion with a given configuration (ablations: `examples/ablation.rs`).
+    pub fn improved_with(
+        cfg: ImprovedConfig,
+        laser_mount: SensorMount,
+        camera_mount: SensorMount,
+    ) -> anyhow::Result<Self> {
+        let mut p = Pipeline::new(Method::Improved, laser_mount, camera_mount)?;
+        p.fusion = Fusion::Improved(Box::new(ImprovedFusion::new(cfg)?));
+        Ok(p)
+    }
+
     pub fn camera(&self) -> Option<&CameraGeometry> {
         self.camera.as_ref()
     }

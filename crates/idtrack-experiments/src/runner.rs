@@ -139,18 +139,38 @@ pub fn follow_mode(sc: &Scenario) -> anyhow::Result<Option<FollowMode>> {
 
 /// The controller the simulator calls: perception for every method, faces from the face source,
 /// and (closed loop) one method driving.
-struct Rig<'a> {
-    faces: &'a mut dyn FaceSource,
-    passive: Vec<Pipeline>,
-    driver: Option<FollowingRobot<Pipeline>>,
-    camera_mount: SensorMount,
-    camera: Option<CameraGeometry>,
-    face_time: Duration,
-    face_frames: u64,
+pub(crate) struct Rig<'a> {
+    pub(crate) faces: &'a mut dyn FaceSource,
+    pub(crate) passive: Vec<Pipeline>,
+    pub(crate) driver: Option<FollowingRobot<Pipeline>>,
+    pub(crate) camera_mount: SensorMount,
+    pub(crate) camera: Option<CameraGeometry>,
+    pub(crate) face_time: Duration,
+    pub(crate) face_frames: u64,
+    /// The faces of the last image (for pictures).
+    pub(crate) last_faces: Vec<FaceObservation>,
 }
 
-impl Rig<'_> {
-    fn pipelines(&self) -> impl Iterator<Item = &Pipeline> {
+impl<'a> Rig<'a> {
+    pub(crate) fn new(
+        faces: &'a mut dyn FaceSource,
+        passive: Vec<Pipeline>,
+        driver: Option<FollowingRobot<Pipeline>>,
+        camera_mount: SensorMount,
+    ) -> Self {
+        Rig {
+            faces,
+            passive,
+            driver,
+            camera_mount,
+            camera: None,
+            face_time: Duration::ZERO,
+            face_frames: 0,
+            last_faces: Vec::new(),
+        }
+    }
+
+    pub(crate) fn pipelines(&self) -> impl Iterator<Item = &Pipeline> {
         self.passive
             .iter()
             .chain(self.driver.iter().map(|d| &d.perception))
@@ -183,6 +203,7 @@ impl Controller for Rig<'_> {
             for p in self.pipelines_mut() {
                 p.on_faces(img.stamp, &faces);
             }
+            self.last_faces = faces;
         }
         cmd
     }
@@ -267,15 +288,7 @@ pub fn run_seed(
                 .iter()
                 .map(|m| Pipeline::new(*m, sim.laser_mount(), sim.camera_mount()))
                 .collect::<anyhow::Result<Vec<_>>>()?;
-            let mut rig = Rig {
-                faces: source.as_mut(),
-                passive,
-                driver: None,
-                camera_mount: sim.camera_mount(),
-                camera: None,
-                face_time: Duration::ZERO,
-                face_frames: 0,
-            };
+            let mut rig = Rig::new(source.as_mut(), passive, None, sim.camera_mount());
             let mut scorers = settings
                 .methods
                 .iter()
@@ -308,15 +321,8 @@ pub fn run_seed(
                 let mut source = faces(seed)?;
                 let ctl = FollowController::new(FollowConfig::with_mode(mode.clone()))?;
                 let pipeline = Pipeline::new(m, sim.laser_mount(), sim.camera_mount())?;
-                let mut rig = Rig {
-                    faces: source.as_mut(),
-                    passive: vec![],
-                    driver: Some(FollowingRobot::new(pipeline, ctl, sim.laser_mount())),
-                    camera_mount: sim.camera_mount(),
-                    camera: None,
-                    face_time: Duration::ZERO,
-                    face_frames: 0,
-                };
+                let driver = FollowingRobot::new(pipeline, ctl, sim.laser_mount());
+                let mut rig = Rig::new(source.as_mut(), vec![], Some(driver), sim.camera_mount());
                 let mut scorers = vec![RunScorer::new(sc.target.clone())?];
                 let mut watch = EndWatch {
                     mode: mode.clone(),
