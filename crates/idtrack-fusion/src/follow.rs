@@ -311,19 +311,19 @@ impl FollowController {
                 (cfg.kp_angular * bearing).clamp(-limit, limit)
             }
         };
-        // The target itself, with a doubtful name: look at it until the name settles.
-        if let Some(p) = uncertain {
-            self.phase = p
-                .track_id
-                .map_or(SearchPhase::LastSeen, |track_id| SearchPhase::LookAt {
-                    track_id,
-                });
+        // The target itself with a doubtful name, else the target's last track: looked at first,
+        // and held longer than the other candidates.
+        let first = uncertain.and_then(|p| p.track_id);
+        if let (Some(p), None) = (uncertain, first) {
+            // No track id to remember it by: just face it.
+            self.phase = SearchPhase::LastSeen;
             return turn_to(p.y.atan2(p.x));
         }
         let last_seen = self
             .last_seen
             .filter(|(t, _, _)| stamp.secs_since(*t) <= cfg.search_memory_s)
             .map(|(_, w, id)| (self.pose.inverse_transform_point(w), id));
+        let priority = first.or(last_seen.and_then(|(_, id)| id));
         let finite = |p: &&IdentifiedPerson| p.x.is_finite() && p.y.is_finite();
         let candidates: Vec<&IdentifiedPerson> = people
             .iter()
@@ -335,9 +335,10 @@ impl FollowController {
             let p = candidates
                 .iter()
                 .find(|p| p.track_id == Some(look.track_id));
-            let hold = match last_seen {
-                Some((_, Some(id))) if id == look.track_id => cfg.search_hold_last_track_s,
-                _ => cfg.search_dwell_s,
+            let hold = if priority == Some(look.track_id) {
+                cfg.search_hold_last_track_s
+            } else {
+                cfg.search_dwell_s
             };
             let done = look
                 .in_view_since
@@ -358,7 +359,7 @@ impl FollowController {
                     0.0
                 };
                 let near_last = match last_seen {
-                    Some((_, Some(id))) if p.track_id == Some(id) => 0.0,
+                    _ if priority.is_some() && p.track_id == priority => -1.0,
                     Some((w, _)) => (p.x - w.x).hypot(p.y - w.y),
                     // Nothing known: the least turning first.
                     None => p.y.atan2(p.x).abs(),

@@ -355,3 +355,35 @@ fn closed_loop_follow_target_ends_near_and_never_too_close() {
     assert!(d < 1.5, "ended {d} m from the target");
     assert!(min_d > safety, "came within {min_d} m");
 }
+
+#[test]
+fn an_uncertain_target_is_looked_at_first_then_the_others() {
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let hold = c.config().search_hold_last_track_s;
+    let mut yaw = 0.0;
+    // A guess of Alice (low confidence) to the right, an unnamed person to the left.
+    let world = |_: f64| {
+        vec![
+            person(Some("alice"), 3, 0.5, -2.0, 0.2),
+            person(None, 4, 0.5, 2.0, 0.0),
+        ]
+    };
+    let mut looks = Vec::new();
+    turn_in_place(
+        &mut c,
+        0.0,
+        hold + 6.0,
+        &mut yaw,
+        &world,
+        |cmd, phase, _| {
+            assert_eq!(cmd.stop, Some(StopReason::IdentityUncertain));
+            assert_eq!(cmd.twist.linear, 0.0);
+            if let SearchPhase::LookAt { track_id } = phase {
+                if looks.last() != Some(&track_id) {
+                    looks.push(track_id);
+                }
+            }
+        },
+    );
+    assert_eq!(looks, vec![3, 4]);
+}
