@@ -2,7 +2,9 @@
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use idtrack_experiments::face_model::FaceModelParams;
-use idtrack_experiments::runner::{model_faces, run_plan, FaceSource, Plan, RunSettings};
+use idtrack_experiments::runner::{
+    model_faces, run_plan, run_plan_parallel, FaceSource, Plan, RunSettings,
+};
 use idtrack_experiments::Method;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -67,6 +69,10 @@ pub struct RunArgs {
     /// Number of seeds (1..=N). Default 3, or 1 with --quick.
     #[arg(long)]
     pub seeds: Option<u64>,
+    /// Simulations run at once, on threads (`--faces model` only; results are identical to
+    /// one job's).
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
     /// Face recognition: the statistical model or the real networks.
     #[arg(long, value_enum, default_value = "model")]
     pub faces: FacesArg,
@@ -173,16 +179,27 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
         FacesArg::Real => "real networks on every rendered image".to_string(),
     };
     let t0 = Instant::now();
-    let mut make: Box<idtrack_experiments::runner::MakeFaces<'_>> = match a.faces {
-        FacesArg::Model => Box::new(model_faces(params)),
-        FacesArg::Real => real_faces(a.gallery.clone(), a.models_dir.clone())?,
-    };
     eprintln!(
         "running {} simulated seconds ({} experiments x {seeds} seeds; closed-loop experiments once per method)",
         plan.simulated_seconds()?,
         exps.len()
     );
-    let mut results = run_plan(&plan, make.as_mut(), &mut |line| eprintln!("{line}"))?;
+    let mut results = match a.faces {
+        FacesArg::Model if a.jobs > 1 => {
+            let make = model_faces(params);
+            run_plan_parallel(&plan, a.jobs, &make, &|line| eprintln!("{line}"))?
+        }
+        FacesArg::Model => run_plan(&plan, &mut model_faces(params), &mut |line| {
+            eprintln!("{line}")
+        })?,
+        FacesArg::Real => {
+            if a.jobs > 1 {
+                eprintln!("note: --faces real runs one simulation at a time (one set of networks)");
+            }
+            let mut make = real_faces(a.gallery.clone(), a.models_dir.clone())?;
+            run_plan(&plan, make.as_mut(), &mut |line| eprintln!("{line}"))?
+        }
+    };
     let wall = t0.elapsed().as_secs_f64();
     let s = &mut results.settings;
     s.insert("faces".into(), faces_desc);

@@ -444,7 +444,7 @@ impl Plan {
 /// `make_faces` for `--faces model`: a [`ModelFaces`] per simulation, seeded by its seed.
 pub fn model_faces(
     params: FaceModelParams,
-) -> impl FnMut(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> {
+) -> impl Fn(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> + Sync {
     move |sc, seed| {
         Ok(
             Box::new(ModelFaces::new(params.clone(), gallery_names(sc), seed))
@@ -456,6 +456,47 @@ pub fn model_faces(
 /// Builds the face source of one simulation from its scenario and seed.
 pub type MakeFaces<'a> = dyn FnMut(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> + 'a;
 
+/// Share of simulated time done and an estimate of the time left, for progress lines.
+struct Progress {
+    total: f64,
+    done: f64,
+    t0: Instant,
+}
+
+impl Progress {
+    fn new(plan: &Plan) -> anyhow::Result<Self> {
+        Ok(Progress {
+            total: plan.simulated_seconds()?.max(1e-9),
+            done: 0.0,
+            t0: Instant::now(),
+        })
+    }
+
+    /// One simulation of `simulated_s` seconds has finished.
+    fn line(&mut self, simulated_s: f64, text: &str) -> String {
+        self.done += simulated_s;
+        let wall = self.t0.elapsed().as_secs_f64();
+        let left = wall * (self.total - self.done).max(0.0) / self.done.max(1e-9);
+        format!(
+            "[{:>3.0}% of {:.0} simulated s, {wall:.0} s elapsed, ~{left:.0} s left] {text}",
+            100.0 * self.done / self.total,
+            self.total
+        )
+    }
+}
+
+fn add_runs(results: &mut crate::report::Results, exp: &str, rs: Vec<(Method, SeedResult)>) {
+    for (m, r) in rs {
+        results
+            .runs
+            .entry(exp.to_string())
+            .or_default()
+            .entry(m.key().to_string())
+            .or_default()
+            .push(r);
+    }
+}
+
 /// Run the plan. `make_faces(exp scenario, seed)` builds the face source of each simulation.
 /// Each progress line (one per simulation) starts with the share of simulated time done and an
 /// estimate of the wall-clock time left.
@@ -466,34 +507,72 @@ pub fn run_plan(
 ) -> anyhow::Result<crate::report::Results> {
     let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
     let mut results = crate::report::Results::default();
-    let total = plan.simulated_seconds()?.max(1e-9);
-    let mut done = 0.0;
-    let t0 = Instant::now();
+    let mut prog = Progress::new(plan)?;
     for exp in &plan.exps {
         let sc = scenario(exp, &plan.settings)?;
         for &seed in &plan.seeds {
             let mut mk = |s: u64| make_faces(&sc, s);
-            let mut line = |text: &str| {
-                done += sc.duration_s;
-                let wall = t0.elapsed().as_secs_f64();
-                let left = wall * (total - done).max(0.0) / done.max(1e-9);
-                progress(&format!(
-                    "[{:>3.0}% of {:.0} simulated s, {wall:.0} s elapsed, ~{left:.0} s left] {text}",
-                    100.0 * done / total,
-                    total
-                ))
-            };
+            let mut line = |text: &str| progress(&prog.line(sc.duration_s, text));
             let rs = run_seed(exp, seed, &plan.settings, &mut mk, &face_set, &mut line)?;
-            for (m, r) in rs {
-                results
-                    .runs
-                    .entry(exp.clone())
-                    .or_default()
-                    .entry(m.key().to_string())
-                    .or_default()
-                    .push(r);
-            }
+            add_runs(&mut results, exp, rs);
         }
+    }
+    Ok(results)
+}
+
+/// Builds face sources from any thread.
+pub type MakeFacesSync<'a> =
+    dyn Fn(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> + Sync + 'a;
+
+/// [`run_plan`] with the (experiment, seed) simulations spread over `jobs` threads. The results
+/// are the same as [`run_plan`]'s (each simulation is deterministic for its seed) and in the same
+/// order.
+pub fn run_plan_parallel(
+    plan: &Plan,
+    jobs: usize,
+    make_faces: &MakeFacesSync<'_>,
+    progress: &(dyn Fn(&str) + Sync),
+) -> anyhow::Result<crate::report::Results> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let prog = Mutex::new(Progress::new(plan)?);
+    let units: Vec<(&String, u64)> = plan
+        .exps
+        .iter()
+        .flat_map(|e| plan.seeds.iter().map(move |s| (e, *s)))
+        .collect();
+    type Out = anyhow::Result<Vec<(Method, SeedResult)>>;
+    let outputs: Mutex<Vec<Option<Out>>> = Mutex::new((0..units.len()).map(|_| None).collect());
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.clamp(1, units.len().max(1)) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some(&(exp, seed)) = units.get(i) else {
+                    break;
+                };
+                let out = scenario(exp, &plan.settings).and_then(|sc| {
+                    let mut mk = |s: u64| make_faces(&sc, s);
+                    let mut line = |text: &str| {
+                        let l = prog.lock().map(|mut p| p.line(sc.duration_s, text));
+                        progress(&l.unwrap_or_else(|_| text.to_string()))
+                    };
+                    run_seed(exp, seed, &plan.settings, &mut mk, &face_set, &mut line)
+                });
+                if let Ok(mut o) = outputs.lock() {
+                    o[i] = Some(out);
+                }
+            });
+        }
+    });
+    let outputs = outputs
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a worker thread panicked"))?;
+    let mut results = crate::report::Results::default();
+    for ((exp, _), out) in units.iter().zip(outputs) {
+        let rs = out.ok_or_else(|| anyhow::anyhow!("{exp}: a worker thread panicked"))??;
+        add_runs(&mut results, exp, rs);
     }
     Ok(results)
 }
