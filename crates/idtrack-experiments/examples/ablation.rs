@@ -1,7 +1,8 @@
 //! What each change of the improved fusion moves: the improved fusion with one change switched off
 //! at a time (and SNNTS), all fed the SAME messages and faces. Exp 1-2: the robot stands; Exp 3-5:
 //! the default improved fusion drives the robot and every variant watches the same data.
-//! `cargo run --release -p idtrack-experiments --example ablation -- [seconds] [exp,exp,..] [seed]`
+//! `cargo run --release -p idtrack-experiments --example ablation -- [seconds] [exp,exp,..] [seed] [placeholder]`
+//! (`placeholder`: the shaped, unmeasured face model with wrong names, a harder recogniser).
 //! (owned by the fusion engineer; a diagnostic, not part of the experiments).
 use idtrack_core::{ControlInput, Controller, SensorMessage, Twist};
 use idtrack_experiments::face_model::FaceModelParams;
@@ -23,6 +24,20 @@ fn variants() -> Vec<(&'static str, Option<ImprovedConfig>)> {
     vec![
         ("snnts (paper)", None),
         ("improved (all changes)", Some(d())),
+        (
+            "- assignment: per-track argmin (1)",
+            Some(ImprovedConfig {
+                assignment: false,
+                ..d()
+            }),
+        ),
+        (
+            "- unique names (6)",
+            Some(ImprovedConfig {
+                unique_names: false,
+                ..d()
+            }),
+        ),
         (
             "- fixed 15 deg gate (2)",
             Some(ImprovedConfig {
@@ -119,6 +134,12 @@ fn main() -> anyhow::Result<()> {
         .map(|s| s.split(',').map(str::to_string).collect())
         .unwrap_or_else(|| (1..=5).map(|i| format!("exp{i}")).collect());
     let seed: u64 = a.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let params = if a.get(4).map(String::as_str) == Some("placeholder") {
+        FaceModelParams::placeholder()
+    } else {
+        FaceModelParams::default_params()
+    };
+    eprintln!("face model: {}", params.source);
     let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
     let vs = variants();
     // rows: variant -> per exp (mota, strict, target correct)
@@ -151,7 +172,7 @@ fn main() -> anyhow::Result<()> {
         let mut rig = Rig {
             driver,
             passive,
-            faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(&sc), seed),
+            faces: ModelFaces::new(params.clone(), gallery_names(&sc), seed),
             camera: None,
             mount: cm,
         };

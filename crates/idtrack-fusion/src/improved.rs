@@ -46,6 +46,10 @@ use std::collections::{BTreeMap, HashMap};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ImprovedConfig {
+    /// One face per track and one track per face (change 1). Off: the paper's per-track argmin.
+    pub assignment: bool,
+    /// Names unique among tracks (change 6). Off: each track takes its own best name.
+    pub unique_names: bool,
     /// Lateral distance at which a face still belongs to a track (half a shoulder width plus
     /// tracker error), metres.
     pub lateral_tolerance_m: f64,
@@ -100,6 +104,8 @@ pub struct ImprovedConfig {
 impl Default for ImprovedConfig {
     fn default() -> Self {
         ImprovedConfig {
+            assignment: true,
+            unique_names: true,
             lateral_tolerance_m: 0.4,
             min_gate_deg: 4.0,
             max_gate_deg: 20.0,
@@ -459,8 +465,20 @@ impl ImprovedFusion {
                 m[i * nc + j] = if v >= self.cfg.min_evidence { v } else { 0.0 };
             }
         }
-        let Ok((rows, cols)) = lsap::solve(nr, nc, &m, true) else {
-            return;
+        let (rows, cols) = if self.cfg.unique_names {
+            match lsap::solve(nr, nc, &m, true) {
+                Ok(rc) => rc,
+                Err(_) => return,
+            }
+        } else {
+            // Ablation: each track its own best name, duplicates allowed.
+            (0..nr)
+                .filter_map(|r| {
+                    (0..nc)
+                        .max_by(|&a, &b| m[r * nc + a].total_cmp(&m[r * nc + b]))
+                        .map(|c| (r, c))
+                })
+                .unzip()
         };
         let mut labels = HashMap::new();
         for (r, c) in rows.into_iter().zip(cols) {
@@ -612,8 +630,20 @@ impl IdentityFusion for ImprovedFusion {
                 cost[i * nc + j] = c;
             }
         }
-        let Ok((rows, cols)) = lsap::solve(nr, nc, &cost, false) else {
-            return;
+        let (rows, cols) = if self.cfg.assignment {
+            match lsap::solve(nr, nc, &cost, false) {
+                Ok(rc) => rc,
+                Err(_) => return,
+            }
+        } else {
+            // Ablation: each track takes its nearest gated face, as SNNTS does.
+            (0..nc)
+                .filter_map(|c| {
+                    (0..nr)
+                        .min_by(|&a, &b| cost[a * nc + c].total_cmp(&cost[b * nc + c]))
+                        .map(|r| (r, c))
+                })
+                .unzip()
         };
         let mut assigned = 0;
         for (r, c) in rows.into_iter().zip(cols) {
