@@ -190,18 +190,16 @@ pub fn draw(
     let (title, rest) = root.split_vertically(60);
     let (body, _legend) = rest.split_vertically(700);
     title.draw(&Text::new(
-        format!(
-            "{exp}, t = {:.1} s, following '{target}': {}",
-            m.t,
-            if m.why.is_empty() {
-                "no disagreement found".to_string()
-            } else {
-                m.why.join("; ")
-            }
-        ),
-        (20, 18),
-        ("sans-serif", 20),
+        format!("{exp}, t = {:.1} s, the robot follows '{target}'", m.t),
+        (20, 8),
+        ("sans-serif", 22),
     ))?;
+    let why = if m.why.is_empty() {
+        "no disagreement found".to_string()
+    } else {
+        m.why.join("; ")
+    };
+    title.draw(&Text::new(why, (20, 36), ("sans-serif", 16)))?;
     // A square window around the robot and the people.
     let xs: Vec<f64> =
         m.gt.people
