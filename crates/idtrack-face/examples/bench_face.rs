@@ -1,7 +1,13 @@
 //! Face pipeline benchmark: median time per stage (detection, alignment, embedding) for a 640x480
-//! frame with one face and with three faces, on one core (tract runs single-threaded).
+//! frame with one face and with three faces, on one core (tract runs single-threaded), for each
+//! detector (MTCNN, RetinaFace).
 //!
-//! `cargo run --release -p idtrack-face --example bench_face -- [--iters N] [--out DIR] [--embedder E]`
+//! `cargo run --release -p idtrack-face --example bench_face -- [--iters N] [--out DIR]
+//!  [--embedder E] [--detector mtcnn|retinaface|both] [--min-face PX]`
+//!
+//! Two clocks per stage: wall time, and the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), which
+//! leaves out the time the thread waits for a core on a loaded machine. The load average is
+//! printed with the table.
 //!
 //! With `--out DIR` it also writes the two frames as PNG and `workload.json`: every network call
 //! of one frame (model file, input shape) with tract's median time per model, so that
@@ -11,13 +17,33 @@ use anyhow::{Context, Result};
 use idtrack_core::{RgbImage, Stamp};
 use idtrack_face::backend::{InferenceBackend, NetOutput, Network, TractBackend};
 use idtrack_face::imgproc::load_rgb;
-use idtrack_face::{EmbedderKind, FaceModels, FacePipeline, ModelStore, MtcnnConfig};
+use idtrack_face::{
+    DetectorConfig, DetectorKind, EmbedderKind, FaceModels, FacePipeline, ModelStore,
+};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-type Log = Arc<Mutex<Vec<(String, Vec<usize>, Duration)>>>;
+/// Every network call: model file, input shape, wall time, thread CPU time.
+type Log = Arc<Mutex<Vec<(String, Vec<usize>, Duration, Duration)>>>;
+
+/// This thread's CPU time.
+fn thread_cpu() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "?".into())
+}
 
 /// Wraps a network to log each call's shape and time.
 struct Recording {
@@ -28,12 +54,13 @@ struct Recording {
 
 impl Network for Recording {
     fn run(&mut self, input: &[f32], shape: &[usize], outputs: &mut Vec<NetOutput>) -> Result<()> {
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), thread_cpu());
         self.inner.run(input, shape, outputs)?;
+        let (wall, cpu) = (t.elapsed(), thread_cpu() - c);
         self.log
             .lock()
             .unwrap()
-            .push((self.name.clone(), shape.to_vec(), t.elapsed()));
+            .push((self.name.clone(), shape.to_vec(), wall, cpu));
         Ok(())
     }
 }
@@ -108,91 +135,174 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
+/// One stage's samples: wall and CPU milliseconds.
+#[derive(Default)]
+struct Samples {
+    wall: Vec<f64>,
+    cpu: Vec<f64>,
+}
+
+impl Samples {
+    fn push(&mut self, wall: Duration, cpu: Duration) {
+        self.wall.push(wall.as_secs_f64() * 1e3);
+        self.cpu.push(cpu.as_secs_f64() * 1e3);
+    }
+    fn cell(&self) -> String {
+        format!(
+            "{:>7.1} / {:<6.1}",
+            median(self.wall.clone()),
+            median(self.cpu.clone())
+        )
+    }
+}
+
 fn main() -> Result<()> {
     let mut iters = 30usize;
     let mut out: Option<PathBuf> = None;
     let mut kind = EmbedderKind::MobileFaceNet;
+    let mut detectors = vec![DetectorKind::Mtcnn, DetectorKind::RetinaFace];
+    let mut min_face: Option<f64> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--iters" => iters = args.next().context("--iters N")?.parse()?,
             "--out" => out = Some(args.next().context("--out DIR")?.into()),
             "--embedder" => kind = EmbedderKind::parse(&args.next().context("--embedder E")?)?,
+            "--detector" => {
+                let d = args.next().context("--detector D")?;
+                detectors = if d == "both" {
+                    vec![DetectorKind::Mtcnn, DetectorKind::RetinaFace]
+                } else {
+                    vec![DetectorKind::parse(&d)?]
+                };
+            }
+            "--min-face" => min_face = Some(args.next().context("--min-face PX")?.parse()?),
             _ => anyhow::bail!("unknown argument {a}"),
         }
     }
     let faces = idtrack_core::testdata::shared_dir().join("data/faces");
-    let models = FaceModels::from_store(&ModelStore::new(None), kind)?;
-    let log: Log = Arc::default();
-    let t_load = Instant::now();
-    let mut pipe = FacePipeline::load(
-        &models,
-        MtcnnConfig::default(),
-        &RecordingBackend(log.clone()),
-    )?;
-    let load_ms = t_load.elapsed().as_secs_f64() * 1e3;
     let frames = frames(&faces)?;
     if let Some(d) = &out {
         std::fs::create_dir_all(d)?;
-    }
-    println!(
-        "face pipeline, MTCNN + {}, tract single-threaded; median of {iters} runs after warm-up (model load {load_ms:.0} ms)",
-        kind.name()
-    );
-    println!(
-        "{:<12} {:>5} {:>10} {:>10} {:>10} {:>10}",
-        "frame", "faces", "detect ms", "align ms", "embed ms", "total ms"
-    );
-    let mut workload = BTreeMap::new();
-    for (name, img) in &frames {
-        // Warm-up: builds the plans for this frame's shapes.
-        let n_faces = pipe.analyse(img)?.len();
-        pipe.analyse(img)?;
-        let (mut d, mut a, mut e, mut t) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut per_model: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-        let mut calls = Vec::new();
-        for i in 0..iters {
-            log.lock().unwrap().clear();
-            let (_, st) = pipe.analyse_timed(img)?;
-            let ms = |x: Duration| x.as_secs_f64() * 1e3;
-            d.push(ms(st.detect));
-            a.push(ms(st.align));
-            e.push(ms(st.embed));
-            t.push(ms(st.detect + st.align + st.embed));
-            let mut sums: BTreeMap<String, f64> = BTreeMap::new();
-            for (m, shape, dt) in log.lock().unwrap().iter() {
-                *sums.entry(m.clone()).or_default() += ms(*dt);
-                if i == 0 {
-                    calls.push(serde_json::json!({"model": m, "shape": shape}));
-                }
-            }
-            for (m, s) in sums {
-                per_model.entry(m).or_default().push(s);
-            }
-        }
-        println!(
-            "{:<12} {:>5} {:>10.2} {:>10.2} {:>10.2} {:>10.2}",
-            name,
-            n_faces,
-            median(d),
-            median(a),
-            median(e),
-            median(t.clone())
-        );
-        let pm: BTreeMap<String, f64> =
-            per_model.into_iter().map(|(k, v)| (k, median(v))).collect();
-        for (m, v) in &pm {
-            println!("{:<12}   network {m}: {v:.2} ms/frame", "");
-        }
-        workload.insert(
-            name.to_string(),
-            serde_json::json!({"faces": n_faces, "calls": calls, "tract_ms_per_model": pm, "tract_total_ms": median(t)}),
-        );
-        if let Some(dir) = &out {
+        for (name, img) in &frames {
             image::RgbImage::from_raw(img.width, img.height, img.data.clone())
                 .unwrap()
-                .save(dir.join(format!("{name}.png")))?;
+                .save(d.join(format!("{name}.png")))?;
         }
+    }
+    let mut workload = BTreeMap::new();
+    for det in detectors {
+        let models = FaceModels::from_store_for(&ModelStore::new(None), kind, det)?;
+        let mut cfg = DetectorConfig {
+            kind: det,
+            ..Default::default()
+        };
+        if let Some(m) = min_face {
+            cfg.mtcnn.min_face_size = m;
+            cfg.retinaface.min_face_size = m;
+        }
+        let min_face_used = match det {
+            DetectorKind::Mtcnn => cfg.mtcnn.min_face_size,
+            DetectorKind::RetinaFace => cfg.retinaface.min_face_size,
+        };
+        let log: Log = Arc::default();
+        let t_load = Instant::now();
+        let mut pipe = FacePipeline::load_with(&models, &cfg, &RecordingBackend(log.clone()))?;
+        let load_ms = t_load.elapsed().as_secs_f64() * 1e3;
+        println!(
+            "\n{} (min face {min_face_used} px) + {}, tract single-threaded; median of {iters} runs after warm-up; wall / thread-CPU ms (model load {load_ms:.0} ms)",
+            det.name(),
+            kind.name()
+        );
+        println!(
+            "{:<12} {:>5} {:>16} {:>16} {:>16} {:>16}",
+            "frame", "faces", "detect", "align", "embed", "total"
+        );
+        for (name, img) in &frames {
+            // Warm-up: builds the plans for this frame's shapes.
+            let n_faces = pipe.analyse(img)?.len();
+            pipe.analyse(img)?;
+            let (mut d, mut a, mut e, mut t) = (
+                Samples::default(),
+                Samples::default(),
+                Samples::default(),
+                Samples::default(),
+            );
+            let mut per_model: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+            let mut per_model_cpu: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+            let mut calls = Vec::new();
+            let (mut fimg, mut inputs) = (Vec::new(), Vec::new());
+            for i in 0..iters {
+                log.lock().unwrap().clear();
+                // The pipeline's stages one by one (as `FacePipeline::analyse_timed`), each on
+                // both clocks.
+                let (w0, c0) = (Instant::now(), thread_cpu());
+                let found = pipe.detector.detect(img)?;
+                let (w1, c1) = (Instant::now(), thread_cpu());
+                idtrack_face::imgproc::to_f32(img, &mut fimg);
+                inputs.clear();
+                for f in &found {
+                    pipe.embedder.align(
+                        &fimg,
+                        img.width as usize,
+                        img.height as usize,
+                        f,
+                        &mut inputs,
+                    );
+                }
+                let (w2, c2) = (Instant::now(), thread_cpu());
+                if !found.is_empty() {
+                    pipe.embedder.embed_aligned(&inputs, found.len())?;
+                }
+                let (w3, c3) = (Instant::now(), thread_cpu());
+                d.push(w1 - w0, c1 - c0);
+                a.push(w2 - w1, c2 - c1);
+                e.push(w3 - w2, c3 - c2);
+                t.push(w3 - w0, c3 - c0);
+                let ms = |x: Duration| x.as_secs_f64() * 1e3;
+                let mut sums: BTreeMap<String, (f64, f64)> = BTreeMap::new();
+                for (m, shape, dt, dc) in log.lock().unwrap().iter() {
+                    let e = sums.entry(m.clone()).or_default();
+                    e.0 += ms(*dt);
+                    e.1 += ms(*dc);
+                    if i == 0 {
+                        calls.push(serde_json::json!({"model": m, "shape": shape}));
+                    }
+                }
+                for (m, (w, c)) in sums {
+                    per_model.entry(m.clone()).or_default().push(w);
+                    per_model_cpu.entry(m).or_default().push(c);
+                }
+            }
+            println!(
+                "{:<12} {:>5} {:>16} {:>16} {:>16} {:>16}",
+                name,
+                n_faces,
+                d.cell(),
+                a.cell(),
+                e.cell(),
+                t.cell()
+            );
+            let pm: BTreeMap<String, f64> =
+                per_model.into_iter().map(|(k, v)| (k, median(v))).collect();
+            let pmc: BTreeMap<String, f64> = per_model_cpu
+                .into_iter()
+                .map(|(k, v)| (k, median(v)))
+                .collect();
+            for (m, v) in &pm {
+                println!(
+                    "{:<12}   network {m}: {v:.2} / {:.2} ms per frame",
+                    "", pmc[m]
+                );
+            }
+            workload.insert(
+                format!("{}/{name}", det.name()),
+                serde_json::json!({"faces": n_faces, "calls": calls, "tract_ms_per_model": pm,
+                    "tract_cpu_ms_per_model": pmc,
+                    "tract_total_ms": median(t.wall.clone()), "tract_total_cpu_ms": median(t.cpu.clone())}),
+            );
+        }
+        println!("load average (1/5/15 min): {}", load_average());
     }
     if let Some(dir) = &out {
         let w = serde_json::json!({"models_dir": ModelStore::new(None).dir, "frames": workload});

@@ -9,6 +9,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use std::collections::HashMap;
 use std::path::Path;
 use tract_onnx::prelude::*;
+use tract_onnx::tract_core::model::translator::Translate;
 
 /// One output tensor of a network: its shape and its values in row-major order.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -121,14 +122,22 @@ impl TractNet {
                     .map_err(|e| anyhow!("{}: input shape {shape:?}: {e:?}", self.name))?,
                 Source::Typed(m) => {
                     let want = m.input_fact(0).map_err(|e| anyhow!("{e:?}"))?;
-                    if want.shape.as_concrete() != Some(shape) {
-                        bail!(
+                    let fixed = want.shape.as_concrete().map(|s| s.to_vec());
+                    match fixed {
+                        Some(f) if f == shape => m.clone(),
+                        // Same sample shape, another batch size: rewire the graph with the new
+                        // batch (MobileFaceNet's file is fixed at 2; one face then costs one slot).
+                        Some(f) if f.len() == shape.len() && f[1..] == shape[1..] => {
+                            Rebatch(shape[0]).translate_model(m).map_err(|e| {
+                                anyhow!("{}: cannot run with batch {}: {e:?}", self.name, shape[0])
+                            })?
+                        }
+                        _ => bail!(
                             "{}: model input shape is {:?}, got {shape:?}",
                             self.name,
                             want.shape
-                        );
+                        ),
                     }
-                    m.clone()
                 }
             };
             // tract's decluttering can fail on some graphs (FaceNet's frozen TF graph trips its
@@ -149,6 +158,29 @@ impl TractNet {
             self.plans.insert(shape.to_vec(), (plan, state));
         }
         Ok(self.plans.get_mut(shape).expect("inserted above"))
+    }
+}
+
+/// Rewires a typed model with another batch size on its input: every op is wired again so that
+/// its output facts are recomputed. Works for graphs whose ops do not hard-code the batch.
+#[derive(Debug)]
+struct Rebatch(usize);
+
+impl Translate<TypedFact, Box<dyn TypedOp>, TypedFact, Box<dyn TypedOp>> for Rebatch {
+    fn translate_node(
+        &self,
+        _source: &TypedModel,
+        node: &TypedNode,
+        target: &mut TypedModel,
+        mapping: &HashMap<OutletId, OutletId>,
+    ) -> TractResult<TVec<OutletId>> {
+        if node.op_is::<tract_onnx::tract_core::ops::source::TypedSource>() {
+            let mut fact = node.outputs[0].fact.clone();
+            fact.shape.set(0, self.0.into());
+            return Ok(tvec!(target.add_source(&node.name, fact)?));
+        }
+        let inputs: TVec<OutletId> = node.inputs.iter().map(|i| mapping[i]).collect();
+        target.wire_node(&node.name, node.op.clone(), &inputs)
     }
 }
 

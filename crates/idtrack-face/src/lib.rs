@@ -16,12 +16,14 @@ pub mod gallery;
 pub mod imgproc;
 pub mod models;
 pub mod mtcnn;
+pub mod retinaface;
 
 pub use backend::{InferenceBackend, Network, TractBackend};
 pub use embed::{Embedder, EmbedderKind, FaceNet, MobileFaceNet};
 pub use gallery::{choose_threshold, ClassifierKind, Gallery, Match, ThresholdReport};
 pub use models::{ModelStore, INSTALL_COMMAND};
 pub use mtcnn::{Mtcnn, MtcnnConfig};
+pub use retinaface::{RetinaFace, RetinaFaceConfig};
 
 use anyhow::Result;
 use idtrack_core::{BoundingBox, CameraInfo, FaceObservation, RgbImage};
@@ -41,13 +43,49 @@ pub struct FaceDetection {
     pub landmarks: [[f64; 2]; 5],
 }
 
-/// Anything that finds faces in an image ([`Mtcnn`]; RetinaFace would be another).
+/// Anything that finds faces in an image ([`Mtcnn`], [`RetinaFace`]).
 pub trait FaceDetector: Send {
     fn detect(&mut self, img: &RgbImage) -> Result<Vec<FaceDetection>>;
 }
 
+/// Which face detector a pipeline runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DetectorKind {
+    /// MTCNN, the paper's detector (default).
+    #[default]
+    Mtcnn,
+    /// RetinaFace-MobileNet0.25: one network pass instead of a pyramid plus two refinement nets.
+    RetinaFace,
+}
+
+impl DetectorKind {
+    pub fn name(&self) -> &'static str {
+        match self {
+            DetectorKind::Mtcnn => "mtcnn",
+            DetectorKind::RetinaFace => "retinaface",
+        }
+    }
+    pub fn parse(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "mtcnn" => Ok(DetectorKind::Mtcnn),
+            "retinaface" => Ok(DetectorKind::RetinaFace),
+            _ => anyhow::bail!("unknown detector `{s}` (expected mtcnn or retinaface)"),
+        }
+    }
+}
+
+/// The detector to build and the settings of each kind (only the chosen one is used).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct DetectorConfig {
+    pub kind: DetectorKind,
+    pub mtcnn: MtcnnConfig,
+    pub retinaface: RetinaFaceConfig,
+}
+
 /// The model files a pipeline loads. Build it from a [`ModelStore`], or set the paths to your own
-/// files (same input/output layout).
+/// files (same input/output layout). Only the chosen detector's files must exist.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FaceModels {
     pub pnet: PathBuf,
@@ -55,21 +93,43 @@ pub struct FaceModels {
     pub onet: PathBuf,
     pub embedder: EmbedderKind,
     pub embedder_path: PathBuf,
+    /// RetinaFace's ONNX file (used only with [`DetectorKind::RetinaFace`]).
+    pub retinaface: PathBuf,
 }
 
 impl FaceModels {
-    /// The installed models for `embedder`; fails with the install command when one is missing.
+    /// The installed MTCNN and `embedder` models; fails with the install command when one is
+    /// missing.
     pub fn from_store(store: &ModelStore, embedder: EmbedderKind) -> Result<Self> {
+        Self::from_store_for(store, embedder, DetectorKind::Mtcnn)
+    }
+
+    /// The installed models for `detector` and `embedder`; fails with the install command when
+    /// one of them is missing (the other detector's files need not be installed).
+    pub fn from_store_for(
+        store: &ModelStore,
+        embedder: EmbedderKind,
+        detector: DetectorKind,
+    ) -> Result<Self> {
         let e = match embedder {
             EmbedderKind::MobileFaceNet => &models::MOBILEFACENET,
             EmbedderKind::FaceNet => &models::FACENET,
         };
+        let get = |m: &models::ModelFile, needed: bool| {
+            if needed {
+                store.require(m)
+            } else {
+                Ok(store.path(m))
+            }
+        };
+        let mtcnn = detector == DetectorKind::Mtcnn;
         Ok(FaceModels {
-            pnet: store.require(&models::PNET)?,
-            rnet: store.require(&models::RNET)?,
-            onet: store.require(&models::ONET)?,
+            pnet: get(&models::PNET, mtcnn)?,
+            rnet: get(&models::RNET, mtcnn)?,
+            onet: get(&models::ONET, mtcnn)?,
             embedder,
             embedder_path: store.require(e)?,
+            retinaface: get(&models::RETINAFACE, !mtcnn)?,
         })
     }
 }
@@ -106,18 +166,37 @@ impl FacePipeline {
         mtcnn: MtcnnConfig,
         backend: &dyn InferenceBackend,
     ) -> Result<Self> {
-        let det = Mtcnn::new(
+        let cfg = DetectorConfig {
             mtcnn,
-            backend.load(&models.pnet)?,
-            backend.load(&models.rnet)?,
-            backend.load(&models.onet)?,
-        )?;
+            ..Default::default()
+        };
+        Self::load_with(models, &cfg, backend)
+    }
+
+    /// The configured detector + the chosen embedder, loaded once with `backend`.
+    pub fn load_with(
+        models: &FaceModels,
+        detector: &DetectorConfig,
+        backend: &dyn InferenceBackend,
+    ) -> Result<Self> {
+        let det: Box<dyn FaceDetector> = match detector.kind {
+            DetectorKind::Mtcnn => Box::new(Mtcnn::new(
+                detector.mtcnn.clone(),
+                backend.load(&models.pnet)?,
+                backend.load(&models.rnet)?,
+                backend.load(&models.onet)?,
+            )?),
+            DetectorKind::RetinaFace => Box::new(RetinaFace::new(
+                detector.retinaface.clone(),
+                backend.load(&models.retinaface)?,
+            )?),
+        };
         let net = backend.load(&models.embedder_path)?;
         let emb: Box<dyn Embedder> = match models.embedder {
             EmbedderKind::MobileFaceNet => Box::new(MobileFaceNet::new(net, 2)),
             EmbedderKind::FaceNet => Box::new(FaceNet::new(net)),
         };
-        Ok(Self::new(Box::new(det), emb))
+        Ok(Self::new(det, emb))
     }
 
     /// Every face with its L2-normalised embedding, and the time of each stage.
@@ -153,13 +232,28 @@ impl FacePipeline {
     }
 }
 
-/// Settings of the streaming recogniser. Defaults: MTCNN's reference values, the gallery's threshold.
+/// Settings of the streaming recogniser. Defaults: MTCNN (the paper's detector) with its reference
+/// values, the gallery's threshold.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default)]
 pub struct FaceRecogniserConfig {
     pub mtcnn: MtcnnConfig,
     /// Overrides the gallery's `unknown` threshold when set.
     pub threshold: Option<f32>,
+    /// Which detector runs (MTCNN by default).
+    pub detector: DetectorKind,
+    /// RetinaFace's settings (used when `detector` is `retinaface`).
+    pub retinaface: RetinaFaceConfig,
+}
+
+impl FaceRecogniserConfig {
+    pub fn detector_config(&self) -> DetectorConfig {
+        DetectorConfig {
+            kind: self.detector,
+            mtcnn: self.mtcnn.clone(),
+            retinaface: self.retinaface.clone(),
+        }
+    }
 }
 
 /// A face with its detection, name and score.
@@ -189,7 +283,11 @@ impl FaceRecogniser {
         models_dir: Option<&Path>,
         gallery: Gallery,
     ) -> Result<Self> {
-        let models = FaceModels::from_store(&ModelStore::new(models_dir), gallery.embedder)?;
+        let models = FaceModels::from_store_for(
+            &ModelStore::new(models_dir),
+            gallery.embedder,
+            config.detector,
+        )?;
         Self::with_models(config, &models, gallery, &TractBackend)
     }
 
@@ -207,7 +305,7 @@ impl FaceRecogniser {
                 models.embedder.name()
             );
         }
-        let pipeline = FacePipeline::load(models, config.mtcnn.clone(), backend)?;
+        let pipeline = FacePipeline::load_with(models, &config.detector_config(), backend)?;
         Ok(FaceRecogniser {
             config,
             pipeline,

@@ -86,7 +86,18 @@ pub enum NmsMode {
 /// Non-maximum suppression as in the reference (areas with +1, inclusive pixel boxes): returns
 /// the kept indices, highest score first.
 pub fn nms(c: &[Candidate], threshold: f64, mode: NmsMode) -> Vec<usize> {
-    let area = |b: &[f64; 4]| (b[2] - b[0] + 1.0) * (b[3] - b[1] + 1.0);
+    nms_with(c, threshold, mode, 1.0)
+}
+
+/// NMS by intersection over union on continuous boxes (no +1: OpenCV's `NMSBoxes`, which
+/// RetinaFace's reference post-processing uses).
+pub fn nms_iou(c: &[Candidate], threshold: f64) -> Vec<usize> {
+    nms_with(c, threshold, NmsMode::Union, 0.0)
+}
+
+/// NMS where a box's side is `x2 - x1 + one` (1 for inclusive pixel boxes, 0 for continuous).
+fn nms_with(c: &[Candidate], threshold: f64, mode: NmsMode, one: f64) -> Vec<usize> {
+    let area = |b: &[f64; 4]| (b[2] - b[0] + one) * (b[3] - b[1] + one);
     let mut order: Vec<usize> = (0..c.len()).collect();
     order.sort_by(|&a, &b| c[b].score.total_cmp(&c[a].score));
     let mut keep = Vec::new();
@@ -102,8 +113,8 @@ pub fn nms(c: &[Candidate], threshold: f64, mode: NmsMode) -> Vec<usize> {
                 continue;
             }
             let bj = &c[j].b;
-            let w = (bi[2].min(bj[2]) - bi[0].max(bj[0]) + 1.0).max(0.0);
-            let h = (bi[3].min(bj[3]) - bi[1].max(bj[1]) + 1.0).max(0.0);
+            let w = (bi[2].min(bj[2]) - bi[0].max(bj[0]) + one).max(0.0);
+            let h = (bi[3].min(bj[3]) - bi[1].max(bj[1]) + one).max(0.0);
             let inter = w * h;
             let o = match mode {
                 NmsMode::Union => inter / (area(bi) + area(bj) - inter),
@@ -115,6 +126,20 @@ pub fn nms(c: &[Candidate], threshold: f64, mode: NmsMode) -> Vec<usize> {
         }
     }
     keep
+}
+
+/// `[x1, y1, x2, y2]` clipped to a `w x h` image, as a top-left + size box.
+pub fn clip_box(b: [f64; 4], w: usize, h: usize) -> BoundingBox {
+    let x0 = b[0].clamp(0.0, w as f64);
+    let y0 = b[1].clamp(0.0, h as f64);
+    let x1 = b[2].clamp(0.0, w as f64);
+    let y1 = b[3].clamp(0.0, h as f64);
+    BoundingBox {
+        x: x0,
+        y: y0,
+        w: (x1 - x0).max(0.0),
+        h: (y1 - y0).max(0.0),
+    }
 }
 
 /// Box regression (R-Net/O-Net "bbreg"): moves each edge by its offset times the box size
@@ -424,22 +449,10 @@ impl Mtcnn {
         let pick = nms(&kept, self.config.nms[3], NmsMode::Min);
         Ok(pick
             .into_iter()
-            .map(|i| {
-                let b = kept[i].b;
-                let x0 = b[0].max(0.0);
-                let y0 = b[1].max(0.0);
-                let x1 = b[2].min(w as f64);
-                let y1 = b[3].min(h as f64);
-                FaceDetection {
-                    bbox: BoundingBox {
-                        x: x0,
-                        y: y0,
-                        w: (x1 - x0).max(0.0),
-                        h: (y1 - y0).max(0.0),
-                    },
-                    score: kept[i].score,
-                    landmarks: marks[i],
-                }
+            .map(|i| FaceDetection {
+                bbox: clip_box(kept[i].b, w, h),
+                score: kept[i].score,
+                landmarks: marks[i],
             })
             .collect())
     }
@@ -526,6 +539,15 @@ mod tests {
         assert_eq!(nms(&c, 0.5, NmsMode::Union), vec![1, 0]);
         assert_eq!(nms(&c, 0.5, NmsMode::Min), vec![1]);
         assert!(nms(&[], 0.5, NmsMode::Union).is_empty());
+        // Continuous boxes (RetinaFace): [0,10]^2 and [5,15]x[0,10] overlap 50 of 150 = 1/3
+        // (with the +1 convention it would be 66/176 = 0.375).
+        let c = vec![
+            cand([0.0, 0.0, 10.0, 10.0], 0.9),
+            cand([5.0, 0.0, 15.0, 10.0], 0.8),
+        ];
+        assert_eq!(nms_iou(&c, 0.34), vec![0, 1]);
+        assert_eq!(nms_iou(&c, 0.33), vec![0]);
+        assert_eq!(nms(&c, 0.36, NmsMode::Union), vec![0]);
     }
 
     #[test]

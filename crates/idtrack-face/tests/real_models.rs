@@ -407,3 +407,133 @@ fn facenet_separates_people_too() {
         "same >= {min_same}, diff <= {max_diff}, threshold {t}"
     );
 }
+
+/// RetinaFace loaded once for the test binary.
+fn retinaface() -> Option<MutexGuard<'static, idtrack_face::RetinaFace>> {
+    static R: OnceLock<Option<Mutex<idtrack_face::RetinaFace>>> = OnceLock::new();
+    R.get_or_init(|| {
+        use idtrack_face::backend::InferenceBackend;
+        let path = match ModelStore::new(None).require(&idtrack_face::models::RETINAFACE) {
+            Ok(p) => p,
+            Err(e) if in_ci() => panic!("{e:#}"),
+            Err(e) => {
+                eprintln!("skipping: {e:#}");
+                return None;
+            }
+        };
+        Some(Mutex::new(
+            idtrack_face::RetinaFace::new(
+                idtrack_face::RetinaFaceConfig::default(),
+                TractBackend.load(&path).unwrap(),
+            )
+            .unwrap(),
+        ))
+    })
+    .as_ref()
+    .map(|m| m.lock().unwrap_or_else(|e| e.into_inner()))
+}
+
+/// RetinaFace in place of MTCNN: every test face is found and named by the gallery enrolled with
+/// MTCNN, its boxes and landmarks agree with MTCNN's (same landmark order), and odd sizes work.
+#[test]
+fn retinaface_finds_and_names_the_same_faces() {
+    let (Some(root), Some(mut p), Some(mut rf)) = (faces_dir(), pipeline(), retinaface()) else {
+        return;
+    };
+    use idtrack_face::FaceDetector;
+    let train = train_embeddings(&mut p, &root);
+    let g = gallery_of(&train, None);
+    let mut failures = Vec::new();
+    for (rel, want) in EXPECTED {
+        let img = load_rgb(&root.join(rel), Stamp::ZERO).unwrap();
+        let found = rf.detect(&img).unwrap();
+        let reference = p.detector.detect(&img).unwrap();
+        let mut f32img = Vec::new();
+        idtrack_face::imgproc::to_f32(&img, &mut f32img);
+        let mut inputs = Vec::new();
+        for f in &found {
+            p.embedder.align(
+                &f32img,
+                img.width as usize,
+                img.height as usize,
+                f,
+                &mut inputs,
+            );
+        }
+        let embs = if found.is_empty() {
+            Vec::new()
+        } else {
+            p.embedder.embed_aligned(&inputs, found.len()).unwrap()
+        };
+        let mut got: Vec<String> = embs.iter().map(|e| g.classify(e).name).collect();
+        got.sort();
+        eprintln!("{rel}: {got:?}");
+        if got != *want {
+            failures.push(format!("{rel}: want {want:?}, got {got:?}"));
+        }
+        // Each RetinaFace face overlaps an MTCNN face, with landmarks in the same order (the
+        // image-left eye first) within a fraction of the face size.
+        for f in &found {
+            let b = f.bbox;
+            let m = reference.iter().find(|r| {
+                let (cx, cy) = r.bbox.centre();
+                (b.x..b.x + b.w).contains(&cx) && (b.y..b.y + b.h).contains(&cy)
+            });
+            let Some(m) = m else { continue };
+            assert!(f.landmarks[0][0] < f.landmarks[1][0], "{rel}: {f:?}");
+            for (a, r) in f.landmarks.iter().zip(&m.landmarks) {
+                let d = ((a[0] - r[0]).powi(2) + (a[1] - r[1]).powi(2)).sqrt();
+                assert!(d < 0.15 * m.bbox.w.max(m.bbox.h), "{rel}: {a:?} vs {r:?}");
+            }
+            assert!(f.score > 0.9 && f.score <= 1.0);
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+    // Tiny images: nothing, no error; a wrong buffer: an error.
+    for (w, h) in [(1, 1), (15, 40), (40, 15), (33, 33)] {
+        assert!(rf
+            .detect(&RgbImage::new(Stamp::ZERO, w, h))
+            .unwrap()
+            .is_empty());
+    }
+    let mut bad = RgbImage::new(Stamp::ZERO, 10, 10);
+    bad.data.pop();
+    assert!(rf.detect(&bad).is_err());
+}
+
+/// The rebatched MobileFaceNet (the file fixes batch 2): a face embedded alone, in a pair and in
+/// a batch of three gets the same embedding.
+#[test]
+fn mobilefacenet_batches_agree() {
+    let (Some(root), Some(mut p)) = (faces_dir(), pipeline()) else {
+        return;
+    };
+    let img = load_rgb(
+        &root.join("knn_examples/test/obama_and_biden.jpg"),
+        Stamp::ZERO,
+    )
+    .unwrap();
+    let faces = p.detector.detect(&img).unwrap();
+    assert_eq!(faces.len(), 3);
+    let mut f32img = Vec::new();
+    idtrack_face::imgproc::to_f32(&img, &mut f32img);
+    let mut inputs = Vec::new();
+    for f in &faces {
+        p.embedder.align(
+            &f32img,
+            img.width as usize,
+            img.height as usize,
+            f,
+            &mut inputs,
+        );
+    }
+    let per = inputs.len() / 3;
+    let all = p.embedder.embed_aligned(&inputs, 3).unwrap();
+    let pair = p.embedder.embed_aligned(&inputs[per..], 2).unwrap();
+    let one = p.embedder.embed_aligned(&inputs[2 * per..], 1).unwrap();
+    for (a, b) in [(&all[1], &pair[0]), (&all[2], &pair[1]), (&all[2], &one[0])] {
+        assert!(cosine(a, b) > 0.9999, "{}", cosine(a, b));
+    }
+    // Different faces stay different.
+    assert!(cosine(&all[0], &all[1]) < 0.5);
+}
