@@ -1,15 +1,23 @@
 //! The RGB-D camera: a 2.5D column renderer over the shared 2D ray caster.
 //!
-//! For each image column one 2D ray is cast (see [`crate::geom`]); every hit is a vertical
-//! extrusion whose side covers a row span given by the pinhole (`v = cy + fy (h_cam - z) / Z`), and
-//! whose top (when below the camera) covers the rows between its entry and exit distances. Hits are
-//! drawn near to far into a list of still-free row intervals, so each pixel is written once; the
-//! remaining rows are floor or ceiling, whose depth depends on the row only. The ray direction is
-//! scaled to a unit forward component so the ray parameter is directly the optical depth `Z` that
-//! a RealSense reports. This is exact for vertical extrusions and a camera with zero pitch.
+//! For each image column one 2D ray is cast (see [`crate::geom`]), against only the primitives
+//! whose bearing interval covers the column; every hit is a vertical extrusion whose side covers
+//! a row span given by the pinhole (`v = cy + fy (h_cam - z) / Z`), and whose top (when below the
+//! camera) covers the rows between its entry and exit distances. Hits are drawn near to far into
+//! a list of still-free row intervals, so each pixel is decided once; the remaining rows are
+//! floor or ceiling, whose depth depends on the row only. The ray direction is scaled to a unit
+//! forward component so the ray parameter is directly the optical depth `Z` that a RealSense
+//! reports. This is exact for vertical extrusions.
+//!
+//! A pitched camera (the mount's `pitch_deg`) keeps the same scheme: a vertical plane through the
+//! camera still holds one 2D ray's hits, the image line it projects to is slanted, and both the
+//! vertical slope of a pixel's ray and the ratio of optical to forward depth depend on its row
+//! only. The 2D rays are then cast in bins of lateral direction finer than a pixel and each pixel
+//! reads the bin its ray falls in (at most half a bin, under half a pixel, off), with depth scaled
+//! per row; the geometry is that of `idtrack_core::SensorMount::optical_to_base()`.
 
 use crate::faces::FaceSet;
-use crate::geom::{cast_all, Hit, Owner, Part, Prim};
+use crate::geom::{cast_all_where, Hit, Owner, Part, Prim};
 use crate::scenario::{CameraConfig, Lighting};
 use crate::world::{Person, HEAD_RADIUS};
 use idtrack_core::{
@@ -105,31 +113,104 @@ struct Span {
 /// Length of the precomputed noise tables (read from a random offset per row and frame).
 const NOISE_LEN: usize = 1 << 16;
 
-/// Camera renderer with its reusable buffers. Rendering is two passes: per column, the 2D ray
-/// cast gives a few row spans; then rows are rasterised in memory order from those spans (no
-/// per-pixel ray casting, sequential writes), and noise is added row by row from tables.
+/// Row geometry of a camera tilted by `pitch` about its x axis (positive looks down, as
+/// `idtrack_core::SensorMount::pitch`). A pixel `(u, v)` with `a = (u - cx) / fx`,
+/// `b = (v - cy) / fy` looks along `(a, b cos p + sin p, cos p - b sin p)` in the level frame
+/// (right, down, forward). Both the vertical slope and the ratio of optical depth to forward
+/// distance depend on the row only, so per row: optical depth `Z = t / zl` for a point at
+/// forward distance `t`, `Z = k / dv` for a horizontal plane `k = fy (h_cam - z)` below, and the
+/// pixel's horizontal ray has lateral factor `-a / zl`.
+#[derive(Debug, Clone, Copy)]
+struct RowGeom {
+    /// `fy * (b cos p + sin p)`: signed distance from the horizon in pixels (`v - cy` unpitched).
+    dv: f32,
+    /// `1 / zl`, `zl = cos p - b sin p` (1 unpitched).
+    inv_zl: f32,
+    zl: f64,
+    /// Bin spacing over pixel spacing in this row, `zl_max / zl` (>= 1).
+    ratio: f64,
+}
+
+/// How the 2D ray bins map to the image. Unpitched, bin `b` is column `b` (exact, the fast path);
+/// pitched, bins are uniform in lateral factor, no coarser than a pixel in any row, and a pixel
+/// reads bin `round(b0 + (u - cx) * ratio(v))`.
+#[derive(Debug, Clone, Copy)]
+struct Tilt {
+    pitched: bool,
+    tan: f64,
+    cos: f64,
+    sin: f64,
+    /// Bin of lateral factor 0 (`cx` unpitched) and bins per unit of lateral factor (`fx`).
+    b0: f64,
+    per_l: f64,
+    n_bins: usize,
+}
+
+/// Camera renderer with its reusable buffers. Rendering is two passes: per 2D ray bin (a column
+/// when the camera is level), one ray cast gives a few row spans; then rows are rasterised in
+/// memory order from a per-bin state that changes only where a span starts (no per-pixel ray
+/// casting, sequential writes), and noise is added row by row from tables.
 pub struct CameraRenderer {
     pub info: CameraInfo,
     cfg: CameraConfig,
+    tilt: Tilt,
+    rows: Vec<RowGeom>,
+    /// Prefix sums over rows of pixels per bin (`1 / ratio`), for the ground-truth pixel counts.
+    row_weight: Vec<f64>,
     /// One row of noiseless depth (metres), reused.
     depth: Vec<f32>,
     spans: Vec<Span>,
-    /// Index of each column's first span; spans of a column are sorted by row.
+    /// Index of each bin's first span; spans of a bin are sorted by row and cover every row.
     col_start: Vec<usize>,
-    cursor: Vec<usize>,
+    /// Span starts below row 0 as `(bin, span)`, sorted by row; `ev_start[v]` is row v's first.
+    events: Vec<(u32, u32)>,
+    ev_start: Vec<u32>,
     hits: Vec<(usize, Hit)>,
     free: Vec<(i32, i32)>,
     free_next: Vec<(i32, i32)>,
+    /// Per primitive: the bins it can cover this frame, inclusive (`(1, 0)`: none).
+    prim_bins: Vec<(u32, u32)>,
+    /// Per-bin state of the current row: side depth, plane constant, colour, floor flag.
+    st: RowState,
+    /// The state gathered per pixel of the current row (pitched camera only).
+    gathered: RowState,
     normal_table: Vec<f32>,
     rgb_noise: Vec<i16>,
     uniform: Vec<u16>,
     hole_row: Vec<u8>,
-    /// Column ray directions: lateral factor `-(u - cx) / fx` (left positive).
-    col_left: Vec<f64>,
-    /// World ray direction per column of the current frame (forward component 1).
-    col_dir: Vec<[f32; 2]>,
+    /// Lateral factor of each bin's ray, left positive (`-(u - cx) / fx` when level).
+    bin_left: Vec<f64>,
     /// Wall time of the last frame's phases, ms: column pass, rasterise, faces, rgb noise, depth.
     pub phase_ms: [f32; 5],
+}
+
+/// What each bin (or pixel) shows in the current row. Depth is `a * inv_zl + k * inv_dv`: a side
+/// has `k = 0`, a plane `a = 0`, so both are one multiply-add per pixel.
+#[derive(Debug, Clone, Default)]
+struct RowState {
+    a: Vec<f32>,
+    k: Vec<f32>,
+    colour: Vec<u8>,
+    floor: Vec<u8>,
+}
+
+impl RowState {
+    fn new(n: usize) -> RowState {
+        RowState {
+            a: vec![0.0; n],
+            k: vec![0.0; n],
+            colour: vec![0; 3 * n],
+            floor: vec![0; n],
+        }
+    }
+    #[inline]
+    fn set(&mut self, i: usize, sp: &Span) {
+        let side = sp.kind == SpanKind::Side;
+        self.a[i] = if side { sp.z } else { 0.0 };
+        self.k[i] = if side { 0.0 } else { sp.z };
+        self.colour[3 * i..3 * i + 3].copy_from_slice(&sp.colour);
+        self.floor[i] = (sp.kind == SpanKind::Floor) as u8;
+    }
 }
 
 #[inline]
@@ -140,21 +221,106 @@ fn xorshift(s: &mut u32) -> u32 {
     *s
 }
 
+/// Fill `dst` (whole RGB pixels) with one colour.
+#[inline]
+fn fill3(dst: &mut [u8], c: [u8; 3]) {
+    for px in dst.chunks_exact_mut(3) {
+        px.copy_from_slice(&c);
+    }
+}
+
 impl CameraRenderer {
     pub fn new(cfg: &CameraConfig, rng: &mut ChaCha8Rng) -> CameraRenderer {
         let info = CameraInfo::from_hfov(cfg.width, cfg.height, cfg.hfov_deg.to_radians());
-        let w = cfg.width as usize;
+        let (w, h) = (cfg.width as usize, cfg.height as usize);
         let amp = cfg.rgb_noise.max(0.0).round() as i32;
+        let pitch = cfg.mount.pitch_deg.to_radians();
+        let (sin, cos) = pitch.sin_cos();
+        let pitched = pitch != 0.0;
+        let zl_of = |v: usize| {
+            if pitched {
+                cos - (v as f64 - info.cy) / info.fy * sin
+            } else {
+                1.0
+            }
+        };
+        let zl_max = (0..h).map(zl_of).fold(f64::MIN, f64::max);
+        let zl_min = (0..h).map(zl_of).fold(f64::MAX, f64::min);
+        let rows: Vec<RowGeom> = (0..h)
+            .map(|v| {
+                let zl = zl_of(v);
+                let dv = if pitched {
+                    ((v as f64 - info.cy) * cos + info.fy * sin) as f32
+                } else {
+                    v as f32 - info.cy as f32
+                };
+                RowGeom {
+                    dv,
+                    inv_zl: (1.0 / zl) as f32,
+                    zl,
+                    ratio: zl_max / zl,
+                }
+            })
+            .collect();
+        let tilt = if pitched {
+            // Bins as fine as a pixel in the row where they are densest (the largest zl), wide
+            // enough for the row where the image is widest (the smallest zl), plus a margin.
+            let per_l = info.fx * zl_max;
+            let b0 = (info.cx * zl_max / zl_min).ceil() + 2.0;
+            Tilt {
+                pitched,
+                tan: pitch.tan(),
+                cos,
+                sin,
+                b0,
+                per_l,
+                n_bins: 2 * b0 as usize + 1,
+            }
+        } else {
+            Tilt {
+                pitched,
+                tan: 0.0,
+                cos: 1.0,
+                sin: 0.0,
+                b0: info.cx,
+                per_l: info.fx,
+                n_bins: w,
+            }
+        };
+        let col_left: Vec<f64> = (0..w).map(|u| -(u as f64 - info.cx) / info.fx).collect();
+        let bin_left = if pitched {
+            (0..tilt.n_bins)
+                .map(|b| (tilt.b0 - b as f64) / tilt.per_l)
+                .collect()
+        } else {
+            col_left.clone()
+        };
+        let mut row_weight = vec![0.0; h + 1];
+        for v in 0..h {
+            row_weight[v + 1] = row_weight[v] + 1.0 / rows[v].ratio;
+        }
+        let nb = tilt.n_bins;
         CameraRenderer {
             info,
             cfg: cfg.clone(),
+            tilt,
+            rows,
+            row_weight,
             depth: vec![0.0; w],
-            spans: Vec::with_capacity(w * 8),
-            col_start: vec![0; w + 1],
-            cursor: vec![0; w],
+            spans: Vec::with_capacity(nb * 8),
+            col_start: vec![0; nb + 1],
+            events: Vec::with_capacity(nb * 8),
+            ev_start: vec![0; h + 1],
             hits: Vec::with_capacity(64),
             free: Vec::with_capacity(16),
             free_next: Vec::with_capacity(16),
+            prim_bins: Vec::with_capacity(128),
+            st: RowState::new(nb),
+            gathered: if pitched {
+                RowState::new(w)
+            } else {
+                RowState::default()
+            },
             normal_table: (0..NOISE_LEN + 4096)
                 .map(|_| crate::world::gauss(rng) as f32)
                 .collect(),
@@ -163,13 +329,49 @@ impl CameraRenderer {
                 .collect(),
             uniform: (0..NOISE_LEN + 4096).map(|_| rng.gen::<u16>()).collect(),
             hole_row: vec![0; w],
-            col_left: (0..w).map(|u| -(u as f64 - info.cx) / info.fx).collect(),
-            col_dir: vec![[0.0; 2]; w],
+            bin_left,
             phase_ms: [0.0; 5],
         }
     }
 
-    /// Render one frame. `cam` is the camera's planar pose in the world, `height` its height.
+    /// The camera's downward tilt, radians (from the scenario's `camera.mount.pitch_deg`).
+    pub fn pitch(&self) -> f64 {
+        self.cfg.mount.pitch_deg.to_radians()
+    }
+
+    /// Image row of a point `num = h_cam - z` metres below the camera at forward distance `t`.
+    #[inline]
+    fn row_of(&self, num: f64, t: f64) -> f64 {
+        let (fy, cy) = (self.info.fy, self.info.cy);
+        if !self.tilt.pitched {
+            return cy + fy * num / t;
+        }
+        // The slope s = num / t is tan(pitch + atan b): invert for b.
+        let s = num / t;
+        let den = 1.0 + s * self.tilt.tan;
+        if den <= 1e-9 {
+            // Beyond 90 degrees from the optical axis: off the image on that side.
+            return if s < 0.0 {
+                f64::NEG_INFINITY
+            } else {
+                f64::INFINITY
+            };
+        }
+        cy + fy * (s - self.tilt.tan) / den
+    }
+
+    /// The 2D ray bin that pixel `(u, v)` reads.
+    #[inline]
+    fn bin_of(&self, u: usize, v: usize) -> usize {
+        if !self.tilt.pitched {
+            return u;
+        }
+        let b = (self.tilt.b0 + (u as f64 - self.info.cx) * self.rows[v].ratio).round();
+        (b.max(0.0) as usize).min(self.tilt.n_bins - 1)
+    }
+
+    /// Render one frame. `cam` is the camera's planar pose in the world, `height` its height; the
+    /// pitch comes from the camera's mount in the scenario.
     #[allow(clippy::too_many_arguments)]
     pub fn render(
         &mut self,
@@ -188,7 +390,7 @@ impl CameraRenderer {
     ) -> CameraFrame {
         let (w, h) = (self.cfg.width as usize, self.cfg.height as usize);
         let images = self.cfg.images;
-        let mut pixels = vec![0u32; people.len()];
+        let mut weights = vec![0f64; people.len()];
         let t0 = std::time::Instant::now();
         self.column_pass(
             cam,
@@ -196,10 +398,11 @@ impl CameraRenderer {
             prims,
             people,
             lighting,
-            &mut pixels,
+            &mut weights,
             room_height,
             ceiling,
         );
+        let pixels: Vec<u32> = weights.iter().map(|&x| x.round() as u32).collect();
         let t1 = std::time::Instant::now();
         let mut rgb = Vec::new();
         let mut depth = Vec::new();
@@ -255,35 +458,24 @@ impl CameraRenderer {
                     0
                 };
                 let level = photo.level_for(bbox.h, blur);
-                let lab = head_label(pi);
-                let u0 = bbox.x.ceil().max(0.0) as usize;
-                let u1 = ((bbox.x + bbox.w).floor() as usize).min(w - 1);
-                let v0 = bbox.y.ceil().max(0.0) as usize;
-                let v1 = ((bbox.y + bbox.h).floor() as usize).min(h - 1);
                 let gain = b as f32;
-                for u in u0..=u1 {
+                let (u0, u1, v0, v1) = box_pixels(&bbox, w, h);
+                self.for_label_pixels(head_label(pi), u0, u1, v0, v1, |u, v| {
                     let fxn = (u as f64 - bbox.x) / bbox.w;
-                    for sp in &self.spans[self.col_start[u]..self.col_start[u + 1]] {
-                        if sp.label != lab {
-                            continue;
-                        }
-                        for v in (sp.v0 as usize).max(v0)..=(sp.v1 as usize).min(v1) {
-                            let fyn = (v as f64 - bbox.y) / bbox.h;
-                            // An oval face, blended into the head at its rim.
-                            let r2 = (2.0 * fxn - 1.0).powi(2) + (2.0 * fyn - 1.0).powi(2);
-                            let alpha = ((1.0 - r2) / 0.25).clamp(0.0, 1.0) as f32;
-                            if alpha <= 0.0 {
-                                continue;
-                            }
-                            let px = photo.sample(level, fxn, fyn);
-                            let i = (v * w + u) * 3;
-                            for k in 0..3 {
-                                let c = (px[k] * gain).clamp(0.0, 255.0);
-                                rgb[i + k] = (alpha * c + (1.0 - alpha) * rgb[i + k] as f32) as u8;
-                            }
-                        }
+                    let fyn = (v as f64 - bbox.y) / bbox.h;
+                    // An oval face, blended into the head at its rim.
+                    let r2 = (2.0 * fxn - 1.0).powi(2) + (2.0 * fyn - 1.0).powi(2);
+                    let alpha = ((1.0 - r2) / 0.25).clamp(0.0, 1.0) as f32;
+                    if alpha <= 0.0 {
+                        return;
                     }
-                }
+                    let px = photo.sample(level, fxn, fyn);
+                    let i = (v * w + u) * 3;
+                    for k in 0..3 {
+                        let c = (px[k] * gain).clamp(0.0, 255.0);
+                        rgb[i + k] = (alpha * c + (1.0 - alpha) * rgb[i + k] as f32) as u8;
+                    }
+                });
             }
         }
 
@@ -326,7 +518,38 @@ impl CameraRenderer {
         frame
     }
 
-    /// Pass 1: per column, cast one 2D ray and turn its hits (near to far) into row spans.
+    /// The bins each primitive can cover from `o` looking along `heading`: its bearing interval
+    /// through the lateral factor `tan(bearing)` (front half only). Walls cover all bins.
+    fn bound_prims(&mut self, prims: &[Prim], o: [f64; 2], heading: f64) {
+        let nb = self.tilt.n_bins;
+        let all = (0u32, nb as u32 - 1);
+        let lim = std::f64::consts::FRAC_PI_2 - 1e-9;
+        let (b0, per_l) = (self.tilt.b0, self.tilt.per_l);
+        self.prim_bins.clear();
+        for p in prims {
+            let r = match p.bearing_interval(o, heading) {
+                None => all,
+                Some((lo, hi)) => {
+                    let (lo, hi) = (lo.max(-lim), hi.min(lim));
+                    if lo > hi {
+                        (1, 0)
+                    } else {
+                        // Bin = b0 - per_l * lateral; one bin of margin each side.
+                        let first = (b0 - per_l * hi.tan()).floor() - 1.0;
+                        let last = (b0 - per_l * lo.tan()).ceil() + 1.0;
+                        if last < 0.0 || first > (nb - 1) as f64 {
+                            (1, 0)
+                        } else {
+                            (first.max(0.0) as u32, (last as u32).min(nb as u32 - 1))
+                        }
+                    }
+                }
+            };
+            self.prim_bins.push(r);
+        }
+    }
+
+    /// Pass 1: per bin, cast one 2D ray and turn its hits (near to far) into row spans.
     #[inline(never)]
     #[allow(clippy::too_many_arguments)]
     fn column_pass(
@@ -336,24 +559,30 @@ impl CameraRenderer {
         prims: &[Prim],
         people: &[Person],
         lighting: &Lighting,
-        pixels: &mut [u32],
+        pixels: &mut [f64],
         room_height: f64,
         ceiling: [u8; 3],
     ) {
-        let (w, h) = (self.cfg.width as usize, self.cfg.height as usize);
-        let (fy, cy) = (self.info.fy, self.info.cy);
+        let h = self.cfg.height as usize;
+        let nb = self.tilt.n_bins;
+        let fy = self.info.fy;
+        let horizon = self.info.cy - fy * self.tilt.tan;
         let ceil_col = crate::world::shade(ceiling, lighting.ambient.clamp(0.5, 1.1));
         let (s, c) = cam.theta.sin_cos();
         let o = [cam.x, cam.y];
+        self.bound_prims(prims, o, cam.theta);
         self.spans.clear();
-        for u in 0..w {
+        for u in 0..nb {
             self.col_start[u] = self.spans.len();
-            let l = self.col_left[u];
-            // forward + l * left, forward component 1 => t is the optical depth Z.
+            let l = self.bin_left[u];
+            // forward + l * left, forward component 1 => t is the forward distance.
             let d = [c - l * s, s + l * c];
-            self.col_dir[u] = [d[0] as f32, d[1] as f32];
             let dn = (d[0] * d[0] + d[1] * d[1]).sqrt();
-            cast_all(prims, o, d, &mut self.hits);
+            let bins = &self.prim_bins;
+            let ub = u as u32;
+            cast_all_where(prims, o, d, &mut self.hits, |i| {
+                bins[i].0 <= ub && ub <= bins[i].1
+            });
             self.free.clear();
             self.free.push((0, h as i32 - 1));
             for k in 0..self.hits.len() {
@@ -386,11 +615,11 @@ impl CameraRenderer {
                     z1 -= 0.08 * round;
                     z0 += 0.05 * round;
                 }
-                let v_top = cy + fy * (hc - z1) / z;
-                let v_bot = cy + fy * (hc - z0) / z;
+                let v_top = self.row_of(hc - z1, z);
+                let v_bot = self.row_of(hc - z0, z);
                 let r0 = v_top.ceil().max(0.0) as i32;
                 let r1 = (v_bot.floor() as i32).min(h as i32 - 1);
-                let mut n = 0;
+                let mut n = 0.0;
                 if r0 <= r1 {
                     let mut colour = p.colour;
                     let mut split = r0 - 1;
@@ -417,7 +646,7 @@ impl CameraRenderer {
                 }
                 // Top cap, visible from above.
                 if p.z1 < hc && hit.t_out > z {
-                    let v_far = cy + fy * (hc - p.z1) / hit.t_out;
+                    let v_far = self.row_of(hc - p.z1, hit.t_out);
                     let c0 = v_far.ceil().max(0.0) as i32;
                     let c1 = (v_top.ceil() as i32 - 1).min(h as i32 - 1);
                     if c0 <= c1 {
@@ -432,7 +661,7 @@ impl CameraRenderer {
             // Floor below the horizon, ceiling above, in the rows still free.
             let free = std::mem::take(&mut self.free);
             for &(a, b) in &free {
-                let split = (cy.floor() as i32).clamp(a - 1, b);
+                let split = (horizon.floor() as i32).clamp(a - 1, b);
                 if a <= split {
                     self.spans.push(Span {
                         v0: a as u16,
@@ -455,7 +684,7 @@ impl CameraRenderer {
                 }
             }
             self.free = free;
-            // Sort this column's spans by row (few spans: insertion sort).
+            // Sort this bin's spans by row (few spans: insertion sort).
             let col = &mut self.spans[self.col_start[u]..];
             for i in 1..col.len() {
                 let mut j = i;
@@ -465,11 +694,12 @@ impl CameraRenderer {
                 }
             }
         }
-        self.col_start[w] = self.spans.len();
+        self.col_start[nb] = self.spans.len();
     }
 
-    /// Take rows `r0..=r1` out of the free intervals of the current column, pushing a span for
-    /// each free piece. Returns the number of rows claimed.
+    /// Take rows `r0..=r1` out of the free intervals of the current bin, pushing a span for
+    /// each free piece. Returns the number of image pixels claimed (rows, weighted by pixels per
+    /// bin when pitched).
     fn claim(
         &mut self,
         r0: i32,
@@ -478,11 +708,11 @@ impl CameraRenderer {
         z: f32,
         colour: [u8; 3],
         label: u16,
-    ) -> u32 {
+    ) -> f64 {
         if r0 > r1 {
-            return 0;
+            return 0.0;
         }
-        let mut n = 0;
+        let mut n = 0.0;
         self.free_next.clear();
         for &(a, b) in &self.free {
             let lo = a.max(r0);
@@ -505,14 +735,44 @@ impl CameraRenderer {
                 z,
                 colour,
             });
-            n += (hi - lo + 1) as u32;
+            n += if self.tilt.pitched {
+                self.row_weight[hi as usize + 1] - self.row_weight[lo as usize]
+            } else {
+                (hi - lo + 1) as f64
+            };
         }
         std::mem::swap(&mut self.free, &mut self.free_next);
         n
     }
 
-    /// Pass 2: rasterise rows in memory order from the column spans: colour (when `rgb` is not
-    /// empty), noiseless depth and labels.
+    /// Sort the span starts by row (counting sort), so the row pass updates only what changes.
+    fn build_events(&mut self) {
+        let h = self.cfg.height as usize;
+        self.ev_start.iter_mut().for_each(|x| *x = 0);
+        for b in 0..self.tilt.n_bins {
+            for sp in &self.spans[self.col_start[b] + 1..self.col_start[b + 1]] {
+                self.ev_start[sp.v0 as usize + 1] += 1;
+            }
+        }
+        for v in 0..h {
+            self.ev_start[v + 1] += self.ev_start[v];
+        }
+        let n = self.ev_start[h] as usize;
+        self.events.clear();
+        self.events.resize(n, (0, 0));
+        // Fill with a moving cursor per row, then restore the starts.
+        let mut cursor = self.ev_start.clone();
+        for b in 0..self.tilt.n_bins {
+            for si in self.col_start[b] + 1..self.col_start[b + 1] {
+                let v = self.spans[si].v0 as usize;
+                self.events[cursor[v] as usize] = (b as u32, si as u32);
+                cursor[v] += 1;
+            }
+        }
+    }
+
+    /// Pass 2: rasterise rows in memory order: colour (when `rgb` is not empty), noiseless depth,
+    /// then the sensor's depth model.
     #[allow(clippy::too_many_arguments)]
     #[inline(never)]
     fn rasterise(
@@ -526,65 +786,68 @@ impl CameraRenderer {
         lighting: &Lighting,
     ) {
         let (w, h) = (self.cfg.width as usize, self.cfg.height as usize);
-        let (fy, cy) = (self.info.fy as f32, self.info.cy as f32);
         let images = !rgb.is_empty();
         let floor_dark = crate::world::shade(floor, 0.88);
-        let (ox, oy) = (cam.x as f32, cam.y as f32);
-        // Per column: the current span and the last row it covers.
-        for u in 0..w {
-            self.cursor[u] = self.col_start[u];
+        let (s, c) = cam.theta.sin_cos();
+        let (fx, fy, cx) = (self.info.fx, self.info.fy as f32, self.info.cx);
+        self.build_events();
+        let mut st = std::mem::take(&mut self.st);
+        let mut g = std::mem::take(&mut self.gathered);
+        for b in 0..self.tilt.n_bins {
+            st.set(b, &self.spans[self.col_start[b]]);
         }
+        let mut drow = std::mem::take(&mut self.depth);
         for v in 0..h {
-            let dv = v as f32 - cy;
-            let inv_dv = 1.0 / dv.abs().max(1e-3);
-            let floor_z = fy * hc as f32 * inv_dv;
-            // Floor brightness per row, at the row's centre (light varies slowly).
-            let (c0, c1) = if images && dv > 0.0 {
-                let dir = self.col_dir[w / 2];
-                let (x, y) = (ox + floor_z * dir[0], oy + floor_z * dir[1]);
-                let b = light_at(lighting, x as f64, y as f64) as f32;
-                (shade_f32(floor, b), shade_f32(floor_dark, b))
-            } else {
-                (floor, floor_dark)
-            };
-            let mut drow = std::mem::take(&mut self.depth);
-            let vv = v as u16;
-            let spans = &self.spans;
-            let mut crow = if images {
-                &mut rgb[v * w * 3..(v + 1) * w * 3]
-            } else {
-                &mut [][..]
-            };
-            for (u, (cur, d)) in self.cursor.iter_mut().zip(drow.iter_mut()).enumerate() {
-                let mut ci = *cur;
-                while spans[ci].v1 < vv {
-                    ci += 1;
+            for &(b, si) in &self.events[self.ev_start[v] as usize..self.ev_start[v + 1] as usize] {
+                st.set(b as usize, &self.spans[si as usize]);
+            }
+            let rg = self.rows[v];
+            let inv_dv = 1.0 / rg.dv.abs().max(1e-3);
+            let inv_zl = rg.inv_zl;
+            // Unpitched, bins are columns; pitched, gather each pixel's bin.
+            let row: &RowState = if self.tilt.pitched {
+                for u in 0..w {
+                    let b = self.bin_of(u, v);
+                    g.a[u] = st.a[b];
+                    g.k[u] = st.k[b];
+                    g.colour[3 * u..3 * u + 3].copy_from_slice(&st.colour[3 * b..3 * b + 3]);
+                    g.floor[u] = st.floor[b];
                 }
-                *cur = ci;
-                let sp = &spans[ci];
-                // Sides have constant depth; tops, floor and ceiling are planes: k / |v - cy|.
-                *d = if sp.kind == SpanKind::Side {
-                    sp.z
-                } else {
-                    sp.z * inv_dv
-                };
-                if images {
-                    let col = if sp.kind == SpanKind::Floor {
-                        let dir = self.col_dir[u];
-                        let fx_ = floor_z * dir[0] + ox;
-                        let fy_ = floor_z * dir[1] + oy;
-                        // 0.5 m tiles; the offset keeps the truncation a floor inside the room.
-                        if ((fx_ * 2.0 + 1024.0) as i32 + (fy_ * 2.0 + 1024.0) as i32) & 1 == 0 {
-                            c0
-                        } else {
-                            c1
-                        }
-                    } else {
-                        sp.colour
-                    };
-                    let (px, rest) = std::mem::take(&mut crow).split_at_mut(3);
-                    px.copy_from_slice(&col);
-                    crow = rest;
+                &g
+            } else {
+                &st
+            };
+            for ((d, &a), &k) in drow.iter_mut().zip(&row.a[..w]).zip(&row.k[..w]) {
+                *d = a * inv_zl + k * inv_dv;
+            }
+            if images {
+                let crow = &mut rgb[v * w * 3..(v + 1) * w * 3];
+                crow.copy_from_slice(&row.colour[..3 * w]);
+                if rg.dv > 0.0 {
+                    // The floor in 0.5 m tiles. Along a row the floor point is linear in u:
+                    // x = x0 + xu * u (likewise y), so tiles are runs between analytic crossings.
+                    let floor_t = (fy * hc as f32 * inv_dv) as f64 * rg.zl;
+                    let k = floor_t / (fx * rg.zl);
+                    // Lateral factor of pixel u is -(u - cx) / (fx zl); tile coordinates 2x + 1024.
+                    let gx0 = 2.0 * (cam.x + floor_t * c - k * s * cx) + 1024.0;
+                    let gxu = 2.0 * k * s;
+                    let gy0 = 2.0 * (cam.y + floor_t * s + k * c * cx) + 1024.0;
+                    let gyu = -2.0 * k * c;
+                    // Brightness at the row's centre (light varies slowly).
+                    let um = (w / 2) as f64;
+                    let bl = light_at(
+                        lighting,
+                        (gx0 + gxu * um - 1024.0) / 2.0,
+                        (gy0 + gyu * um - 1024.0) / 2.0,
+                    ) as f32;
+                    let (c0, c1) = (shade_f32(floor, bl), shade_f32(floor_dark, bl));
+                    let fl = &row.floor[..w];
+                    let mut u = run_end(fl, 0, 0);
+                    while u < w {
+                        let e = run_end(fl, u, 1);
+                        fill_tiles(&mut crow[3 * u..3 * e], u, [gx0, gxu, gy0, gyu], c0, c1);
+                        u = run_end(fl, e, 0);
+                    }
                 }
             }
             if !depth_out.is_empty() {
@@ -592,8 +855,10 @@ impl CameraRenderer {
                 self.depth_row(&drow, &mut hole, &mut depth_out[v * w..(v + 1) * w], seed);
                 self.hole_row = hole;
             }
-            self.depth = drow;
         }
+        self.depth = drow;
+        self.st = st;
+        self.gathered = g;
     }
 
     /// Sensor noise on the colour image, from a table at a random offset per row.
@@ -627,14 +892,28 @@ impl CameraRenderer {
         // Hole probability 0.2 % + 2 % (Z / Z_max)^2, as a threshold on a uniform u16.
         let hole_k = 0.02 * 65536.0 / (zmax * zmax);
         hole_row.fill(0);
-        for u in 1..w {
-            let (z, zl) = (row[u], row[u - 1]);
-            if zl > z * 1.1 {
-                let band = ((fb * (1.0 / z - 1.0 / zl.min(50.0))) as usize)
-                    .min(40)
-                    .min(u);
-                hole_row[u - band..u].fill(1);
+        // Depth steps are rare: test 16 pixel pairs at a time branch-free, look closer only
+        // where a chunk has one.
+        const CH: usize = 16;
+        let mut u0 = 1;
+        while u0 < w {
+            let u1 = (u0 + CH).min(w);
+            let step = row[u0..u1]
+                .iter()
+                .zip(&row[u0 - 1..u1 - 1])
+                .fold(false, |acc, (&z, &zl)| acc | (zl > z * 1.1));
+            if step {
+                for u in u0..u1 {
+                    let (z, zl) = (row[u], row[u - 1]);
+                    if zl > z * 1.1 {
+                        let band = ((fb * (1.0 / z - 1.0 / zl.min(50.0))) as usize)
+                            .min(40)
+                            .min(u);
+                        hole_row[u - band..u].fill(1);
+                    }
+                }
             }
+            u0 = u1;
         }
         let o1 = (xorshift(seed) as usize) % NOISE_LEN;
         let o2 = (xorshift(seed) as usize) % NOISE_LEN;
@@ -651,12 +930,60 @@ impl CameraRenderer {
             // Branch-free so that the loop vectorises.
             let ok =
                 ((un as f32) >= 131.0 + hole_k * z * z) & (hr == 0) & (zn >= zmin) & (zn <= zmax);
-            *o = (zn * 1000.0 + 0.5).clamp(0.0, 65535.0) as u16 * ok as u16;
+            // Millimetres rounded to nearest: adding 2^23 puts the integer in the low mantissa
+            // bits (exact for 0..=65535), which vectorises where a float cast does not.
+            let mm = ((zn * 1000.0).clamp(0.0, 65535.0) + 8_388_608.0).to_bits() as u16;
+            *o = if ok { mm } else { 0 };
         }
     }
 
+    /// Call `f(u, v)` for every pixel of the box `u0..=u1, v0..=v1` that shows label `lab`.
+    fn for_label_pixels(
+        &self,
+        lab: u16,
+        u0: usize,
+        u1: usize,
+        v0: usize,
+        v1: usize,
+        mut f: impl FnMut(usize, usize),
+    ) {
+        if u0 > u1 || v0 > v1 {
+            return;
+        }
+        if !self.tilt.pitched {
+            for u in u0..=u1 {
+                for sp in &self.spans[self.col_start[u]..self.col_start[u + 1]] {
+                    if sp.label == lab {
+                        for v in (sp.v0 as usize).max(v0)..=(sp.v1 as usize).min(v1) {
+                            f(u, v);
+                        }
+                    }
+                }
+            }
+            return;
+        }
+        for v in v0..=v1 {
+            for u in u0..=u1 {
+                if self
+                    .span_at(u as u32, v as u32)
+                    .is_some_and(|s| s.label == lab)
+                {
+                    f(u, v);
+                }
+            }
+        }
+    }
+
+    /// Where a point `fwd_m` metres ahead (level), `right_m` to the right and `down_m` below the
+    /// camera lands in the pitched optical frame: `(x, y, z)` (right, down, forward).
+    #[inline]
+    fn level_to_optical(&self, right_m: f64, down_m: f64, fwd_m: f64) -> (f64, f64, f64) {
+        let (c, s) = (self.tilt.cos, self.tilt.sin);
+        (right_m, c * down_m - s * fwd_m, s * down_m + c * fwd_m)
+    }
+
     /// Face box (pixels) and relative yaw when the face of `person` is towards the camera,
-    /// unoccluded enough and large enough; reads the label buffer of the current frame.
+    /// unoccluded enough and large enough; reads the spans of the current frame.
     fn face_geometry(
         &self,
         person: &Person,
@@ -675,13 +1002,16 @@ impl CameraRenderer {
         }
         let fx_ = person.x + HEAD_RADIUS * hy.cos() - o[0];
         let fy_ = person.y + HEAD_RADIUS * hy.sin() - o[1];
-        let z = fx_ * fwd[0] + fy_ * fwd[1];
+        let (lat, down, z) = self.level_to_optical(
+            fx_ * right[0] + fy_ * right[1],
+            hc - person.head_z(),
+            fx_ * fwd[0] + fy_ * fwd[1],
+        );
         if z < self.cfg.depth_min.max(0.2) {
             return None;
         }
-        let lat = fx_ * right[0] + fy_ * right[1];
         let uc = info.cx + info.fx * lat / z;
-        let vc = info.cy + info.fy * (hc - person.head_z()) / z;
+        let vc = info.cy + info.fy * down / z;
         let bw = info.fx * FACE_WIDTH_M * rel.cos().max(0.3) / z;
         let bh = info.fy * FACE_WIDTH_M * 1.3 / z;
         if bw < self.cfg.face_min_px {
@@ -693,23 +1023,9 @@ impl CameraRenderer {
             w: bw,
             h: bh,
         };
-        let lab = head_label(person.idx);
-        let u0 = bbox.x.ceil().max(0.0) as i64;
-        let u1 = ((bbox.x + bbox.w).floor() as i64).min(w as i64 - 1);
-        let v0 = bbox.y.ceil().max(0.0) as i64;
-        let v1 = ((bbox.y + bbox.h).floor() as i64).min(h as i64 - 1);
+        let (u0, u1, v0, v1) = box_pixels(&bbox, w, h);
         let mut seen = 0usize;
-        if u0 <= u1 && v0 <= v1 {
-            for u in u0 as usize..=u1 as usize {
-                for sp in &self.spans[self.col_start[u]..self.col_start[u + 1]] {
-                    if sp.label == lab {
-                        let a = (sp.v0 as i64).max(v0);
-                        let b = (sp.v1 as i64).min(v1);
-                        seen += (b - a + 1).max(0) as usize;
-                    }
-                }
-            }
-        }
+        self.for_label_pixels(head_label(person.idx), u0, u1, v0, v1, |_, _| seen += 1);
         // The head is a cylinder narrower than the box at the corners: compare with the ellipse.
         let area = std::f64::consts::FRAC_PI_4 * bw * bh;
         if (seen as f64) < self.cfg.face_min_visible * area {
@@ -723,10 +1039,11 @@ impl CameraRenderer {
         let Some(s) = self.span_at(u, v) else {
             return 0.0;
         };
+        let rg = self.rows[v as usize];
         if s.kind == SpanKind::Side {
-            s.z
+            s.z * rg.inv_zl
         } else {
-            s.z / (v as f32 - self.info.cy as f32).abs().max(1e-3)
+            s.z / rg.dv.abs().max(1e-3)
         }
     }
 
@@ -737,10 +1054,76 @@ impl CameraRenderer {
     }
 
     fn span_at(&self, u: u32, v: u32) -> Option<&Span> {
-        let u = u as usize;
-        self.spans[self.col_start[u]..self.col_start[u + 1]]
+        if u >= self.cfg.width || v >= self.cfg.height || self.spans.is_empty() {
+            return None;
+        }
+        let b = self.bin_of(u as usize, v as usize);
+        self.spans[self.col_start[b]..self.col_start[b + 1]]
             .iter()
             .find(|s| s.v0 as u32 <= v && v <= s.v1 as u32)
+    }
+}
+
+/// The whole pixels inside a box, clipped to the image: `(u0, u1, v0, v1)` inclusive (empty when
+/// `u0 > u1` or `v0 > v1`).
+fn box_pixels(b: &BoundingBox, w: usize, h: usize) -> (usize, usize, usize, usize) {
+    let u0 = b.x.ceil().max(0.0) as usize;
+    let v0 = b.y.ceil().max(0.0) as usize;
+    let u1 = (b.x + b.w).floor();
+    let v1 = (b.y + b.h).floor();
+    if u1 < 0.0 || v1 < 0.0 {
+        return (1, 0, 1, 0);
+    }
+    (u0, (u1 as usize).min(w - 1), v0, (v1 as usize).min(h - 1))
+}
+
+/// End of the run of bytes equal to `x` (0 or 1) that starts at `u`, eight at a time.
+#[inline]
+fn run_end(f: &[u8], mut u: usize, x: u8) -> usize {
+    let word = u64::from_ne_bytes([x; 8]);
+    while u + 8 <= f.len() && u64::from_ne_bytes(f[u..u + 8].try_into().unwrap()) == word {
+        u += 8;
+    }
+    while u < f.len() && f[u] == x {
+        u += 1;
+    }
+    u
+}
+
+/// Fill the floor pixels `u0..` of `dst` with the checkerboard whose tile coordinates are
+/// `g = [gx0, gxu, gy0, gyu]` (`floor(gx0 + gxu * u) + floor(gy0 + gyu * u)` even: `c0`).
+fn fill_tiles(dst: &mut [u8], u0: usize, g: [f64; 4], c0: [u8; 3], c1: [u8; 3]) {
+    let end = u0 + dst.len() / 3;
+    let [gx0, gxu, gy0, gyu] = g;
+    // First pixel after `u` whose tile index along one axis differs from `i`.
+    let next = |u: usize, i: f64, g0: f64, gu: f64| -> usize {
+        if gu.abs() < 1e-12 {
+            return end;
+        }
+        let t = if gu > 0.0 {
+            ((i + 1.0 - g0) / gu).ceil()
+        } else {
+            ((i - g0) / gu).floor() + 1.0
+        };
+        if t.is_finite() && t > u as f64 {
+            (t.min(end as f64)) as usize
+        } else {
+            u + 1
+        }
+    };
+    let mut u = u0;
+    while u < end {
+        let uf = u as f64;
+        let ix = (gx0 + gxu * uf).floor();
+        let iy = (gy0 + gyu * uf).floor();
+        let e = next(u, ix, gx0, gxu).min(next(u, iy, gy0, gyu)).min(end);
+        let col = if (ix as i64 + iy as i64) & 1 == 0 {
+            c0
+        } else {
+            c1
+        };
+        fill3(&mut dst[3 * (u - u0)..3 * (e - u0)], col);
+        u = e;
     }
 }
 

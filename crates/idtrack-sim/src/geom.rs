@@ -128,12 +128,9 @@ impl Shape {
             }
             Shape::Ellipse { c, a, b, cos, sin } => {
                 // Into the ellipse frame, scaled to a unit circle; t is unchanged by the linear map.
-                let px = o[0] - c[0];
-                let py = o[1] - c[1];
-                let lx = (px * cos + py * sin) / a;
-                let ly = (-px * sin + py * cos) / b;
-                let dx = (d[0] * cos + d[1] * sin) / a;
-                let dy = (-d[0] * sin + d[1] * cos) / b;
+                let [lx, ly] = to_local([o[0] - c[0], o[1] - c[1]], cos, sin);
+                let [dx, dy] = to_local(d, cos, sin);
+                let (lx, ly, dx, dy) = (lx / a, ly / b, dx / a, dy / b);
                 let (t_in, t1) = unit_circle_ray([lx, ly], [dx, dy])?;
                 // Normal of x^2/a^2 + y^2/b^2 = 1 at the local point is (x/a^2, y/b^2).
                 let hx = (lx + t_in * dx) / a;
@@ -182,12 +179,8 @@ impl Shape {
                 cos,
                 sin,
             } => {
-                let px = o[0] - c[0];
-                let py = o[1] - c[1];
-                let lx = px * cos + py * sin;
-                let ly = -px * sin + py * cos;
-                let dx = d[0] * cos + d[1] * sin;
-                let dy = -d[0] * sin + d[1] * cos;
+                let [lx, ly] = to_local([o[0] - c[0], o[1] - c[1]], cos, sin);
+                let [dx, dy] = to_local(d, cos, sin);
                 let mut t_enter = f64::NEG_INFINITY;
                 let mut t_exit = f64::INFINITY;
                 let mut axis = 0usize;
@@ -249,10 +242,7 @@ impl Shape {
                 cos,
                 sin,
             } => {
-                let px = p[0] - c[0];
-                let py = p[1] - c[1];
-                let lx = px * cos + py * sin;
-                let ly = -px * sin + py * cos;
+                let [lx, ly] = to_local([p[0] - c[0], p[1] - c[1]], cos, sin);
                 let qx = lx.clamp(-hx, hx);
                 let qy = ly.clamp(-hy, hy);
                 if qx == lx && qy == ly {
@@ -271,6 +261,13 @@ impl Shape {
             }
         }
     }
+}
+
+/// A vector in the frame of a footprint rotated by the angle with `(cos, sin)`: shared by the ray
+/// intersections and the distance of ellipses and rectangles.
+#[inline]
+fn to_local(v: [f64; 2], cos: f64, sin: f64) -> [f64; 2] {
+    [v[0] * cos + v[1] * sin, -v[0] * sin + v[1] * cos]
 }
 
 /// Entry (clamped to 0) and exit parameters of the ray `o + t d` through the unit circle, when it
@@ -303,6 +300,35 @@ fn point_dist(p: [f64; 2], c: [f64; 2], r: f64) -> (f64, [f64; 2]) {
     }
 }
 
+impl Prim {
+    /// Centre and radius of a circle holding the footprint, or `None` for walls (segments), which
+    /// are long and few: callers treat them as always in view.
+    pub fn bounding_circle(&self) -> Option<([f64; 2], f64)> {
+        match self.shape {
+            Shape::Circle { c, r } => Some((c, r)),
+            Shape::Ellipse { c, a, b, .. } => Some((c, a.max(b))),
+            Shape::Rect { c, hx, hy, .. } => Some((c, hx.hypot(hy))),
+            Shape::Segment { .. } => None,
+        }
+    }
+
+    /// The bearings (relative to `heading`, radians) a ray from `o` can hit this primitive at,
+    /// as `(lo, hi)` with `hi - lo < pi`, or `None` when any bearing can (walls, or `o` inside).
+    pub fn bearing_interval(&self, o: [f64; 2], heading: f64) -> Option<(f64, f64)> {
+        let (c, r) = self.bounding_circle()?;
+        let (dx, dy) = (c[0] - o[0], c[1] - o[1]);
+        let dist = dx.hypot(dy);
+        // A small margin keeps the bound conservative against rounding.
+        let r = r * 1.001 + 1e-6;
+        if dist <= r {
+            return None;
+        }
+        let half = (r / dist).asin();
+        let mid = idtrack_core::wrap_angle(dy.atan2(dx) - heading);
+        Some((mid - half, mid + half))
+    }
+}
+
 /// The nearest primitive hit by a ray among `prims` (indices into it), as `(index, hit)`.
 #[inline]
 pub fn cast_nearest(prims: &[Prim], o: [f64; 2], d: [f64; 2]) -> Option<(usize, Hit)> {
@@ -319,8 +345,24 @@ pub fn cast_nearest(prims: &[Prim], o: [f64; 2], d: [f64; 2]) -> Option<(usize, 
 
 /// All hits of a ray, appended to `out` sorted by entry distance (nearest first).
 pub fn cast_all(prims: &[Prim], o: [f64; 2], d: [f64; 2], out: &mut Vec<(usize, Hit)>) {
+    cast_all_where(prims, o, d, out, |_| true);
+}
+
+/// [`cast_all`] over the primitives whose index passes `keep` (a cheap bound, e.g. the image
+/// columns a primitive can cover), so most intersections are never computed.
+#[inline]
+pub fn cast_all_where(
+    prims: &[Prim],
+    o: [f64; 2],
+    d: [f64; 2],
+    out: &mut Vec<(usize, Hit)>,
+    keep: impl Fn(usize) -> bool,
+) {
     out.clear();
     for (i, p) in prims.iter().enumerate() {
+        if !keep(i) {
+            continue;
+        }
         if let Some(h) = p.shape.intersect(o, d) {
             out.push((i, h));
         }

@@ -212,6 +212,10 @@ pub struct MountConfig {
     pub z: f64,
     #[serde(default)]
     pub yaw_deg: f64,
+    /// Downward tilt of the sensor, degrees (positive looks down, as `SensorMount::pitch`). The
+    /// camera renders it; the laser must be level (a tilted 2D scan plane is not simulated).
+    #[serde(default)]
+    pub pitch_deg: f64,
 }
 impl MountConfig {
     pub fn to_mount(&self) -> idtrack_core::SensorMount {
@@ -220,7 +224,7 @@ impl MountConfig {
             y: self.y,
             z: self.z,
             yaw: self.yaw_deg.to_radians(),
-            pitch: 0.0,
+            pitch: self.pitch_deg.to_radians(),
         }
     }
 }
@@ -260,6 +264,7 @@ impl Default for LaserConfig {
                 y: 0.0,
                 z: 0.25,
                 yaw_deg: 0.0,
+                pitch_deg: 0.0,
             },
         }
     }
@@ -314,6 +319,7 @@ impl Default for CameraConfig {
                 y: 0.0,
                 z: 1.2,
                 yaw_deg: 0.0,
+                pitch_deg: 0.0,
             },
             depth_min: 0.3,
             depth_max: 8.0,
@@ -755,6 +761,22 @@ impl Scenario {
                 None,
                 "mount",
                 "camera height must be inside the room".into(),
+            ));
+        }
+        if !(-45.0..=45.0).contains(&self.camera.mount.pitch_deg) {
+            return Err(err(
+                "camera.mount",
+                None,
+                "pitch_deg",
+                "must be within -45..=45 degrees".into(),
+            ));
+        }
+        if self.laser.mount.pitch_deg != 0.0 {
+            return Err(err(
+                "laser.mount",
+                None,
+                "pitch_deg",
+                "a tilted 2D laser is not simulated: must be 0".into(),
             ));
         }
         if !(self.camera.depth_min >= 0.0 && self.camera.depth_min < self.camera.depth_max) {

@@ -50,6 +50,11 @@ fn one_person(x: f64, y: f64, yaw_deg: f64) -> Scenario {
     sc
 }
 
+/// The last message `pick` selects.
+fn last<T>(msgs: &[SensorMessage], pick: impl Fn(&SensorMessage) -> Option<T>) -> T {
+    msgs.iter().rev().find_map(pick).expect("no such message")
+}
+
 fn base_point(gt: &GroundTruthFrame, x: f64, y: f64) -> Point2<f64> {
     gt.robot.inverse_transform_point(Point2::new(x, y))
 }
@@ -59,14 +64,10 @@ fn person_appears_at_expected_laser_bearing_and_image_column() {
     let sc = one_person(1.8, 0.6, 180.0);
     let mut sim = Simulator::with_faces(&sc, 3, faces()).unwrap();
     let msgs = collect(&mut sim, &mut Stationary);
-    let scan = msgs
-        .iter()
-        .rev()
-        .find_map(|m| match m {
-            SensorMessage::Scan(s) => Some(s.clone()),
-            _ => None,
-        })
-        .unwrap();
+    let scan = last(&msgs, |m| match m {
+        SensorMessage::Scan(s) => Some(s.clone()),
+        _ => None,
+    });
     let gt = sim.ground_truth();
     let p = &gt.people[0];
     // Expected bearing of the person in the laser frame (mount: x forward of the base).
@@ -556,4 +557,161 @@ fn bad_scenario_file_error_names_file_line_and_field() {
     let e = Simulator::new(&sc, 1).err().unwrap().to_string();
     assert!(e.contains("camera.rate_hz"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Pixel `(u, v)` at optical depth `z` as a world point, through the camera mount's
+/// `optical_to_base()` (the transform the tracker and the face projection use) and the robot pose.
+fn pixel_to_world(sim: &Simulator, robot: Pose2D, u: u32, v: u32, z: f64) -> Point3<f64> {
+    let info = sim.camera_info();
+    let p = Point3::new(
+        (u as f64 - info.cx) / info.fx * z,
+        (v as f64 - info.cy) / info.fy * z,
+        z,
+    );
+    let b = sim.camera_mount().optical_to_base() * p;
+    let w = robot.transform_point(Point2::new(b.x, b.y));
+    Point3::new(w.x, w.y, b.z)
+}
+
+/// A world point projected into the image through the same transforms, with its optical depth.
+fn world_to_pixel(sim: &Simulator, robot: Pose2D, p: Point3<f64>) -> Option<(f64, f64, f64)> {
+    let b = robot.inverse_transform_point(Point2::new(p.x, p.y));
+    let q = sim
+        .camera_mount()
+        .optical_to_base()
+        .inverse_transform_point(&Point3::new(b.x, b.y, p.z));
+    let (u, v) = sim.camera_info().project(&q)?;
+    Some((u, v, q.z))
+}
+
+#[test]
+fn pitched_camera_sees_floor_and_walls_at_the_depth_the_mount_predicts() {
+    for pitch in [20.0, -10.0] {
+        let mut sc = one_person(1.8, 0.6, 180.0);
+        sc.camera.mount.pitch_deg = pitch;
+        let mut sim = Simulator::with_faces(&sc, 3, faces()).unwrap();
+        let msgs = collect(&mut sim, &mut Stationary);
+        let robot = sim.ground_truth().robot;
+        let depth = last(&msgs, |m| match m {
+            SensorMessage::Depth(d) => Some(d.clone()),
+            _ => None,
+        });
+        let DepthData::U16Mm(mm) = &depth.data else {
+            panic!("depth is u16 mm")
+        };
+        let info = sim.camera_info();
+        // Where the floor appears depends on the pitch: the horizon is at cy - fy tan(pitch).
+        let horizon = info.cy - info.fy * pitch.to_radians().tan();
+        let (mut floor_px, mut wall_px, mut noisy) = (0, 0, vec![]);
+        for u in [30u32, 80, 560, 610] {
+            for v in (0..info.height).step_by(7) {
+                let z = sim.camera().depth_at(u, v) as f64;
+                assert!(z > 0.0, "pitch {pitch}: no depth at ({u}, {v})");
+                assert_eq!(sim.camera().label_at(u, v), 0, "({u}, {v}) is not room");
+                let p = pixel_to_world(&sim, robot, u, v, z);
+                let to_wall = (4.0 - p.x.abs()).min(4.0 - p.y.abs());
+                if p.z.abs() < 0.005 {
+                    // On the floor: below the horizon only.
+                    assert!(v as f64 > horizon, "pitch {pitch}: floor at row {v}");
+                    floor_px += 1;
+                } else {
+                    assert!(
+                        to_wall.abs() < 0.02 || (p.z - 2.7).abs() < 0.005,
+                        "pitch {pitch}: ({u}, {v}) at {p:?} is neither floor, wall nor ceiling"
+                    );
+                    wall_px += (to_wall.abs() < 0.02) as u32;
+                }
+                let d = mm[(v * info.width + u) as usize];
+                if d > 0 {
+                    noisy.push((d as f64 / 1000.0 - z) / (0.001 + 0.0025 * z * z));
+                }
+            }
+        }
+        assert!(
+            floor_px > 15 && wall_px > 40,
+            "pitch {pitch}: floor {floor_px} wall {wall_px}"
+        );
+        // The sensor's depth agrees with the geometry within its noise model.
+        let n = noisy.len() as f64;
+        let mean = noisy.iter().sum::<f64>() / n;
+        let sd = (noisy.iter().map(|x| x * x).sum::<f64>() / n).sqrt();
+        assert!(n > 200.0 && mean.abs() < 0.3 && sd < 1.5, "{n} {mean} {sd}");
+    }
+}
+
+#[test]
+fn pitched_camera_shows_a_person_where_the_ground_truth_projects() {
+    for pitch in [0.0, 15.0, -8.0] {
+        let mut sc = one_person(1.8, 0.6, 180.0);
+        sc.camera.mount.pitch_deg = pitch;
+        let mut sim = Simulator::with_faces(&sc, 3, faces()).unwrap();
+        let _ = collect(&mut sim, &mut Stationary);
+        assert!((sim.camera_mount().pitch - pitch.to_radians()).abs() < 1e-12);
+        let gt = sim.ground_truth();
+        let p = &gt.people[0];
+        assert!(p.visible_to_camera, "pitch {pitch}");
+        // The torso's centre line and the head's centre: (height, label, surface distance from
+        // the axis: the torso ellipse's 0.12-0.2 m semi-axes, the head's radius).
+        for (z, label, r_lo, r_hi) in [(0.66 * 1.75, 2u16, 0.1, 0.22), (p.z, 5, 0.07, 0.12)] {
+            let (u, v, zc) = world_to_pixel(&sim, gt.robot, Point3::new(p.x, p.y, z)).unwrap();
+            let (ur, vr) = (u.round() as u32, v.round() as u32);
+            assert_eq!(
+                sim.camera().label_at(ur, vr),
+                label,
+                "pitch {pitch}: label at ({u:.1}, {v:.1})"
+            );
+            let cols: Vec<u32> = (0..sim.camera_info().width)
+                .filter(|&c| sim.camera().label_at(c, vr) == label)
+                .collect();
+            let centre = (cols[0] + cols[cols.len() - 1]) as f64 / 2.0;
+            assert!(
+                (centre - u).abs() < 2.5,
+                "pitch {pitch}: part {label} centred at column {centre}, projects to {u}"
+            );
+            let d = sim.camera().depth_at(ur, vr) as f64;
+            assert!(
+                d < zc && d > zc - r_hi - 0.05,
+                "pitch {pitch}: depth {d} vs {zc}"
+            );
+            // Back through the mount, the pixel's depth lands on the part's surface.
+            let back = pixel_to_world(&sim, gt.robot, ur, vr, d);
+            let r = (back.x - p.x).hypot(back.y - p.y);
+            assert!(
+                (back.z - z).abs() < 0.03 && r > r_lo && r < r_hi,
+                "pitch {pitch}: part {label} pixel back-projects to {back:?}, {r:.3} m off the axis"
+            );
+        }
+    }
+}
+
+#[test]
+fn pitched_runs_are_deterministic_and_bad_pitch_is_an_error() {
+    let mut sc = small("exp2", 1.0);
+    sc.camera.mount.pitch_deg = 12.0;
+    let run = |sc: &Scenario| {
+        digest(&collect(
+            &mut Simulator::with_faces(sc, 5, faces()).unwrap(),
+            &mut Stationary,
+        ))
+    };
+    assert_eq!(run(&sc), run(&sc));
+    let error = |sc: &Scenario| {
+        Simulator::with_faces(sc, 5, faces())
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default()
+    };
+    sc.camera.mount.pitch_deg = 60.0;
+    assert!(
+        error(&sc).contains("camera.mount.pitch_deg"),
+        "{}",
+        error(&sc)
+    );
+    sc.camera.mount.pitch_deg = 0.0;
+    sc.laser.mount.pitch_deg = 3.0;
+    assert!(
+        error(&sc).contains("laser.mount.pitch_deg"),
+        "{}",
+        error(&sc)
+    );
 }
