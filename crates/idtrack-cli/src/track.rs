@@ -77,12 +77,22 @@ pub struct TrainArgs {
     /// Where to write the model (JSON).
     #[arg(long, default_value = "legs_forest.json")]
     pub out: PathBuf,
+    /// `forest` (random forest, as SPENCER and leg_tracker) or `adaboost` (boosted decision
+    /// stumps, as Arras et al. 2007).
+    #[arg(long, default_value = "forest")]
+    pub classifier: String,
+    /// AdaBoost rounds (stumps).
+    #[arg(long, default_value_t = idtrack_track::BoostParams::default().rounds)]
+    pub rounds: usize,
     #[arg(long, default_value_t = ForestParams::default().n_trees)]
     pub trees: usize,
     #[arg(long, default_value_t = ForestParams::default().max_depth)]
     pub max_depth: usize,
     #[arg(long, default_value_t = ForestParams::default().min_samples_leaf)]
     pub min_leaf: usize,
+    /// Candidate features per split (0: round(sqrt(features))).
+    #[arg(long, default_value_t = ForestParams::default().max_features)]
+    pub max_features: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Training-only augmentation: also learn from the scans with every k-th beam kept, for each k
@@ -98,6 +108,16 @@ pub struct TrainArgs {
     /// Also write every sample's features as CSV (label, test flag, features) for inspection.
     #[arg(long)]
     pub dump: Option<PathBuf>,
+    /// Extra training data from the simulator: labelled segments of these scenarios (built-in
+    /// names or TOML files; training only, the held-out set stays the real data).
+    #[arg(long, value_delimiter = ',')]
+    pub sim: Vec<String>,
+    /// Simulated seconds per `--sim` scenario.
+    #[arg(long, default_value_t = 60.0)]
+    pub sim_seconds: f64,
+    /// Weight of each simulated sample relative to a real one.
+    #[arg(long, default_value_t = 1.0)]
+    pub sim_weight: f64,
 }
 
 #[derive(Args)]
@@ -111,7 +131,9 @@ pub struct EvalArgs {
 
 #[derive(Args)]
 pub struct TrackBagArgs {
-    /// A ROS1 bag (`.bag`).
+    /// A ROS1 bag or an MCAP file (told apart by their magic bytes). MCAP: any file whose scan
+    /// topic holds `sensor_msgs/LaserScan` (ros1) or `sensor_msgs/msg/LaserScan` (cdr, rosbag2);
+    /// an idtrack run (`idtrack sim --record`) also gives odometry and depth frames.
     pub bag: PathBuf,
     /// The `sensor_msgs/LaserScan` topic.
     #[arg(long, default_value = "/scan")]
@@ -122,9 +144,17 @@ pub struct TrackBagArgs {
     /// Camera info topic for `--camera` (default: `<camera's parent>/camera_info`).
     #[arg(long)]
     pub camera_info: Option<String>,
-    /// Camera mount in the laser frame: x,y,z,yaw,pitch (metres, radians; pitch > 0 looks down).
+    /// Camera mount in the base frame: x,y,z,yaw,pitch (metres, radians; pitch > 0 looks down).
     #[arg(long, value_delimiter = ',', default_value = "0,0,1.2,0,0")]
     pub camera_mount: Vec<f64>,
+    /// Laser mount in the base frame: x,y,yaw (metres, radians). The odometry of an idtrack run
+    /// is the base's, so give the mount for a moving robot (the simulator's is 0.12,0,0). Output
+    /// is in the laser frame either way.
+    #[arg(long, value_delimiter = ',', default_value = "0,0,0")]
+    pub laser_mount: Vec<f64>,
+    /// Ignore the odometry of an idtrack run (tracks then assume a robot that does not move).
+    #[arg(long)]
+    pub no_odom: bool,
     /// Leg model file (default: the built-in model).
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -160,6 +190,8 @@ struct Sample {
     f: LegFeatures,
     y: bool,
     test: bool,
+    /// 0 real (leg_tracker bags), 1 simulated.
+    source: u8,
 }
 
 fn data_dir(d: &DataArgs) -> PathBuf {
@@ -277,6 +309,7 @@ fn load_samples(
                                 f: feats[i],
                                 y: true,
                                 test,
+                                source: 0,
                             });
                             n += 1;
                             ntest += test as usize;
@@ -321,7 +354,12 @@ fn load_samples(
                         } else {
                             ntrain += 1
                         }
-                        out.push(Sample { f, y: false, test });
+                        out.push(Sample {
+                            f,
+                            y: false,
+                            test,
+                            source: 0,
+                        });
                     }
                 }
             }
@@ -329,6 +367,77 @@ fn load_samples(
         eprintln!(
             "{name}: topics {topics:?}, {ntrain} training and {ntest} test segments (all negative)"
         );
+    }
+    Ok(out)
+}
+
+/// Labelled segments from simulated scans: a segment is a leg when its centroid is within 0.12 m of
+/// a leg centre (a leg's front arc is a leg radius, 0.06 m, from its centre) or of the midpoint of
+/// two legs less than 0.3 m apart (both legs in one segment); it is clutter when it is more than
+/// 0.5 m from every leg; anything between is ambiguous and left out.
+fn sim_samples(
+    names: &[String],
+    seconds: f64,
+    det: &LegDetector,
+    factors: &[usize],
+) -> Result<Vec<Sample>> {
+    use idtrack_core::SensorMessage;
+    let mut out = Vec::new();
+    for name in names {
+        let mut sc = idtrack_sim::Scenario::load(name)?;
+        sc.camera.enabled = false;
+        let mut sim = idtrack_sim::Simulator::new(&sc, 7)?;
+        let mut ctrl = idtrack_sim::GroundTruthController::for_scenario(&sc);
+        let (mut npos, mut nneg) = (0, 0);
+        while !sim.is_done() && sim.time() < seconds {
+            let msgs = sim.step(&mut ctrl);
+            if !msgs.iter().any(|m| matches!(m, SensorMessage::Scan(_))) {
+                continue;
+            }
+            let Some((scan, pose)) = sim.last_scan() else {
+                continue;
+            };
+            let legs: Vec<[f64; 2]> = sim.people().iter().flat_map(|p| p.legs()).collect();
+            let mids: Vec<[f64; 2]> = sim
+                .people()
+                .iter()
+                .map(|p| p.legs())
+                .filter(|l| (l[0][0] - l[1][0]).hypot(l[0][1] - l[1][1]) < 0.3)
+                .map(|l| [(l[0][0] + l[1][0]) / 2.0, (l[0][1] + l[1][1]) / 2.0])
+                .collect();
+            for &k in factors {
+                let s = decimate(scan, k);
+                let (seg, feats) = det.describe(&s, name)?;
+                for (g, f) in seg.segments.iter().zip(feats) {
+                    let w = pose.transform_point(g.centroid());
+                    let d = |v: &[[f64; 2]]| {
+                        v.iter()
+                            .map(|q| (q[0] - w.x).hypot(q[1] - w.y))
+                            .fold(f64::INFINITY, f64::min)
+                    };
+                    let (dl, dm) = (d(&legs), d(&mids));
+                    let y = if dl < 0.12 || dm < 0.12 {
+                        true
+                    } else if dl > 0.5 {
+                        false
+                    } else {
+                        continue;
+                    };
+                    if y {
+                        npos += 1
+                    } else {
+                        nneg += 1
+                    }
+                    out.push(Sample {
+                        f,
+                        y,
+                        test: false,
+                        source: 1,
+                    });
+                }
+            }
+        }
+        eprintln!("sim {name}: {npos} leg and {nneg} clutter segments (training only)");
     }
     Ok(out)
 }
@@ -387,6 +496,7 @@ fn train(a: TrainArgs) -> Result<()> {
     let det = LegDetector::with_default_model(cfg);
     let mut st = LoadStats::default();
     let mut samples = load_samples(&a.data, &det, &a.decimate, &mut st)?;
+    samples.extend(sim_samples(&a.sim, a.sim_seconds, &det, &a.decimate)?);
     samples.retain(|s| s.f.0[13] <= a.data.max_range);
     for name in &a.drop_features {
         let Some(i) = idtrack_track::FEATURE_NAMES.iter().position(|n| n == name) else {
@@ -402,6 +512,10 @@ fn train(a: TrainArgs) -> Result<()> {
     let (train, test): (Vec<&Sample>, Vec<&Sample>) = samples.iter().partition(|s| !s.test);
     let xtr: Vec<LegFeatures> = train.iter().map(|s| s.f).collect();
     let ytr: Vec<bool> = train.iter().map(|s| s.y).collect();
+    let wtr: Vec<f64> = train
+        .iter()
+        .map(|s| if s.source == 1 { a.sim_weight } else { 1.0 })
+        .collect();
     let xte: Vec<LegFeatures> = test.iter().map(|s| s.f).collect();
     let yte: Vec<bool> = test.iter().map(|s| s.y).collect();
     let npos = ytr.iter().filter(|&&y| y).count();
@@ -419,38 +533,72 @@ fn train(a: TrainArgs) -> Result<()> {
         n_trees: a.trees,
         max_depth: a.max_depth,
         min_samples_leaf: a.min_leaf,
+        max_features: a.max_features,
         seed: a.seed,
         balance_classes: !a.no_balance,
         ..Default::default()
     };
+    let t = std::time::Instant::now();
+    let boost_params = idtrack_track::BoostParams {
+        rounds: a.rounds,
+        balance_classes: !a.no_balance,
+        ..Default::default()
+    };
+    let mut model = match a.classifier.as_str() {
+        "forest" => {
+            let f = RandomForest::train_weighted(&xtr, &ytr, &wtr, &params);
+            eprintln!(
+                "trained {} trees ({} nodes) in {:.1} s",
+                f.n_trees(),
+                f.n_nodes(),
+                t.elapsed().as_secs_f64()
+            );
+            Model::Forest(f)
+        }
+        "adaboost" => {
+            let b = idtrack_track::BoostedStumps::train(&xtr, &ytr, &wtr, &boost_params);
+            eprintln!(
+                "trained {} boosted stumps in {:.1} s",
+                b.n_stumps(),
+                t.elapsed().as_secs_f64()
+            );
+            Model::Boost(b)
+        }
+        o => bail!("--classifier: expected `forest` or `adaboost`, got `{o}`"),
+    };
+    let clf = model.classifier();
+    let tr = BinaryScores::compute(clf, &xtr, &ytr, a.data.threshold);
+    print_scores("train   ", &tr);
+    let te = BinaryScores::compute(clf, &xte, &yte, a.data.threshold);
+    print_scores("held-out", &te);
+    print_sweep(clf, &xte, &yte);
+    println!("split: {}", split_desc(&a.data));
     if let Some(p) = &a.dump {
         let mut w = std::io::BufWriter::new(
             std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?,
         );
-        writeln!(w, "label,test,{}", idtrack_track::FEATURE_NAMES.join(","))?;
+        writeln!(
+            w,
+            "label,test,source,p,{}",
+            idtrack_track::FEATURE_NAMES.join(",")
+        )?;
         for s in &samples {
             let f: Vec<String> = s.f.0.iter().map(|v| format!("{v:.5}")).collect();
-            writeln!(w, "{},{},{}", s.y as u8, s.test as u8, f.join(","))?;
+            writeln!(
+                w,
+                "{},{},{},{:.4},{}",
+                s.y as u8,
+                s.test as u8,
+                s.source,
+                clf.probability(&s.f),
+                f.join(",")
+            )?;
         }
     }
-    let t = std::time::Instant::now();
-    let mut forest = RandomForest::train(&xtr, &ytr, &params);
-    eprintln!(
-        "trained {} trees ({} nodes) in {:.1} s",
-        forest.n_trees(),
-        forest.n_nodes(),
-        t.elapsed().as_secs_f64()
-    );
-    let tr = BinaryScores::compute(&forest, &xtr, &ytr, a.data.threshold);
-    print_scores("train   ", &tr);
-    let te = BinaryScores::compute(&forest, &xte, &yte, a.data.threshold);
-    print_scores("held-out", &te);
-    print_sweep(&forest, &xte, &yte);
-    println!("split: {}", split_desc(&a.data));
     let args: Vec<String> = std::iter::once("idtrack".to_string())
         .chain(std::env::args().skip(1))
         .collect();
-    forest.meta = idtrack_track::forest::ModelMeta {
+    let meta = idtrack_track::forest::ModelMeta {
         command: args.join(" "),
         train_positives: npos,
         train_negatives: ytr.len() - npos,
@@ -465,17 +613,55 @@ fn train(a: TrainArgs) -> Result<()> {
         jump_distance: cfg.segment.jump_distance,
         min_points: cfg.segment.min_points,
     };
-    forest
-        .save(&a.out)
-        .with_context(|| format!("writing {}", a.out.display()))?;
+    match &mut model {
+        Model::Forest(f) => {
+            f.meta = meta;
+            f.save(&a.out)
+        }
+        Model::Boost(b) => {
+            b.meta = meta;
+            b.meta.params = None;
+            b.save(&a.out)
+        }
+    }
+    .with_context(|| format!("writing {}", a.out.display()))?;
     println!("wrote {}", a.out.display());
     Ok(())
 }
 
-fn load_model(p: &Option<PathBuf>) -> Result<RandomForest> {
+/// A `TrackerConfig` from JSON (missing fields take the defaults), or the defaults.
+fn read_config(p: &Option<PathBuf>) -> Result<TrackerConfig> {
     Ok(match p {
-        Some(p) => RandomForest::load(p)?,
-        None => RandomForest::default_model(),
+        Some(p) => {
+            let s =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            serde_json::from_str::<TrackerConfig>(&s)
+                .with_context(|| format!("{}: not a TrackerConfig", p.display()))?
+        }
+        None => TrackerConfig::new(),
+    })
+}
+
+/// A trained leg model of either kind.
+enum Model {
+    Forest(RandomForest),
+    Boost(idtrack_track::BoostedStumps),
+}
+
+impl Model {
+    fn classifier(&self) -> &dyn idtrack_track::LegClassifier {
+        match self {
+            Model::Forest(f) => f,
+            Model::Boost(b) => b,
+        }
+    }
+}
+
+/// A model file (random forest or AdaBoost), or the built-in forest.
+fn load_model(p: &Option<PathBuf>) -> Result<Arc<dyn idtrack_track::LegClassifier>> {
+    Ok(match p {
+        Some(p) => idtrack_track::load_classifier(p)?,
+        None => Arc::new(RandomForest::default_model()),
     })
 }
 
@@ -492,7 +678,7 @@ fn eval(a: EvalArgs) -> Result<()> {
     let y: Vec<bool> = test.iter().map(|s| s.y).collect();
     print_scores(
         "held-out",
-        &BinaryScores::compute(&forest, &x, &y, a.data.threshold),
+        &BinaryScores::compute(forest.as_ref(), &x, &y, a.data.threshold),
     );
     // The same held-out scans at half the angular resolution.
     println!("split: {}", split_desc(&a.data));
@@ -501,7 +687,7 @@ fn eval(a: EvalArgs) -> Result<()> {
 
 fn inspect(a: InspectArgs) -> Result<()> {
     let forest = load_model(&a.model)?;
-    let det = LegDetector::new(LegDetectorConfig::default(), Arc::new(forest.clone()));
+    let det = LegDetector::new(LegDetectorConfig::default(), forest.clone());
     let bag = Bag::open(&a.bag).with_context(|| a.bag.display().to_string())?;
     for t in bag.topics() {
         println!("topic {} {} x{}", t.topic, t.msg_type, t.count);
@@ -519,7 +705,6 @@ fn inspect(a: InspectArgs) -> Result<()> {
         );
         for (g, f) in seg.segments.iter().zip(&feats) {
             let c = g.centroid();
-            use idtrack_track::LegClassifier;
             println!(
                 "  seg beams {}..{} n {} at ({:.2},{:.2}) width {:.3} p_leg {:.2}",
                 g.beams[0],
@@ -548,10 +733,17 @@ fn mount_from(v: &[f64], what: &str) -> Result<SensorMount> {
     })
 }
 
+/// What track-bag merges with the scans by stamp (besides the scans themselves).
+enum Aux {
+    Depth(idtrack_core::DepthImage),
+    Info(idtrack_core::CameraInfo),
+    Odom(Stamp, idtrack_core::Pose2D),
+}
+
 pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     let src = a.bag.display().to_string();
-    let bag = Bag::open(&a.bag).with_context(|| format!("opening {src}"))?;
-    let topics = bag.topics();
+    let kind = idtrack_io::file_kind(&a.bag).with_context(|| format!("opening {src}"))?;
+    let topics = idtrack_io::list_topics_any(&a.bag).with_context(|| format!("opening {src}"))?;
     if !topics.iter().any(|t| t.topic == a.scan_topic) {
         let list: Vec<String> = topics
             .iter()
@@ -563,52 +755,98 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
             list.join(", ")
         );
     }
-    let mut cfg = match &a.config {
-        Some(p) => {
-            let s =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            serde_json::from_str::<TrackerConfig>(&s)
-                .with_context(|| format!("{}: not a TrackerConfig", p.display()))?
-        }
-        None => TrackerConfig::new(),
-    };
+    let mut cfg = read_config(&a.config)?;
     if a.hungarian {
         cfg.association.method = idtrack_track::AssociationMethod::Hungarian;
     }
     let forest = load_model(&a.model)?;
-    let mut tracker = PersonTracker::with_classifier(cfg, Arc::new(forest))?;
-    // Tracks come out in the base frame; with an identity laser mount that is the laser frame.
+    let mut tracker = PersonTracker::with_classifier(cfg, forest)?;
+    let lm = &a.laser_mount;
+    if lm.len() != 3 || lm.iter().any(|x| !x.is_finite()) {
+        bail!("--laser-mount: expected 3 finite numbers x,y,yaw, got {lm:?}");
+    }
     let laser_mount = SensorMount {
-        x: 0.0,
-        y: 0.0,
+        x: lm[0],
+        y: lm[1],
         z: 0.0,
-        yaw: 0.0,
+        yaw: lm[2],
         pitch: 0.0,
     };
     let camera_mount = mount_from(&a.camera_mount, "--camera-mount")?;
 
-    // Depth frames, merged with the scans by stamp.
-    let mut depth_iter = None;
+    // Depth frames, camera info and odometry, merged with the scans by stamp.
+    let bag = match kind {
+        idtrack_io::FileKind::RosBag => {
+            Some(Bag::open(&a.bag).with_context(|| format!("opening {src}"))?)
+        }
+        idtrack_io::FileKind::Mcap => None,
+    };
     let mut camera_info = None;
-    if let Some(cam) = &a.camera {
-        let info_topic = a.camera_info.clone().unwrap_or_else(|| {
-            let parent = cam.rsplit_once('/').map(|(p, _)| p).unwrap_or("");
-            format!("{parent}/camera_info")
-        });
-        let info = bag
-            .camera_infos(&info_topic)
-            .with_context(|| format!("{src}: camera info topic {info_topic}"))?
-            .next()
-            .with_context(|| format!("{src}: {info_topic} has no messages"))?
-            .with_context(|| format!("{src}: {info_topic}"))?
-            .value;
-        camera_info = Some(info);
-        depth_iter = Some(
-            bag.depth_images(cam)
-                .with_context(|| format!("{src}: depth topic {cam}"))?
-                .peekable(),
-        );
+    let mut aux: Box<dyn Iterator<Item = Result<Aux>> + '_> = Box::new(std::iter::empty());
+    match (&bag, &a.camera) {
+        (Some(bag), Some(cam)) => {
+            let info_topic = a.camera_info.clone().unwrap_or_else(|| {
+                let parent = cam.rsplit_once('/').map(|(p, _)| p).unwrap_or("");
+                format!("{parent}/camera_info")
+            });
+            let info = bag
+                .camera_infos(&info_topic)
+                .with_context(|| format!("{src}: camera info topic {info_topic}"))?
+                .next()
+                .with_context(|| format!("{src}: {info_topic} has no messages"))?
+                .with_context(|| format!("{src}: {info_topic}"))?
+                .value;
+            camera_info = Some(info);
+            let cam = cam.clone();
+            let src = src.clone();
+            aux = Box::new(
+                bag.depth_images(&cam)
+                    .with_context(|| format!("{src}: depth topic {cam}"))?
+                    .map(move |m| {
+                        m.map(|m| Aux::Depth(m.value))
+                            .with_context(|| format!("{src}: {cam}"))
+                    }),
+            );
+        }
+        (Some(_), None) => {}
+        (None, cam) => {
+            let reader =
+                idtrack_io::RunReader::open(&a.bag).with_context(|| format!("opening {src}"))?;
+            if reader.is_idtrack_run() {
+                let want_depth = cam.is_some();
+                let want_odom = !a.no_odom;
+                if want_odom {
+                    eprintln!("{src}: an idtrack run: using its odometry (--no-odom to ignore it)");
+                }
+                let src = src.clone();
+                aux = Box::new(reader.filter_map(move |m| match m {
+                    Ok(idtrack_core::SensorMessage::Depth(d)) if want_depth => {
+                        Some(Ok(Aux::Depth(d)))
+                    }
+                    Ok(idtrack_core::SensorMessage::CameraInfo { info, .. }) if want_depth => {
+                        Some(Ok(Aux::Info(info)))
+                    }
+                    Ok(idtrack_core::SensorMessage::Robot(r)) if want_odom => {
+                        Some(Ok(Aux::Odom(r.stamp, r.odom)))
+                    }
+                    Ok(_) => None,
+                    Err(e) => Some(Err(anyhow::Error::new(e).context(src.clone()))),
+                }));
+            } else if let Some(cam) = cam {
+                bail!(
+                    "{src}: --camera {cam}: depth frames are read from ROS1 bags and idtrack runs \
+                     only (this MCAP file has no idtrack metadata)"
+                );
+            }
+        }
     }
+    let aux_stamp = |x: &Aux| match x {
+        Aux::Depth(d) => d.stamp,
+        Aux::Info(_) => Stamp::ZERO,
+        Aux::Odom(s, _) => *s,
+    };
+    let mut aux = aux.peekable();
+    let mut odom = idtrack_track::OdomBuffer::default();
 
     let mut out = std::io::BufWriter::new(
         std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?,
@@ -619,30 +857,56 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     let mut n_scans = 0usize;
     let mut bad_scans = 0usize;
     let mut depth_errors = 0usize;
+    let mut aux_failed = false;
     let t_start = std::time::Instant::now();
-    for (idx, m) in bag.scans(&a.scan_topic)?.enumerate() {
+    let scans = idtrack_io::scans_any(&a.bag, &a.scan_topic)
+        .with_context(|| format!("{src}: {}", a.scan_topic))?;
+    for (idx, m) in scans.enumerate() {
         let scan = m.with_context(|| format!("{src}: {}", a.scan_topic))?.value;
-        if let (Some(it), Some(info)) = (depth_iter.as_mut(), camera_info.as_ref()) {
-            while let Some(Ok(d)) = it.peek() {
-                if d.value.stamp > scan.stamp {
-                    break;
+        // Everything up to the scan's stamp, plus the odometry just after it (to interpolate).
+        while let Some(next) = aux.peek() {
+            let due = match next {
+                Ok(x @ Aux::Odom(..)) => aux_stamp(x) <= scan.stamp + 0.1,
+                Ok(x) => aux_stamp(x) <= scan.stamp,
+                Err(_) => true,
+            };
+            if !due {
+                break;
+            }
+            match aux.next() {
+                Some(Ok(Aux::Odom(s, p))) => {
+                    odom.push(s, p);
                 }
-                let d = it.next().and_then(|r| r.ok()).map(|m| m.value);
-                if let Some(d) = d {
-                    if let Err(e) = tracker.add_depth(&d, info, &camera_mount, None) {
+                Some(Ok(Aux::Info(i))) => camera_info = Some(i),
+                Some(Ok(Aux::Depth(d))) => {
+                    let Some(info) = camera_info.as_ref() else {
+                        depth_errors += 1;
+                        continue;
+                    };
+                    let o = odom.at(d.stamp);
+                    if let Err(e) = tracker.add_depth(&d, info, &camera_mount, o) {
                         depth_errors += 1;
                         if depth_errors <= 3 {
                             eprintln!("warning: {src}: depth frame skipped: {e}");
                         }
                     }
                 }
-            }
-            if let Some(Err(e)) = it.peek() {
-                eprintln!("warning: {src}: depth stream stopped: {e}");
-                depth_iter = None;
+                Some(Err(e)) => {
+                    if !aux_failed {
+                        eprintln!("warning: {src}: depth/odometry stream stopped: {e:#}");
+                    }
+                    aux_failed = true;
+                    break;
+                }
+                None => break,
             }
         }
-        let tracks = match tracker.process_scan(&scan, &laser_mount, None) {
+        if aux_failed {
+            aux =
+                (Box::new(std::iter::empty()) as Box<dyn Iterator<Item = Result<Aux>>>).peekable();
+            aux_failed = false;
+        }
+        let tracks = match tracker.process_scan(&scan, &laser_mount, odom.at(scan.stamp)) {
             Ok(t) => t,
             Err(e) => {
                 bad_scans += 1;
@@ -888,6 +1152,20 @@ pub struct TrackSimArgs {
     /// Also write the table as Markdown here.
     #[arg(long)]
     pub markdown: Option<PathBuf>,
+    /// Diagnostics: write every reported track of every scored frame as CSV (scenario, sensors,
+    /// stamp, id, world position, distance to the nearest visible / any person and to the nearest
+    /// low static object) to find where false tracks come from.
+    #[arg(long)]
+    pub dump: Option<PathBuf>,
+    /// Tracker configuration (JSON of `TrackerConfig`; missing fields take the defaults).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Leg model file (default: the built-in model).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Give the tracker the last odometry message as is instead of interpolating to the stamp.
+    #[arg(long)]
+    pub odom_latest: bool,
 }
 
 /// One tracker variant being scored: its tracker and CLEAR-MOT accumulator.
@@ -904,11 +1182,14 @@ impl Scored {
         gt: &idtrack_core::GroundTruthFrame,
         laser: bool,
         depth: bool,
+        dump: &mut Option<Dump>,
     ) -> Result<()> {
-        let Some((stamp, tracks)) = self.pending.take_if(|(s, _)| *s == gt.stamp) else {
+        let Some((_, tracks)) = self.pending.take_if(|(s, _)| *s == gt.stamp) else {
             return Ok(());
         };
-        let _ = stamp;
+        if let Some(d) = dump.as_mut() {
+            d.write(self.name, gt, &tracks, laser, depth)?;
+        }
         let vis: Vec<(u64, nalgebra::Point2<f64>)> = gt
             .people
             .iter()
@@ -929,17 +1210,80 @@ impl Scored {
     }
 }
 
+/// `track-sim --dump`: every reported track with what is near it in the world.
+struct Dump {
+    w: std::io::BufWriter<std::fs::File>,
+    scenario: String,
+    /// Low static obstacles (what a 2D laser at leg height sees): footprint distance functions.
+    statics: Vec<idtrack_sim::geom::Shape>,
+}
+
+impl Dump {
+    fn write(
+        &mut self,
+        name: &str,
+        gt: &idtrack_core::GroundTruthFrame,
+        tracks: &[Track],
+        laser: bool,
+        depth: bool,
+    ) -> Result<()> {
+        for t in tracks {
+            let w = gt.robot.transform_point(nalgebra::Point2::new(t.x, t.y));
+            let near = |vis: bool| {
+                gt.people
+                    .iter()
+                    .filter(|p| {
+                        !vis || (laser && p.visible_to_laser) || (depth && p.visible_to_camera)
+                    })
+                    .map(|p| (p.x - w.x).hypot(p.y - w.y))
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let d_static = self
+                .statics
+                .iter()
+                .map(|s| s.distance([w.x, w.y]).0)
+                .fold(f64::INFINITY, f64::min);
+            writeln!(
+                self.w,
+                "{},{name},{:.3},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{},{}",
+                self.scenario,
+                gt.stamp.secs_f64(),
+                t.id,
+                w.x,
+                w.y,
+                gt.robot.theta,
+                near(true),
+                near(false),
+                d_static,
+                t.x.hypot(t.y),
+                t.age,
+                t.hits,
+                t.is_occluded as u8
+            )?;
+        }
+        Ok(())
+    }
+}
+
 /// Laser-only, depth-only and fused tracking on simulated scenarios, scored with CLEAR-MOT against
 /// the people each sensor can see.
 pub fn track_sim(a: TrackSimArgs) -> Result<()> {
     use idtrack_core::SensorMessage;
+    let cfg = read_config(&a.config)?;
+    let model = load_model(&a.model)?;
     let mut rows = Vec::new();
+    let mut dump_file = match &a.dump {
+        Some(p) => {
+            let mut w = std::io::BufWriter::new(
+                std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?,
+            );
+            writeln!(w, "scenario,sensors,t,id,wx,wy,robot_theta,d_visible,d_person,d_static,range,age,hits,occluded")?;
+            Some(w)
+        }
+        None => None,
+    };
     for name in &a.scenarios {
-        let sc = if name.ends_with(".toml") {
-            idtrack_sim::Scenario::from_file(Path::new(name))?
-        } else {
-            idtrack_sim::Scenario::builtin(name)?
-        };
+        let sc = idtrack_sim::Scenario::load(name)?;
         let mut sim = idtrack_sim::Simulator::new(&sc, a.seed)?;
         let mut ctrl = idtrack_sim::GroundTruthController::for_scenario(&sc);
         let laser_mount = sim.laser_mount();
@@ -952,40 +1296,67 @@ pub fn track_sim(a: TrackSimArgs) -> Result<()> {
         let mk = |name| -> Result<Scored> {
             Ok(Scored {
                 name,
-                tracker: PersonTracker::new(TrackerConfig::new())?,
+                tracker: PersonTracker::with_classifier(cfg, model.clone())?,
                 acc: idtrack_eval::MotAccumulator::new(mot)?,
                 pending: None,
             })
         };
         let (mut laser, mut depth, mut fused) = (mk("laser")?, mk("depth")?, mk("fused")?);
-        let mut odom = None;
+        let mut dump = dump_file.take().map(|w| Dump {
+            w,
+            scenario: name.clone(),
+            statics: sim
+                .static_prims()
+                .iter()
+                .filter(|p| p.z0 < laser_mount.z && p.z1 > laser_mount.z)
+                .map(|p| p.shape)
+                .collect(),
+        });
+        // Odometry (50 Hz) is interpolated to each sensor frame's stamp (see OdomBuffer);
+        // `--odom-latest` uses the last message as is, for comparison.
+        let mut odom_buf = idtrack_track::OdomBuffer::default();
+        let mut last_odom = None;
+        let odom_at =
+            |s: Stamp, buf: &idtrack_track::OdomBuffer, last: Option<idtrack_core::Pose2D>| {
+                if a.odom_latest {
+                    last
+                } else {
+                    buf.at(s)
+                }
+            };
         let t0 = std::time::Instant::now();
         let limit = a.seconds.unwrap_or(f64::INFINITY);
         while !sim.is_done() && sim.time() < limit {
             for m in sim.step(&mut ctrl) {
                 match &m {
-                    SensorMessage::Robot(r) => odom = Some(r.odom),
+                    SensorMessage::Robot(r) => {
+                        odom_buf.push(r.stamp, r.odom);
+                        last_odom = Some(r.odom);
+                    }
                     SensorMessage::CameraInfo { info: i, .. } => info = *i,
                     SensorMessage::Scan(s) => {
+                        let odom = odom_at(s.stamp, &odom_buf, last_odom);
                         let t = laser.tracker.process_scan(s, &laser_mount, odom)?;
                         laser.pending = Some((s.stamp, t));
                         let t = fused.tracker.process_scan(s, &laser_mount, odom)?;
                         fused.pending = Some((s.stamp, t));
                     }
                     SensorMessage::Depth(d) => {
+                        let odom = odom_at(d.stamp, &odom_buf, last_odom);
                         let t = depth.tracker.process_depth(d, &info, &camera_mount, odom)?;
                         depth.pending = Some((d.stamp, t));
                         fused.tracker.add_depth(d, &info, &camera_mount, odom)?;
                     }
                     SensorMessage::GroundTruth(gt) => {
-                        laser.score(gt, true, false)?;
-                        depth.score(gt, false, true)?;
-                        fused.score(gt, true, true)?;
+                        laser.score(gt, true, false, &mut dump)?;
+                        depth.score(gt, false, true, &mut dump)?;
+                        fused.score(gt, true, true, &mut dump)?;
                     }
                     _ => {}
                 }
             }
         }
+        dump_file = dump.map(|d| d.w);
         eprintln!(
             "{name}: {:.0} s simulated in {:.1} s",
             sim.time(),

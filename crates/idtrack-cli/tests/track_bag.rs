@@ -118,3 +118,166 @@ fn committed_leg_model_on_held_out_real_data() {
     let bf1: f64 = line.rsplit("F1 ").next().unwrap().trim().parse().unwrap();
     assert!(bf1 >= 0.85, "{line}");
 }
+
+/// The scan cropped to `[-half_fov, half_fov]` (radians) and every `step`-th beam kept, optionally
+/// reversed (a scanner mounted upside down reports negative increments): what a 270 deg or a
+/// narrow scanner of another resolution would see of the same scene.
+fn crop(
+    scan: &idtrack_core::LaserScan,
+    half_fov: f64,
+    step: usize,
+    reverse: bool,
+) -> idtrack_core::LaserScan {
+    let mut s = scan.clone();
+    let idx: Vec<usize> = (0..scan.ranges.len())
+        .filter(|&i| {
+            let a = scan.angle_min as f64 + i as f64 * scan.angle_increment as f64;
+            a.abs() <= half_fov
+        })
+        .step_by(step)
+        .collect();
+    let a0 = scan.angle_min as f64 + idx[0] as f64 * scan.angle_increment as f64;
+    s.angle_min = a0 as f32;
+    s.angle_increment = scan.angle_increment * step as f32;
+    s.ranges = idx.iter().map(|&i| scan.ranges[i]).collect();
+    s.intensities = if scan.intensities.is_empty() {
+        vec![]
+    } else {
+        idx.iter().map(|&i| scan.intensities[i]).collect()
+    };
+    if reverse {
+        s.angle_min = (a0 + (idx.len() - 1) as f64 * s.angle_increment as f64) as f32;
+        s.angle_increment = -s.angle_increment;
+        s.ranges.reverse();
+        s.intensities.reverse();
+    }
+    s
+}
+
+/// A simulated run (Exp 3: the robot turns on the spot while three people walk, among chairs,
+/// tables, bins and a pillar) recorded as MCAP with scans of several fields of view and
+/// resolutions; `track-bag` must find the people each scanner can see, using the run's odometry.
+#[test]
+fn track_bag_on_mcap_runs_of_any_field_of_view() {
+    use idtrack_core::SensorMessage;
+    let mut sc = idtrack_sim::Scenario::builtin("exp3").unwrap();
+    sc.camera.enabled = false;
+    let mut sim = idtrack_sim::Simulator::new(&sc, 3).unwrap();
+    let mut ctrl = idtrack_sim::GroundTruthController::for_scenario(&sc);
+    let mount = sim.laser_mount();
+    let mut msgs = Vec::new();
+    while !sim.is_done() && sim.time() < 15.0 {
+        msgs.extend(sim.step(&mut ctrl));
+    }
+    let dir = std::env::temp_dir().join(format!("idtrack-track-mcap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let variants: [(&str, f64, usize, bool); 4] = [
+        ("360deg_1600", 4.0, 1, false),
+        ("270deg_1200", 135f64.to_radians(), 1, false),
+        ("90deg_200_reversed", 45f64.to_radians(), 2, true),
+        ("180deg_200", 90f64.to_radians(), 4, false),
+    ];
+    for (name, half, step, rev) in variants {
+        let path = dir.join(format!("{name}.mcap"));
+        let mut w = idtrack_io::RunWriter::create(&path).unwrap();
+        let mut gt_at = std::collections::BTreeMap::new();
+        for m in &msgs {
+            match m {
+                SensorMessage::Scan(s) => w
+                    .write(&SensorMessage::Scan(crop(s, half, step, rev)))
+                    .unwrap(),
+                SensorMessage::GroundTruth(g) => {
+                    gt_at.insert(g.stamp.nanos(), g.clone());
+                    w.write(m).unwrap();
+                }
+                other => w.write(other).unwrap(),
+            }
+        }
+        w.finish().unwrap();
+        let csv = dir.join(format!("{name}.csv"));
+        let out = idtrack()
+            .args(["track-bag"])
+            .arg(&path)
+            .args([
+                "--scan-topic",
+                "/scan",
+                "--laser-mount",
+                "0.12,0,0",
+                "--out",
+            ])
+            .arg(&csv)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(String::from_utf8_lossy(&out.stderr).contains("odometry"));
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let mut by_stamp = std::collections::BTreeMap::<i64, Vec<(f64, f64)>>::new();
+        for l in text.lines().skip(1) {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            by_stamp.entry(v[0] as i64).or_default().push((v[3], v[4]));
+        }
+        // People in the laser frame, visible to the full scanner and inside this one's view.
+        let (mut seen, mut found, mut rows, mut false_rows) = (0, 0, 0, 0);
+        for (stamp, g) in &gt_at {
+            if !msgs
+                .iter()
+                .any(|m| matches!(m, SensorMessage::Scan(s) if s.stamp.nanos() == *stamp))
+            {
+                continue;
+            }
+            let people: Vec<(f64, f64, bool)> = g
+                .people
+                .iter()
+                .map(|p| {
+                    let b = g
+                        .robot
+                        .inverse_transform_point(nalgebra::Point2::new(p.x, p.y));
+                    let l = idtrack_track::legs::base_to_laser(&mount, b.x, b.y);
+                    let inside = l.y.atan2(l.x).abs() < half - 0.1 && l.x.hypot(l.y) < 7.0;
+                    (l.x, l.y, p.visible_to_laser && inside)
+                })
+                .collect();
+            let tracks = by_stamp.get(stamp).cloned().unwrap_or_default();
+            if g.stamp.secs_f64() > 2.0 {
+                for &(x, y, vis) in &people {
+                    if vis {
+                        seen += 1;
+                        found += tracks.iter().any(|t| (t.0 - x).hypot(t.1 - y) < 0.5) as usize;
+                    }
+                }
+            }
+            for t in &tracks {
+                rows += 1;
+                false_rows += people.iter().all(|p| (t.0 - p.0).hypot(t.1 - p.1) > 0.75) as usize;
+            }
+        }
+        assert!(seen > 100, "{name}: only {seen} visible person-frames");
+        let recall = found as f64 / seen as f64;
+        let false_frac = false_rows as f64 / rows.max(1) as f64;
+        eprintln!("{name}: recall {recall:.3} ({found}/{seen}), false rows {false_rows}/{rows}");
+        assert!(recall > 0.85, "{name}: recall {recall:.3} ({found}/{seen})");
+        assert!(
+            false_frac < 0.1,
+            "{name}: {false_rows} of {rows} track rows are on no person"
+        );
+    }
+    // An MCAP without the scan topic names the topics it has.
+    let out = idtrack()
+        .arg("track-bag")
+        .arg(dir.join("360deg_1600.mcap"))
+        .args(["--scan-topic", "/front_scan", "--out"])
+        .arg(dir.join("x.csv"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("/front_scan") && err.contains("/scan"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -255,28 +255,25 @@ impl RandomForest {
     /// Trains a forest. `y[i]` is true for legs. Panics never; an empty or one-class set gives a
     /// forest that always answers the prior.
     pub fn train(x: &[LegFeatures], y: &[bool], params: &ForestParams) -> RandomForest {
+        Self::train_weighted(x, y, &[], params)
+    }
+
+    /// As [`RandomForest::train`] with a weight per sample (empty: all 1), for example to count
+    /// simulated samples less than real ones. Class balancing applies on top, by total weight.
+    pub fn train_weighted(
+        x: &[LegFeatures],
+        y: &[bool],
+        sample_weight: &[f64],
+        params: &ForestParams,
+    ) -> RandomForest {
         let n = x.len().min(y.len());
-        let nbins = params.bins.clamp(2, 255);
-        let edges: Vec<Vec<f64>> = (0..NUM_FEATURES)
-            .map(|f| quantile_edges(x[..n].iter().map(|v| v.0[f]), nbins))
-            .collect();
-        let binned: Vec<[u8; NUM_FEATURES]> = x[..n]
-            .iter()
-            .map(|v| {
-                let mut b = [0u8; NUM_FEATURES];
-                for f in 0..NUM_FEATURES {
-                    b[f] = bin_of(&edges[f], v.0[f]);
-                }
-                b
-            })
-            .collect();
-        let npos = y[..n].iter().filter(|&&l| l).count();
-        let nneg = n - npos;
-        let (wp, wn) = if params.balance_classes && npos > 0 && nneg > 0 {
-            (
-                n as f64 / (2.0 * npos as f64),
-                n as f64 / (2.0 * nneg as f64),
-            )
+        let sw = |i: usize| sample_weight.get(i).copied().unwrap_or(1.0).max(0.0);
+        let (edges, binned) = bin_features(&x[..n], params.bins.clamp(2, 255));
+        let npos: f64 = (0..n).filter(|&i| y[i]).map(sw).sum();
+        let nneg: f64 = (0..n).filter(|&i| !y[i]).map(sw).sum();
+        let (wp, wn) = if params.balance_classes && npos > 0.0 && nneg > 0.0 {
+            let tot = npos + nneg;
+            (tot / (2.0 * npos), tot / (2.0 * nneg))
         } else {
             (1.0, 1.0)
         };
@@ -295,7 +292,7 @@ impl RandomForest {
             }
             let idx: Vec<u32> = (0..n as u32).filter(|&i| count[i as usize] > 0).collect();
             let w: Vec<f64> = (0..n)
-                .map(|i| count[i] as f64 * if y[i] { wp } else { wn })
+                .map(|i| count[i] as f64 * sw(i) * if y[i] { wp } else { wn })
                 .collect();
             let mut b = TreeBuilder {
                 binned: &binned,
@@ -333,6 +330,49 @@ impl LegClassifier for RandomForest {
         let s: f32 = self.trees.iter().map(|t| t.predict(&f.0)).sum();
         (s / self.trees.len().max(1) as f32) as f64
     }
+}
+
+/// Per-feature quantile edges and every sample's bin per feature (what split search works on).
+pub(crate) type Binned = (Vec<Vec<f64>>, Vec<[u8; NUM_FEATURES]>);
+
+pub(crate) fn bin_features(x: &[LegFeatures], nbins: usize) -> Binned {
+    let edges: Vec<Vec<f64>> = (0..NUM_FEATURES)
+        .map(|f| quantile_edges(x.iter().map(|v| v.0[f]), nbins))
+        .collect();
+    let binned = x
+        .iter()
+        .map(|v| {
+            let mut b = [0u8; NUM_FEATURES];
+            for f in 0..NUM_FEATURES {
+                b[f] = bin_of(&edges[f], v.0[f]);
+            }
+            b
+        })
+        .collect();
+    (edges, binned)
+}
+
+/// A leg model file of either kind (random forest or AdaBoost), told apart by its `format` field.
+pub fn load_classifier(path: &Path) -> Result<std::sync::Arc<dyn LegClassifier>, ModelError> {
+    let s = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
+        path: path.display().to_string(),
+        source: e,
+    })?;
+    let src = path.display().to_string();
+    #[derive(Deserialize)]
+    struct Head {
+        format: String,
+    }
+    let head: Head = serde_json::from_str(&s).map_err(|e| ModelError::Parse {
+        path: src.clone(),
+        source: e,
+    })?;
+    Ok(match head.format.as_str() {
+        crate::boost::FORMAT => {
+            std::sync::Arc::new(crate::boost::BoostedStumps::from_json(&s, &src)?)
+        }
+        _ => std::sync::Arc::new(RandomForest::from_json(&s, &src)?),
+    })
 }
 
 /// Up to `nbins - 1` distinct quantile edges of the finite values.

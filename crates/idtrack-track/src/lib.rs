@@ -7,25 +7,33 @@
 //! - [`segment`]: scan -> segments (jump distance 0.13 m, min 3 points; bad beams counted)
 //! - [`features`]: segment -> 17 geometric features (Arras et al. 2007 + leg_tracker's)
 //! - [`forest`]: features -> leg probability (random forest trained by `idtrack legs train`)
+//! - [`boost`]: the same with AdaBoost over decision stumps (Arras et al.), `--classifier adaboost`
 //! - [`legs`]: legs -> people (pairing, single legs allowed)
 //! - [`depth`]: depth image -> upper-body detections (any size, u16 mm or f32 m)
 //! - [`fusion`]: laser + depth detections -> fused detections (0.5 m gate)
 //! - [`tracker`]: [`PersonTracker`], everything above plus tracking.
+//! - [`odom`]: [`OdomBuffer`], the base pose at a scan's stamp from odometry at its own rate.
 
+pub mod boost;
 pub mod depth;
 pub mod features;
 pub mod forest;
 pub mod fusion;
 pub mod legs;
+pub mod odom;
 pub mod segment;
 pub mod synth;
 pub mod tracker;
 
+pub use boost::{BoostParams, BoostedStumps};
 pub use depth::{UpperBodyConfig, UpperBodyDetector};
 pub use features::{compute_features, LegFeatures, FEATURE_NAMES, NUM_FEATURES};
-pub use forest::{BinaryScores, ForestParams, LegClassifier, ModelError, RandomForest};
+pub use forest::{
+    load_classifier, BinaryScores, ForestParams, LegClassifier, ModelError, RandomForest,
+};
 pub use fusion::{fuse_detections, FusedDetection, FusionConfig};
 pub use legs::{pair_legs, LaserPerson, LegDetector, LegDetectorConfig, LegScan, PairingConfig};
+pub use odom::OdomBuffer;
 pub use segment::{segment_scan, Segment, SegmentConfig, Segmentation};
 pub use tracker::{
     AssociationConfig, AssociationMethod, EuclideanDistance, KalmanConfig, LifecycleConfig,

@@ -85,8 +85,9 @@ pub struct LifecycleConfig {
     /// A track is confirmed after `confirm_hits` detections within its last `confirm_window` frames.
     pub confirm_hits: u32,
     pub confirm_window: u32,
-    /// Confirmed tracks are predicted without detections for up to this many frames, then deleted
-    /// (2 s at a 10 Hz laser; the issue asks that a 1 s occlusion keeps the id).
+    /// Confirmed tracks are predicted without detections for up to this many frames (and at most
+    /// as many frames as they had detections), then deleted (2 s at a 10 Hz laser; the issue asks
+    /// that a 1 s occlusion keeps the id).
     pub max_occluded_frames: u32,
     /// Unmatched detections below this confidence do not start tracks.
     pub min_new_track_confidence: f64,
@@ -100,6 +101,20 @@ pub struct LifecycleConfig {
     pub require_person_evidence: bool,
     pub min_two_leg_hits: u32,
     pub motion_evidence: f64,
+    /// A confirmed track that has not moved (`motion_evidence`) is reported only while it was detected in at least this fraction of its last
+    /// `stationary_window` frames. Bins, pillars and chair legs that the classifier calls a leg in
+    /// some scans only (they flicker as a moving robot sees them under changing beam angles) would
+    /// otherwise be coasted through every gap as an "occluded person"; a person standing still is
+    /// seen more often (on the simulator: people standing 3-4 m away in 48-86 % of scans, bins and
+    /// a pillar at 4-4.5 m in 23-39 %; `idtrack track-sim` with 0.3 / 0.4 / 0.5 in docs/tracker.md).
+    /// The track is kept (with its id) while not reported. 0 disables.
+    pub stationary_min_hit_rate: f64,
+    pub stationary_window: u32,
+    /// Coast a confirmed track that has moved for at most as many frames as it had detections
+    /// (on top of `max_occluded_frames`). Stationary tracks are kept for
+    /// `max(max_occluded_frames, stationary_window)` frames instead (reported only while their
+    /// detection rate holds).
+    pub coast_limit_by_hits: bool,
 }
 
 impl Default for LifecycleConfig {
@@ -114,12 +129,15 @@ impl Default for LifecycleConfig {
             require_person_evidence: true,
             min_two_leg_hits: 3,
             motion_evidence: 0.5,
+            stationary_min_hit_rate: 0.3,
+            stationary_window: 30,
+            coast_limit_by_hits: true,
         }
     }
 }
 
 /// The tracker's single configuration, one nested config per stage.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct TrackerConfig {
     pub legs: LegDetectorConfig,
@@ -133,12 +151,25 @@ pub struct TrackerConfig {
     pub depth_max_age: f64,
 }
 
+impl Default for TrackerConfig {
+    /// The same as [`TrackerConfig::new`] (so a JSON config with missing fields gets 0.2 s too).
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl TrackerConfig {
     /// The defaults, with `depth_max_age` 0.2 s (two 10 Hz scans).
     pub fn new() -> Self {
         TrackerConfig {
+            legs: LegDetectorConfig::default(),
+            pairing: PairingConfig::default(),
+            upper_body: UpperBodyConfig::default(),
+            fusion: FusionConfig::default(),
+            kalman: KalmanConfig::default(),
+            association: AssociationConfig::default(),
+            lifecycle: LifecycleConfig::default(),
             depth_max_age: 0.2,
-            ..Default::default()
         }
     }
     pub fn validate(&self, source: &str) -> Result<(), InputError> {
@@ -169,6 +200,20 @@ impl TrackerConfig {
         pos("association.max_distance", self.association.max_distance)?;
         pos("fusion.gate", self.fusion.gate)?;
         let l = &self.lifecycle;
+        if !(0.0..=1.0).contains(&l.stationary_min_hit_rate) {
+            return Err(InputError::bad_field(
+                source,
+                "lifecycle.stationary_min_hit_rate",
+                format!("must be in [0, 1], got {}", l.stationary_min_hit_rate),
+            ));
+        }
+        if l.stationary_window == 0 || l.stationary_window > 32 {
+            return Err(InputError::bad_field(
+                source,
+                "lifecycle.stationary_window",
+                format!("need 1..=32 frames, got {}", l.stationary_window),
+            ));
+        }
         if l.confirm_hits == 0 || l.confirm_window < l.confirm_hits || l.confirm_window > 32 {
             return Err(InputError::bad_field(
                 source,
@@ -634,7 +679,21 @@ impl PersonTracker {
         self.stats.tracks_confirmed += newly_confirmed;
         self.tracks.retain(|t| {
             if t.confirmed {
-                t.misses <= lc.max_occluded_frames
+                // Never predicted for longer than it was observed: a track confirmed from a few
+                // detections (often clutter that slid along a wall) does not fly on for 2 s.
+                let stationary =
+                    lc.stationary_min_hit_rate > 0.0 && t.max_travel < lc.motion_evidence;
+                let limit = if stationary {
+                    // Kept (unreported once its rate drops) for a whole window, so that the
+                    // detection rate of flickering clutter is measured over the window rather
+                    // than restarting with every new burst.
+                    lc.max_occluded_frames.max(lc.stationary_window)
+                } else if lc.coast_limit_by_hits {
+                    lc.max_occluded_frames.min(t.hits)
+                } else {
+                    lc.max_occluded_frames
+                };
+                t.misses <= limit
             } else {
                 // Tentative: keep while it can still collect hits; once it has collected them but
                 // lacks person evidence, keep while it is seen (it may start walking).
@@ -700,7 +759,7 @@ impl PersonTracker {
         self.output = self
             .tracks
             .iter()
-            .filter(|t| t.confirmed)
+            .filter(|t| t.confirmed && reportable(t, &lc))
             .map(|t| self.to_base(t, stamp))
             .collect();
         self.output.clone()
@@ -729,6 +788,20 @@ impl PersonTracker {
             confirmed: t.confirmed,
         }
     }
+}
+
+/// Whether a confirmed track is reported: see [`LifecycleConfig::stationary_min_hit_rate`].
+fn reportable(t: &TrackState, lc: &LifecycleConfig) -> bool {
+    if lc.stationary_min_hit_rate <= 0.0 || t.max_travel >= lc.motion_evidence {
+        return true;
+    }
+    // Over the track's life while it is younger than the window, but over at least 10 frames
+    // (frames before it was born count as misses), so a burst of 3 detections in 5 frames is
+    // not a rate of 60 %; a new person seen in every frame is reported at confirmation anyway.
+    let w = lc.stationary_window.min(t.age + 1).clamp(1, 32);
+    let mask = if w >= 32 { u32::MAX } else { (1u32 << w) - 1 };
+    let denom = w.max(10.min(lc.stationary_window));
+    (t.history & mask).count_ones() as f64 >= lc.stationary_min_hit_rate * denom as f64
 }
 
 fn kalman_update(t: &mut TrackState, z: Vector2<f64>, var: f64) {

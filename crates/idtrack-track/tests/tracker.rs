@@ -163,6 +163,113 @@ fn tracks_follow_people_while_the_robot_turns_and_drives() {
     }
 }
 
+/// Seen in the frames whose bit is set in a repeating 20-frame pattern.
+fn seen(pattern: u32, k: usize) -> bool {
+    pattern >> (k % 20) & 1 == 1
+}
+
+#[test]
+fn flickering_static_clutter_is_not_reported_but_a_standing_person_is() {
+    // What a turning robot sees of a bin or a pillar: a "merged leg pair" in some scans only
+    // (here 5 of every 20, in bursts that pass the 3-of-5 confirmation), at a fixed place in the
+    // world. A person standing still is seen in 10 of 20 scans (as far-away people on the
+    // simulator). The robot turns, with odometry.
+    let clutter: u32 = 0b0000_0001_0100_0001_0101; // 5 of 20
+    let person: u32 = 0b1011_0110_1001_1010_1101; // 12 of 20
+    let (cw, pw) = (Point2::new(4.0, -1.0), Point2::new(2.0, 1.5));
+    let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
+    let (mut clutter_frames, mut person_frames, mut ids) =
+        (0, 0, std::collections::BTreeSet::new());
+    let n = 200;
+    for k in 0..n {
+        let t = k as f64 * DT;
+        let s = Stamp::from_secs_f64(t);
+        let odom = Pose2D::new(0.0, 0.0, 0.4 * t);
+        let mut dets = vec![];
+        for (w, pat) in [(cw, clutter), (pw, person)] {
+            if seen(pat, k) {
+                let b = odom.inverse_transform_point(w);
+                dets.push(laser_det(s, b.x, b.y));
+            }
+        }
+        let out = tr.process_detections(s, &dets, Some(odom));
+        let (cb, pb) = (
+            odom.inverse_transform_point(cw),
+            odom.inverse_transform_point(pw),
+        );
+        clutter_frames += near(&out, cb.x, cb.y).is_some() as usize;
+        if let Some(tk) = near(&out, pb.x, pb.y) {
+            person_frames += 1;
+            ids.insert(tk.id);
+        }
+    }
+    assert!(person_frames >= n * 9 / 10, "person in {person_frames}/{n}");
+    assert_eq!(ids.len(), 1, "{ids:?}");
+    // Without the stationary rule the clutter is reported in about 90% of the frames (it is
+    // coasted through every gap).
+    assert!(
+        clutter_frames <= n / 10,
+        "clutter reported in {clutter_frames}/{n}"
+    );
+    let mut cfg = TrackerConfig::new();
+    cfg.lifecycle.stationary_min_hit_rate = 0.0;
+    cfg.lifecycle.coast_limit_by_hits = false;
+    let mut tr = PersonTracker::new(cfg).unwrap();
+    let mut old = 0;
+    for k in 0..n {
+        let s = Stamp::from_secs_f64(k as f64 * DT);
+        let dets: Vec<_> = seen(clutter, k)
+            .then(|| laser_det(s, cw.x, cw.y))
+            .into_iter()
+            .collect();
+        old += near(&tr.process_detections(s, &dets, None), cw.x, cw.y).is_some() as usize;
+    }
+    assert!(old >= n * 3 / 4, "old behaviour: clutter in {old}/{n}");
+}
+
+#[test]
+fn a_standing_person_keeps_the_id_through_an_occlusion() {
+    // Seen for 3 s, hidden for 1 s (someone walks past), seen again: not reported while hidden
+    // for long (a stationary track must be seen in half its last 10 frames), but the same id.
+    let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
+    let mut ids = std::collections::BTreeSet::new();
+    for k in 0..60 {
+        let t = k as f64 * DT;
+        let s = Stamp::from_secs_f64(t);
+        let hidden = (3.0..4.0).contains(&t);
+        let dets: Vec<_> = (!hidden)
+            .then(|| laser_det(s, 2.0, 0.5))
+            .into_iter()
+            .collect();
+        let out = tr.process_detections(s, &dets, None);
+        if let Some(tk) = near(&out, 2.0, 0.5) {
+            ids.insert(tk.id);
+        } else {
+            // Reported again once seen in 5 of its last 10 frames (0.4 s after it reappears).
+            assert!(hidden || k < 3 || (4.0..4.45).contains(&t), "lost at t={t}");
+        }
+    }
+    assert_eq!(ids.len(), 1, "{ids:?}");
+}
+
+#[test]
+fn a_briefly_seen_track_is_not_coasted_for_long() {
+    // Confirmed after 4 detections of something moving (a segment sliding along a wall), then
+    // gone: deleted after 4 frames, not flown on for max_occluded_frames (20).
+    let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
+    for k in 0..4 {
+        let s = Stamp::from_secs_f64(k as f64 * DT);
+        tr.process_detections(s, &[laser_det(s, 3.0, -0.6 + 0.2 * k as f64)], None);
+    }
+    assert_eq!(tr.tracks().len(), 1);
+    let mut alive = 0;
+    for k in 4..30 {
+        let s = Stamp::from_secs_f64(k as f64 * DT);
+        alive += !tr.process_detections(s, &[], None).is_empty() as usize;
+    }
+    assert!(alive <= 4, "coasted for {alive} frames");
+}
+
 #[test]
 fn bad_config_is_an_error_naming_the_field() {
     let mut cfg = TrackerConfig::new();
