@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
 # Face pipeline benchmark (issue 4): per-stage medians on one core for a 640x480 frame with one and
-# with three faces (tract), then the same networks' calls run by onnxruntime from Python, as a ratio.
+# with three faces (tract), for MTCNN and RetinaFace, then the same networks' calls run by
+# onnxruntime from Python, as a ratio. Every figure is given twice: wall time and the thread's CPU
+# time (the latter leaves out waiting for a core when the machine is shared); the load average is
+# printed with each table. Extra arguments go to the Rust benchmark, e.g.
+#   scripts/bench_face.sh --detector retinaface --min-face 32
 # onnxruntime (and tflite2onnx / ai-edge-litert for the TFLite MobileFaceNet) are installed into a
 # virtualenv here, for the benchmark only. Needs the models: `idtrack models install`.
 set -euo pipefail
@@ -11,7 +15,8 @@ cargo run --release -q -p idtrack-cli -- models install
 # One core: tract is single-threaded; taskset also pins it (and onnxruntime) to one CPU.
 PIN=""
 if command -v taskset >/dev/null; then PIN="taskset -c 0"; fi
-$PIN cargo run --release -q -p idtrack-face --example bench_face -- --iters "$ITERS" --out "$OUT"
+uptime
+$PIN cargo run --release -q -p idtrack-face --example bench_face -- --iters "$ITERS" --out "$OUT" "$@"
 VENV="${BENCH_VENV:-$HOME/.cache/idtrack/bench-venv}"
 if [ ! -x "$VENV/bin/python" ]; then
   python3 -m venv "$VENV"

@@ -238,7 +238,8 @@ impl FaceDetector for RetinaFace {
         let mut marks = Vec::new();
         for k in 0..n {
             let sc = conf.data[2 * k + 1];
-            if !(sc > t) {
+            // NaN scores fail this test too.
+            if sc.partial_cmp(&t) != Some(std::cmp::Ordering::Greater) {
                 continue;
             }
             let a = self.anchors.2[k];
