@@ -14,7 +14,8 @@
 //! a robot that merely stands still when it does not know its target may never see the face again
 //! (the target walked past, or behind it). So while the target is lost or uncertain the robot does
 //! not translate, but it turns in place to bring faces into view ([`SearchPhase`]): first to the
-//! target's track if it is still there with a doubtful name (for `search_hold_last_track_s`), else to the *candidates* (people
+//! target held with a low confidence, or the target's last track if it is still there under a
+//! doubtful name (each for `search_hold_last_track_s`), then to the other *candidates* (people
 //! without a confident, unique name), the one nearest to where the target was last seen first,
 //! each held in view for `search_dwell_s`; with no candidate left it turns to the last known
 //! heading and then sweeps slowly. Where the target was last seen is kept in the odometry frame
