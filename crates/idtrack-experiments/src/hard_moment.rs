@@ -341,3 +341,55 @@ pub fn draw(
     root.present()?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use idtrack_core::{GroundTruthPerson, Stamp};
+
+    fn person(id: u32, name: &str, x: f64, y: f64, face: bool) -> GroundTruthPerson {
+        GroundTruthPerson {
+            id,
+            name: name.into(),
+            x,
+            y,
+            z: 1.7,
+            body_yaw: 0.0,
+            head_yaw: 0.0,
+            visible_to_laser: true,
+            visible_to_camera: true,
+            face_visible: face,
+        }
+    }
+
+    /// A person crossing between the robot and the target, SNNTS's target name on the crosser.
+    #[test]
+    fn a_crossing_with_a_wrong_target_name_is_the_hardest_moment() {
+        let gt = GroundTruthFrame {
+            stamp: Stamp::ZERO,
+            robot: Pose2D::default(),
+            people: vec![
+                person(0, "obama", 3.0, 0.0, false),
+                person(1, "biden", 1.5, 0.2, true),
+            ],
+        };
+        let mut m = Moment {
+            t: 0.0,
+            gt: gt.clone(),
+            snnts: vec![("obama".into(), 1.5, 0.2), ("obama".into(), 3.0, 0.1)],
+            improved: vec![("obama".into(), 3.1, 0.0), ("?".into(), 1.5, 0.2)],
+            faces: vec![],
+            score: 0,
+            why: vec![],
+        };
+        judge(&mut m, "obama");
+        assert_eq!(m.score, 4 + 2 + 2 + 1, "{:?}", m.why);
+        // Both right and nobody near: nothing hard about it.
+        let mut calm = m.clone();
+        calm.gt.people[1].x = -2.0;
+        calm.gt.people[0].face_visible = true;
+        calm.snnts = vec![("obama".into(), 3.0, 0.0)];
+        judge(&mut calm, "obama");
+        assert_eq!(calm.score, 2, "{:?}", calm.why);
+    }
+}
