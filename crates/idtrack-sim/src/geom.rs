@@ -332,8 +332,22 @@ impl Prim {
 /// The nearest primitive hit by a ray among `prims` (indices into it), as `(index, hit)`.
 #[inline]
 pub fn cast_nearest(prims: &[Prim], o: [f64; 2], d: [f64; 2]) -> Option<(usize, Hit)> {
+    cast_nearest_where(prims, o, d, |_| true)
+}
+
+/// [`cast_nearest`] over the primitives whose index passes `keep`.
+#[inline]
+pub fn cast_nearest_where(
+    prims: &[Prim],
+    o: [f64; 2],
+    d: [f64; 2],
+    keep: impl Fn(usize) -> bool,
+) -> Option<(usize, Hit)> {
     let mut best: Option<(usize, Hit)> = None;
     for (i, p) in prims.iter().enumerate() {
+        if !keep(i) {
+            continue;
+        }
         if let Some(h) = p.shape.intersect(o, d) {
             if best.is_none_or(|(_, b)| h.t_in < b.t_in) {
                 best = Some((i, h));
@@ -454,5 +468,59 @@ mod tests {
         cast_all(&prims, [0.0, 0.0], [1.0, 0.0], &mut all);
         let order: Vec<usize> = all.iter().map(|(i, _)| *i).collect();
         assert_eq!(order, vec![1, 0, 2]);
+    }
+
+    #[test]
+    fn bearing_interval_holds_every_hit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let (mut hits, mut outside) = (0, 0);
+        for _ in 0..300 {
+            let (x, y) = (rng.gen_range(-3.0..3.0), rng.gen_range(-3.0..3.0));
+            let yaw = rng.gen_range(-3.2..3.2);
+            let shape = match rng.gen_range(0..3) {
+                0 => Shape::circle(x, y, rng.gen_range(0.02..0.5)),
+                1 => Shape::ellipse(
+                    x,
+                    y,
+                    rng.gen_range(0.05..0.4),
+                    rng.gen_range(0.05..0.4),
+                    yaw,
+                ),
+                _ => Shape::rect(
+                    x,
+                    y,
+                    rng.gen_range(0.02..0.8),
+                    rng.gen_range(0.02..0.8),
+                    yaw,
+                ),
+            };
+            let p = Prim {
+                shape,
+                z0: 0.0,
+                z1: 1.0,
+                colour: [0; 3],
+                owner: Owner::Clutter,
+            };
+            let o = [rng.gen_range(-3.0..3.0), rng.gen_range(-3.0..3.0)];
+            let heading = rng.gen_range(-3.2..3.2);
+            let Some((lo, hi)) = p.bearing_interval(o, heading) else {
+                continue;
+            };
+            assert!(hi - lo < std::f64::consts::PI);
+            for k in 0..720 {
+                let a = k as f64 * std::f64::consts::TAU / 720.0;
+                if p.shape.intersect(o, [a.cos(), a.sin()]).is_some() {
+                    hits += 1;
+                    let rel = idtrack_core::wrap_angle(a - heading);
+                    let inside = (lo..=hi).contains(&rel)
+                        || (lo..=hi).contains(&(rel + std::f64::consts::TAU))
+                        || (lo..=hi).contains(&(rel - std::f64::consts::TAU));
+                    outside += (!inside) as u32;
+                }
+            }
+        }
+        assert!(hits > 1000, "{hits}");
+        assert_eq!(outside, 0);
     }
 }

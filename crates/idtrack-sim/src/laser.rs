@@ -1,6 +1,6 @@
 //! The 2D LiDAR (RPLIDAR A3-like): the shared 2D ray caster at the laser's height.
 
-use crate::geom::{cast_nearest, Owner, Prim};
+use crate::geom::{cast_nearest_where, Owner, Prim};
 use crate::scenario::LaserConfig;
 use crate::world::gauss;
 use idtrack_core::{Frame, LaserScan, Pose2D, Stamp};
@@ -15,6 +15,9 @@ pub struct LaserSim {
     /// Beam directions in the laser frame.
     dirs: Vec<(f64, f64)>,
     scratch: Vec<Prim>,
+    /// Per primitive in `scratch`: the beams that can hit it, as `(first, count - 1)` modulo the
+    /// number of beams, so a beam tests only the few primitives around its bearing.
+    beams_of: Vec<(usize, usize)>,
 }
 
 /// A scan plus who it saw.
@@ -41,6 +44,7 @@ impl LaserSim {
             increment,
             dirs,
             scratch: Vec::with_capacity(128),
+            beams_of: Vec::with_capacity(128),
         }
     }
 
@@ -59,12 +63,34 @@ impl LaserSim {
             .extend(prims.iter().filter(|p| p.z0 <= height && p.z1 >= height));
         let (s, c) = pose.theta.sin_cos();
         let o = [pose.x, pose.y];
+        let n = self.dirs.len();
+        self.beams_of.clear();
+        for p in &self.scratch {
+            self.beams_of.push(match p.bearing_interval(o, pose.theta) {
+                None => (0, n - 1),
+                Some((lo, hi)) => {
+                    // One beam of margin each side; the interval is under half a turn.
+                    let first = ((lo - self.angle_min) / self.increment).floor() as i64 - 1;
+                    let last = ((hi - self.angle_min) / self.increment).ceil() as i64 + 1;
+                    (
+                        first.rem_euclid(n as i64) as usize,
+                        ((last - first) as usize).min(n - 1),
+                    )
+                }
+            });
+        }
         let mut ranges = Vec::with_capacity(self.dirs.len());
         let mut leg_returns = vec![0u32; n_people];
         let cfg = &self.cfg;
-        for &(dc, ds) in &self.dirs {
+        let beams_of = &self.beams_of;
+        for (k, &(dc, ds)) in self.dirs.iter().enumerate() {
             let d = [c * dc - s * ds, s * dc + c * ds];
-            let Some((i, hit)) = cast_nearest(&self.scratch, o, d) else {
+            let keep = |i: usize| {
+                let (first, span) = beams_of[i];
+                let ahead = if k >= first { k - first } else { k + n - first };
+                ahead <= span
+            };
+            let Some((i, hit)) = cast_nearest_where(&self.scratch, o, d, keep) else {
                 ranges.push(f32::INFINITY);
                 continue;
             };
