@@ -226,6 +226,8 @@ pub struct FollowController {
     looked_at: HashMap<u64, Stamp>,
     /// The last-seen heading has been faced since the target was lost.
     faced_last_seen: bool,
+    /// Direction of the sweep (+1 left), fixed when it starts so it does not dither.
+    sweep_side: Option<f64>,
     phase: SearchPhase,
 }
 
@@ -242,6 +244,7 @@ impl FollowController {
             look: None,
             looked_at: HashMap::new(),
             faced_last_seen: false,
+            sweep_side: None,
             phase: SearchPhase::Idle,
         })
     }
@@ -400,6 +403,9 @@ impl FollowController {
         let last_bearing = last_seen.map(|(w, _)| w.y.atan2(w.x));
         if let Some(b) = last_bearing {
             if !self.faced_last_seen {
+                // The sweep goes on the way the robot turns to the last heading.
+                self.sweep_side
+                    .get_or_insert(if b < 0.0 { -1.0 } else { 1.0 });
                 if b.abs() < cfg.search_view_rad {
                     self.faced_last_seen = true;
                 } else {
@@ -409,10 +415,11 @@ impl FollowController {
             }
         }
         self.phase = SearchPhase::Sweep;
-        let side = match last_bearing {
+        // On to the side the target was last seen (it was walking that way), and keep to it.
+        let side = *self.sweep_side.get_or_insert(match last_bearing {
             Some(b) if b < 0.0 => -1.0,
             _ => 1.0,
-        };
+        });
         side * cfg.search_sweep_rps.min(limit)
     }
 
@@ -513,6 +520,7 @@ impl FollowController {
                     self.look = None;
                     self.looked_at.clear();
                     self.faced_last_seen = false;
+                    self.sweep_side = None;
                 }
                 self.phase = SearchPhase::Idle;
                 let bearing = p.y.atan2(p.x);

@@ -387,3 +387,38 @@ fn an_uncertain_target_is_looked_at_first_then_the_others() {
     );
     assert_eq!(looks, vec![3, 4]);
 }
+
+#[test]
+fn with_no_one_to_look_at_it_turns_to_the_last_seen_heading_then_sweeps() {
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let mut yaw = 0.0;
+    // Alice last seen 100 degrees to the left (the robot had no time to turn to her).
+    turn_in_place(
+        &mut c,
+        0.0,
+        0.1,
+        &mut yaw,
+        &|_| vec![person(Some("alice"), 1, -0.35, 2.0, 0.9)],
+        |_, _, _| {},
+    );
+    let sweep = c.config().search_sweep_rps;
+    let mut phases = Vec::new();
+    let mut yaw_at_sweep = None;
+    turn_in_place(&mut c, 0.1, 8.0, &mut yaw, &|_| vec![], |cmd, phase, yaw| {
+        assert_eq!(cmd.twist.linear, 0.0);
+        if phases.last() != Some(&phase) {
+            phases.push(phase);
+            if phase == SearchPhase::Sweep {
+                yaw_at_sweep = Some(yaw);
+            }
+        }
+        if phase == SearchPhase::Sweep {
+            // Slowly, and always to the same side (no dithering about the last heading).
+            assert!(cmd.twist.angular > 0.0 && cmd.twist.angular <= sweep + 1e-9);
+        }
+    });
+    assert_eq!(phases, vec![SearchPhase::LastSeen, SearchPhase::Sweep]);
+    // It faced her last heading first (odometry keeps it fixed while turning).
+    let y = yaw_at_sweep.unwrap().to_degrees();
+    assert!((y - 100.0).abs() < 15.0, "{y}");
+}
