@@ -68,6 +68,11 @@ pub struct DataArgs {
     /// Decision threshold on the forest's leg probability.
     #[arg(long, default_value_t = 0.5)]
     pub threshold: f64,
+    /// Also cross-validate over the time blocks (`legs train` only): fold j holds out every
+    /// block with `index % test_every == j`; scores are pooled over all folds, so every real
+    /// segment is scored once by a model that did not see its block.
+    #[arg(long)]
+    pub cv: bool,
 }
 
 #[derive(Args)]
@@ -102,6 +107,10 @@ pub struct TrainArgs {
     /// Features to leave out (comma separated names; they are zeroed so no tree can split on them).
     #[arg(long, value_delimiter = ',')]
     pub drop_features: Vec<String>,
+    /// Hard-negative mining: after a first fit, training negatives the model calls legs
+    /// (p >= threshold) get this much more weight and the model is fitted again (1: off).
+    #[arg(long, default_value_t = 1.0)]
+    pub hard_negative_weight: f64,
     /// Do not reweight the classes to equal total weight.
     #[arg(long)]
     pub no_balance: bool,
@@ -192,6 +201,10 @@ struct Sample {
     test: bool,
     /// 0 real (leg_tracker bags), 1 simulated.
     source: u8,
+    /// Time block in its bag (`u64::MAX`: always training, e.g. simulated samples).
+    block: u64,
+    /// At the sensor's own resolution (not a decimated copy).
+    native: bool,
 }
 
 fn data_dir(d: &DataArgs) -> PathBuf {
@@ -284,9 +297,12 @@ fn load_samples(
         let mut ntest = 0;
         for (scan, (_, legs)) in scans.iter().zip(&marks) {
             stats.pos_scans += 1;
-            let test = bag_test || (!by_bag && is_test_block(d, scan.stamp.secs_since(t0)));
-            // Held-out data is scored at the sensor's own resolution only.
-            let fs: &[usize] = if test { &[1] } else { factors };
+            let secs = scan.stamp.secs_since(t0);
+            let test = bag_test || (!by_bag && is_test_block(d, secs));
+            let block = block_of(d, secs);
+            // Held-out data is scored at the sensor's own resolution only (cross-validation
+            // needs every block at every resolution: each is training data in other folds).
+            let fs: &[usize] = if test && !d.cv { &[1] } else { factors };
             for &k in fs {
                 let s = decimate(scan, k);
                 let (seg, feats) = det.describe(&s, &src)?;
@@ -310,6 +326,8 @@ fn load_samples(
                                 y: true,
                                 test,
                                 source: 0,
+                                block,
+                                native: k == 1,
                             });
                             n += 1;
                             ntest += test as usize;
@@ -343,8 +361,10 @@ fn load_samples(
                 let scan = m.with_context(|| format!("{src}: {topic}"))?.value;
                 stats.neg_scans += 1;
                 let t0 = *t0.get_or_insert(scan.stamp);
-                let test = is_test_block(d, scan.stamp.secs_since(t0));
-                let fs: &[usize] = if test { &[1] } else { factors };
+                let secs = scan.stamp.secs_since(t0);
+                let test = is_test_block(d, secs);
+                let block = block_of(d, secs);
+                let fs: &[usize] = if test && !d.cv { &[1] } else { factors };
                 for &k in fs {
                     let s = decimate(&scan, k);
                     let (_, feats) = det.describe(&s, &format!("{src}:{topic}"))?;
@@ -359,6 +379,8 @@ fn load_samples(
                             y: false,
                             test,
                             source: 0,
+                            block,
+                            native: k == 1,
                         });
                     }
                 }
@@ -433,6 +455,8 @@ fn sim_samples(
                         y,
                         test: false,
                         source: 1,
+                        block: u64::MAX,
+                        native: k == 1,
                     });
                 }
             }
@@ -442,10 +466,14 @@ fn sim_samples(
     Ok(out)
 }
 
+/// Index of the time block of `block_secs` (from the start of its bag) holding `secs`.
+fn block_of(d: &DataArgs, secs: f64) -> u64 {
+    (secs.max(0.0) / d.block_secs) as u64
+}
+
 /// Time blocks of `block_secs` from the start of each bag; every `test_every`-th is held out.
 fn is_test_block(d: &DataArgs, secs: f64) -> bool {
-    let block = (secs.max(0.0) / d.block_secs) as u64;
-    d.test_every > 0 && block % d.test_every == d.test_every - 1
+    d.test_every > 0 && block_of(d, secs) % d.test_every == d.test_every - 1
 }
 
 fn split_desc(d: &DataArgs) -> String {
@@ -464,6 +492,10 @@ fn split_desc(d: &DataArgs) -> String {
 /// as many as the positives (a balanced test set, the usual way detector papers report F1).
 fn print_sweep(clf: &dyn idtrack_track::LegClassifier, x: &[LegFeatures], y: &[bool]) {
     let p: Vec<f64> = x.iter().map(|f| clf.probability(f)).collect();
+    print_sweep_p(&p, y);
+}
+
+fn print_sweep_p(p: &[f64], y: &[bool]) {
     let npos = y.iter().filter(|&&l| l).count().max(1) as f64;
     let nneg = (y.len() as f64 - npos).max(1.0);
     for th in [0.3, 0.4, 0.5, 0.6, 0.7, 0.8] {
@@ -509,7 +541,8 @@ fn train(a: TrainArgs) -> Result<()> {
             s.f.0[i] = 0.0;
         }
     }
-    let (train, test): (Vec<&Sample>, Vec<&Sample>) = samples.iter().partition(|s| !s.test);
+    let train: Vec<&Sample> = samples.iter().filter(|s| !s.test).collect();
+    let test: Vec<&Sample> = samples.iter().filter(|s| s.test && s.native).collect();
     let xtr: Vec<LegFeatures> = train.iter().map(|s| s.f).collect();
     let ytr: Vec<bool> = train.iter().map(|s| s.y).collect();
     let wtr: Vec<f64> = train
@@ -538,34 +571,15 @@ fn train(a: TrainArgs) -> Result<()> {
         balance_classes: !a.no_balance,
         ..Default::default()
     };
-    let t = std::time::Instant::now();
     let boost_params = idtrack_track::BoostParams {
         rounds: a.rounds,
         balance_classes: !a.no_balance,
         ..Default::default()
     };
-    let mut model = match a.classifier.as_str() {
-        "forest" => {
-            let f = RandomForest::train_weighted(&xtr, &ytr, &wtr, &params);
-            eprintln!(
-                "trained {} trees ({} nodes) in {:.1} s",
-                f.n_trees(),
-                f.n_nodes(),
-                t.elapsed().as_secs_f64()
-            );
-            Model::Forest(f)
-        }
-        "adaboost" => {
-            let b = idtrack_track::BoostedStumps::train(&xtr, &ytr, &wtr, &boost_params);
-            eprintln!(
-                "trained {} boosted stumps in {:.1} s",
-                b.n_stumps(),
-                t.elapsed().as_secs_f64()
-            );
-            Model::Boost(b)
-        }
-        o => bail!("--classifier: expected `forest` or `adaboost`, got `{o}`"),
-    };
+    if a.data.cv {
+        cross_validate(&a, &samples, &params, &boost_params)?;
+    }
+    let mut model = fit(&a, &params, &boost_params, &xtr, &ytr, &wtr, true)?;
     let clf = model.classifier();
     let tr = BinaryScores::compute(clf, &xtr, &ytr, a.data.threshold);
     print_scores("train   ", &tr);
@@ -626,6 +640,117 @@ fn train(a: TrainArgs) -> Result<()> {
     }
     .with_context(|| format!("writing {}", a.out.display()))?;
     println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+/// Trains the classifier `--classifier` names (twice with `--hard-negative-weight`).
+fn fit(
+    a: &TrainArgs,
+    params: &ForestParams,
+    boost_params: &idtrack_track::BoostParams,
+    x: &[LegFeatures],
+    y: &[bool],
+    w: &[f64],
+    verbose: bool,
+) -> Result<Model> {
+    let first = fit_once(a, params, boost_params, x, y, w, verbose)?;
+    if a.hard_negative_weight == 1.0 {
+        return Ok(first);
+    }
+    let clf = first.classifier();
+    let mut hard = 0;
+    let w2: Vec<f64> = (0..x.len())
+        .map(|i| {
+            let wi = w.get(i).copied().unwrap_or(1.0);
+            if !y[i] && clf.probability(&x[i]) >= a.data.threshold {
+                hard += 1;
+                wi * a.hard_negative_weight
+            } else {
+                wi
+            }
+        })
+        .collect();
+    if verbose {
+        eprintln!(
+            "hard-negative mining: {hard} training negatives reweighted x{}",
+            a.hard_negative_weight
+        );
+    }
+    fit_once(a, params, boost_params, x, y, &w2, verbose)
+}
+
+fn fit_once(
+    a: &TrainArgs,
+    params: &ForestParams,
+    boost_params: &idtrack_track::BoostParams,
+    x: &[LegFeatures],
+    y: &[bool],
+    w: &[f64],
+    verbose: bool,
+) -> Result<Model> {
+    let t = std::time::Instant::now();
+    Ok(match a.classifier.as_str() {
+        "forest" => {
+            let f = RandomForest::train_weighted(x, y, w, params);
+            if verbose {
+                eprintln!(
+                    "trained {} trees ({} nodes) in {:.1} s",
+                    f.n_trees(),
+                    f.n_nodes(),
+                    t.elapsed().as_secs_f64()
+                );
+            }
+            Model::Forest(f)
+        }
+        "adaboost" => {
+            let b = idtrack_track::BoostedStumps::train(x, y, w, boost_params);
+            if verbose {
+                eprintln!(
+                    "trained {} boosted stumps in {:.1} s",
+                    b.n_stumps(),
+                    t.elapsed().as_secs_f64()
+                );
+            }
+            Model::Boost(b)
+        }
+        o => bail!("--classifier: expected `forest` or `adaboost`, got `{o}`"),
+    })
+}
+
+/// `legs train --cv`: pooled held-out scores over `test_every` folds of time blocks.
+fn cross_validate(
+    a: &TrainArgs,
+    samples: &[Sample],
+    params: &ForestParams,
+    boost_params: &idtrack_track::BoostParams,
+) -> Result<()> {
+    if a.data.pos_split == "bag" {
+        bail!("--cv splits by time blocks; it cannot be combined with --pos-split bag");
+    }
+    let k = a.data.test_every.max(2);
+    let (mut p, mut y) = (Vec::new(), Vec::new());
+    for fold in 0..k {
+        let held = |s: &Sample| s.block != u64::MAX && s.block % k == fold;
+        let tr: Vec<&Sample> = samples.iter().filter(|s| !held(s)).collect();
+        let te: Vec<&Sample> = samples.iter().filter(|s| held(s) && s.native).collect();
+        let xtr: Vec<LegFeatures> = tr.iter().map(|s| s.f).collect();
+        let ytr: Vec<bool> = tr.iter().map(|s| s.y).collect();
+        let wtr: Vec<f64> = tr
+            .iter()
+            .map(|s| if s.source == 1 { a.sim_weight } else { 1.0 })
+            .collect();
+        let m = fit(a, params, boost_params, &xtr, &ytr, &wtr, false)?;
+        let clf = m.classifier();
+        let xte: Vec<LegFeatures> = te.iter().map(|s| s.f).collect();
+        let yte: Vec<bool> = te.iter().map(|s| s.y).collect();
+        let s = BinaryScores::compute(clf, &xte, &yte, a.data.threshold);
+        print_scores(&format!("cv fold {fold}"), &s);
+        p.extend(xte.iter().map(|f| clf.probability(f)));
+        y.extend(yte);
+    }
+    let s = BinaryScores::from_probabilities(&p, &y, a.data.threshold);
+    print_scores(&format!("cv {k}-fold pooled"), &s);
+    print_sweep_p(&p, &y);
     Ok(())
 }
 

@@ -543,9 +543,16 @@ impl BinaryScores {
         y: &[bool],
         threshold: f64,
     ) -> BinaryScores {
+        let p: Vec<f64> = x.iter().map(|f| clf.probability(f)).collect();
+        Self::from_probabilities(&p, y, threshold)
+    }
+
+    /// The same from leg probabilities already computed (for example pooled over
+    /// cross-validation folds).
+    pub fn from_probabilities(prob: &[f64], y: &[bool], threshold: f64) -> BinaryScores {
         let mut s = BinaryScores::default();
-        for (f, &l) in x.iter().zip(y) {
-            let p = clf.probability(f) >= threshold;
+        for (pr, &l) in prob.iter().zip(y) {
+            let p = *pr >= threshold;
             match (p, l) {
                 (true, true) => s.tp += 1,
                 (true, false) => s.fp += 1,

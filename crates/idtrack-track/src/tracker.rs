@@ -110,6 +110,10 @@ pub struct LifecycleConfig {
     /// The track is kept (with its id) while not reported. 0 disables.
     pub stationary_min_hit_rate: f64,
     pub stationary_window: u32,
+    /// A stationary track is reported through at most this many consecutive missed frames (a
+    /// person standing still does not move while hidden; clutter's gaps are long). 0: no limit
+    /// beyond the hit rate.
+    pub stationary_max_coast: u32,
     /// Coast a confirmed track that has moved for at most as many frames as it had detections
     /// (on top of `max_occluded_frames`). Stationary tracks are kept for
     /// `max(max_occluded_frames, stationary_window)` frames instead (reported only while their
@@ -131,6 +135,7 @@ impl Default for LifecycleConfig {
             motion_evidence: 0.5,
             stationary_min_hit_rate: 0.3,
             stationary_window: 30,
+            stationary_max_coast: 6,
             coast_limit_by_hits: true,
         }
     }
@@ -800,6 +805,9 @@ fn reportable(t: &TrackState, lc: &LifecycleConfig) -> bool {
     // not a rate of 60 %; a new person seen in every frame is reported at confirmation anyway.
     let w = lc.stationary_window.min(t.age + 1).clamp(1, 32);
     let mask = if w >= 32 { u32::MAX } else { (1u32 << w) - 1 };
+    if lc.stationary_max_coast > 0 && t.misses > lc.stationary_max_coast {
+        return false;
+    }
     let denom = w.max(10.min(lc.stationary_window));
     (t.history & mask).count_ones() as f64 >= lc.stationary_min_hit_rate * denom as f64
 }

@@ -167,3 +167,38 @@ fn default_model_loads() {
     assert!(m.meta.command.contains("legs train"), "{}", m.meta.command);
     assert!(m.meta.train_positives > 1000 && m.meta.test_positives > 100);
 }
+
+#[test]
+fn adaboost_learns_legs_from_a_small_labelled_set() {
+    let (xtr, ytr) = dataset(1, 600);
+    let (xte, yte) = dataset(2, 300);
+    let params = idtrack_track::BoostParams {
+        rounds: 100,
+        ..Default::default()
+    };
+    let b = idtrack_track::BoostedStumps::train(&xtr, &ytr, &[], &params);
+    assert!(b.n_stumps() > 10, "{} stumps", b.n_stumps());
+    let te = BinaryScores::compute(&b, &xte, &yte, 0.5);
+    assert!(te.f1 > 0.9, "held-out {te:?}");
+    // Saved and loaded through the generic loader, it predicts the same.
+    let dir = std::env::temp_dir().join(format!("idtrack-boost-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("boost.json");
+    b.save(&path).unwrap();
+    let back = idtrack_track::load_classifier(&path).unwrap();
+    for v in xte.iter().take(50) {
+        assert!((b.probability(v) - back.probability(v)).abs() < 1e-6);
+    }
+    // A forest file loads through the same function; a broken stump is an error naming it.
+    let f = RandomForest::train(&xtr, &ytr, &ForestParams::default());
+    f.save(&path).unwrap();
+    assert!(idtrack_track::load_classifier(&path).is_ok());
+    let bad = b.to_json().replacen("\"f\":", "\"f\":99,\"x\":", 1);
+    std::fs::write(&path, bad).unwrap();
+    let e = idtrack_track::load_classifier(&path)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("stumps[0]"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
