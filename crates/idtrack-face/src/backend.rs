@@ -69,7 +69,7 @@ impl TractNet {
             .unwrap_or_default();
         let source = match ext.as_str() {
             "onnx" => Source::Inference(
-                tract_onnx::onnx()
+                crate::prelu::onnx()
                     .model_for_path(path)
                     .map_err(|e| anyhow!("{name}: not a loadable ONNX model: {e:?}"))?,
             ),

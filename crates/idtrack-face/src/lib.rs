@@ -16,6 +16,7 @@ pub mod gallery;
 pub mod imgproc;
 pub mod models;
 pub mod mtcnn;
+pub mod prelu;
 pub mod retinaface;
 
 pub use backend::{InferenceBackend, Network, TractBackend};
