@@ -260,8 +260,10 @@ fn track_bag_on_mcap_runs_of_any_field_of_view() {
         let false_frac = false_rows as f64 / rows.max(1) as f64;
         eprintln!("{name}: recall {recall:.3} ({found}/{seen}), false rows {false_rows}/{rows}");
         assert!(recall > 0.85, "{name}: recall {recall:.3} ({found}/{seen})");
+        // Measured: 0-3 % with the run's odometry, 10 % with `--no-odom` (the turning robot smears
+        // static clutter into moving "people").
         assert!(
-            false_frac < 0.1,
+            false_frac < 0.06,
             "{name}: {false_rows} of {rows} track rows are on no person"
         );
     }
