@@ -19,6 +19,9 @@ pub struct SensorOverrides {
     /// Laser scan rate, Hz (scenario default 12).
     #[arg(long)]
     pub laser_rate: Option<f64>,
+    /// Camera tilt, degrees, positive looks down (scenario default 0; `camera.mount.pitch_deg`).
+    #[arg(long, allow_hyphen_values = true)]
+    pub camera_pitch: Option<f64>,
     /// Image size as WIDTHxHEIGHT (default 640x480).
     #[arg(long)]
     pub image_size: Option<String>,
@@ -49,6 +52,9 @@ impl SensorOverrides {
         }
         if let Some(r) = self.laser_rate {
             sc.laser.rate_hz = r;
+        }
+        if let Some(p) = self.camera_pitch {
+            sc.camera.mount.pitch_deg = p;
         }
         if let Some(s) = &self.image_size {
             let (w, h) = s

@@ -129,6 +129,10 @@ struct RowGeom {
     zl: f64,
     /// Bin spacing over pixel spacing in this row, `zl_max / zl` (>= 1).
     ratio: f64,
+    /// Pitched: pixel `u` reads bin `(bin_base + u * bin_step) >> 16`, i.e.
+    /// `round(b0 + (u - cx) * ratio)` in 16.16 fixed point (fast, and the same everywhere).
+    bin_base: i64,
+    bin_step: i64,
 }
 
 /// How the 2D ray bins map to the image. Unpitched, bin `b` is column `b` (exact, the fast path);
@@ -246,6 +250,7 @@ impl CameraRenderer {
         };
         let zl_max = (0..h).map(zl_of).fold(f64::MIN, f64::max);
         let zl_min = (0..h).map(zl_of).fold(f64::MAX, f64::min);
+        let b0_pitched = (info.cx * zl_max / zl_min).ceil() + 2.0;
         let rows: Vec<RowGeom> = (0..h)
             .map(|v| {
                 let zl = zl_of(v);
@@ -254,11 +259,14 @@ impl CameraRenderer {
                 } else {
                     v as f32 - info.cy as f32
                 };
+                let ratio = zl_max / zl;
                 RowGeom {
                     dv,
                     inv_zl: (1.0 / zl) as f32,
                     zl,
-                    ratio: zl_max / zl,
+                    ratio,
+                    bin_base: ((b0_pitched - info.cx * ratio + 0.5) * 65536.0).round() as i64,
+                    bin_step: (ratio * 65536.0).round() as i64,
                 }
             })
             .collect();
@@ -266,7 +274,7 @@ impl CameraRenderer {
             // Bins as fine as a pixel in the row where they are densest (the largest zl), wide
             // enough for the row where the image is widest (the smallest zl), plus a margin.
             let per_l = info.fx * zl_max;
-            let b0 = (info.cx * zl_max / zl_min).ceil() + 2.0;
+            let b0 = b0_pitched;
             Tilt {
                 pitched,
                 tan: pitch.tan(),
@@ -366,8 +374,8 @@ impl CameraRenderer {
         if !self.tilt.pitched {
             return u;
         }
-        let b = (self.tilt.b0 + (u as f64 - self.info.cx) * self.rows[v].ratio).round();
-        (b.max(0.0) as usize).min(self.tilt.n_bins - 1)
+        let rg = &self.rows[v];
+        (((rg.bin_base + u as i64 * rg.bin_step) >> 16).max(0) as usize).min(self.tilt.n_bins - 1)
     }
 
     /// Render one frame. `cam` is the camera's planar pose in the world, `height` its height; the
@@ -806,12 +814,22 @@ impl CameraRenderer {
             let inv_zl = rg.inv_zl;
             // Unpitched, bins are columns; pitched, gather each pixel's bin.
             let row: &RowState = if self.tilt.pitched {
-                for u in 0..w {
-                    let b = self.bin_of(u, v);
-                    g.a[u] = st.a[b];
-                    g.k[u] = st.k[b];
-                    g.colour[3 * u..3 * u + 3].copy_from_slice(&st.colour[3 * b..3 * b + 3]);
-                    g.floor[u] = st.floor[b];
+                let last = self.tilt.n_bins as i64 - 1;
+                let (base, step) = (rg.bin_base, rg.bin_step);
+                let gc = g.colour.chunks_exact_mut(3);
+                for (u, (((ga, gk), gc), gf)) in
+                    g.a.iter_mut()
+                        .zip(g.k.iter_mut())
+                        .zip(gc)
+                        .zip(g.floor.iter_mut())
+                        .enumerate()
+                {
+                    // As `bin_of`.
+                    let b = ((base + u as i64 * step) >> 16).clamp(0, last) as usize;
+                    *ga = st.a[b];
+                    *gk = st.k[b];
+                    gc.copy_from_slice(&st.colour[3 * b..3 * b + 3]);
+                    *gf = st.floor[b];
                 }
                 &g
             } else {
