@@ -55,6 +55,13 @@ fn last<T>(msgs: &[SensorMessage], pick: impl Fn(&SensorMessage) -> Option<T>) -
     msgs.iter().rev().find_map(pick).expect("no such message")
 }
 
+fn last_depth(msgs: &[SensorMessage]) -> idtrack_core::DepthImage {
+    last(msgs, |m| match m {
+        SensorMessage::Depth(d) => Some(d.clone()),
+        _ => None,
+    })
+}
+
 fn base_point(gt: &GroundTruthFrame, x: f64, y: f64) -> Point2<f64> {
     gt.robot.inverse_transform_point(Point2::new(x, y))
 }
@@ -592,10 +599,7 @@ fn pitched_camera_sees_floor_and_walls_at_the_depth_the_mount_predicts() {
         let mut sim = Simulator::with_faces(&sc, 3, faces()).unwrap();
         let msgs = collect(&mut sim, &mut Stationary);
         let robot = sim.ground_truth().robot;
-        let depth = last(&msgs, |m| match m {
-            SensorMessage::Depth(d) => Some(d.clone()),
-            _ => None,
-        });
+        let depth = last_depth(&msgs);
         let DepthData::U16Mm(mm) = &depth.data else {
             panic!("depth is u16 mm")
         };
@@ -714,4 +718,42 @@ fn pitched_runs_are_deterministic_and_bad_pitch_is_an_error() {
         "{}",
         error(&sc)
     );
+}
+
+#[test]
+fn depth_upper_body_detector_finds_the_person_with_a_pitched_camera() {
+    // The tracker's detector unprojects depth through `optical_to_base()`: with the mount's pitch
+    // rendered, it must find the person where the ground truth is, level or tilted.
+    let det = idtrack_track::UpperBodyDetector::new(Default::default());
+    for pitch in [0.0, 15.0] {
+        let mut sc = one_person(1.8, 0.6, 180.0);
+        sc.camera.mount.pitch_deg = pitch;
+        let mut sim = Simulator::with_faces(&sc, 3, faces()).unwrap();
+        let msgs = collect(&mut sim, &mut Stationary);
+        let depth = last_depth(&msgs);
+        let gt = sim.ground_truth();
+        let b = base_point(&gt, gt.people[0].x, gt.people[0].y);
+        let found = det
+            .detect(&depth, &sim.camera_info(), &sim.camera_mount(), "sim")
+            .unwrap();
+        let best = found
+            .iter()
+            .map(|d| ((d.x - b.x).hypot(d.y - b.y), d.z))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let Some((off, z)) = best else {
+            panic!(
+                "pitch {pitch}: no upper body found in {} detections",
+                found.len()
+            )
+        };
+        assert!(
+            off < 0.25,
+            "pitch {pitch}: nearest detection {off:.2} m off"
+        );
+        assert!(
+            (z - gt.people[0].z).abs() < 0.25,
+            "pitch {pitch}: head at {z:.2} m vs {:.2}",
+            gt.people[0].z
+        );
+    }
 }
