@@ -32,6 +32,16 @@
 //!    weak evidence and by where each name was last seen; a guess stays on its track while it is
 //!    still free (no hopping between tracks). SNNTS does the same by accident (the last face
 //!    near a track names it); here it is explicit and scored by its confidence.
+//! 9. **Close encounters.** Where two people meet (tracks closer than `swap_radius_m`) the
+//!    anonymous tracker may swap their ids, and the names swap with them. Seen in Exp 5: three
+//!    people meet beside the robot, Obama's name moves to Kit's track with full confidence and the
+//!    robot follows Kit for 13 s. So at the start of an encounter the pair exchanges `swap_mix` of
+//!    its evidence (one face can then flip the names back) and both names are reported with at
+//!    most `swap_confidence`, below the follower's threshold, until a face is assigned to one of
+//!    the two after they have parted: the follower stops driving and looks at the target's track
+//!    (the search), which brings a face into view. The names themselves do not change, so
+//!    open-loop scores are unaffected; measured in closed loop (Exp 5, 3 seeds) see
+//!    docs/experiments.md.
 
 use crate::geometry::{head_height, CameraGeometry};
 use crate::history::TrackHistory;
@@ -96,6 +106,20 @@ pub struct ImprovedConfig {
     pub elimination_min_session_evidence: f64,
     /// Half-life of the session memory of names, seconds (people leave for good eventually).
     pub elimination_half_life_s: f64,
+    /// Two tracks closer than this may have swapped identities in the tracker (people meeting or
+    /// crossing: the anonymous tracker's association is ambiguous there), metres. At the start of
+    /// such an encounter `swap_mix` of each track's evidence moves to the other, and until a face
+    /// is assigned to one of the pair after they have separated again, the names of both are
+    /// reported with at most `swap_confidence` (a follower then looks instead of driving after a
+    /// possibly wrong person). 0.8 m: two shoulder widths, where a greedy/GNN tracker with a 1 m
+    /// gate confuses people walking past each other (Exp 5 swapped at about 0.5 m). 0 = off.
+    pub swap_radius_m: f64,
+    /// Share of evidence exchanged between the two tracks of an encounter (0 = none, 0.5 = the
+    /// two become indistinguishable). 0.3 keeps the names but lets one face flip them back.
+    pub swap_mix: f64,
+    /// Highest confidence reported for a name while its track is in doubt (keep it below the
+    /// follower's `min_name_confidence`, 0.4).
+    pub swap_confidence: f64,
     pub history_s: f64,
     pub max_extrapolation_s: f64,
     pub require_confirmed: bool,
@@ -130,6 +154,9 @@ impl Default for ImprovedConfig {
             elimination_confidence: 0.2,
             elimination_min_session_evidence: 1.5,
             elimination_half_life_s: 300.0,
+            swap_radius_m: 0.8,
+            swap_mix: 0.3,
+            swap_confidence: 0.3,
             history_s: 2.0,
             max_extrapolation_s: 0.3,
             require_confirmed: true,
@@ -178,10 +205,25 @@ impl ImprovedConfig {
                 format!("must be > 1, got {}", self.face_size_tolerance),
             ));
         }
+        if !(self.swap_radius_m.is_finite() && self.swap_radius_m >= 0.0) {
+            return Err(InputError::bad_field(
+                src,
+                "swap_radius_m",
+                format!("must be >= 0 (0 = off), got {}", self.swap_radius_m),
+            ));
+        }
+        if !(0.0..=0.5).contains(&self.swap_mix) {
+            return Err(InputError::bad_field(
+                src,
+                "swap_mix",
+                format!("must be in [0, 0.5], got {}", self.swap_mix),
+            ));
+        }
         for (f, v) in [
             ("exclusion", self.exclusion),
             ("handover_keep", self.handover_keep),
             ("elimination_confidence", self.elimination_confidence),
+            ("swap_confidence", self.swap_confidence),
         ] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(InputError::bad_field(
@@ -212,6 +254,8 @@ pub struct ImprovedStats {
     pub handovers: usize,
     /// Guesses by elimination made (a name put on a track that held none).
     pub guesses: usize,
+    /// Close encounters of two tracks (possible identity swaps in the tracker).
+    pub encounters: usize,
 }
 
 type Evidence = BTreeMap<String, f64>;
@@ -244,6 +288,10 @@ pub struct ImprovedFusion {
     session: BTreeMap<String, SeenName>,
     /// The guess each track holds (kept while it stays free).
     guesses: HashMap<u64, String>,
+    /// Pairs of tracks (smaller id first) in a close encounter now.
+    close: Vec<(u64, u64)>,
+    /// Tracks whose identity may have swapped with their partner's, until a face settles it.
+    doubt: HashMap<u64, u64>,
     last_decay: Option<Stamp>,
     pub stats: ImprovedStats,
 }
@@ -260,6 +308,8 @@ impl ImprovedFusion {
             labels: HashMap::new(),
             session: BTreeMap::new(),
             guesses: HashMap::new(),
+            close: Vec::new(),
+            doubt: HashMap::new(),
             last_decay: None,
             stats: ImprovedStats::default(),
         })
@@ -281,6 +331,77 @@ impl ImprovedFusion {
             .and_then(|e| e.get(name))
             .copied()
             .unwrap_or(0.0)
+    }
+
+    /// Whether a track's name is in doubt after a close encounter (see `swap_radius_m`).
+    pub fn in_doubt(&self, track_id: u64) -> bool {
+        self.doubt.contains_key(&track_id)
+    }
+
+    /// Close encounters (see `swap_radius_m`): mix the evidence of a pair when it comes close,
+    /// and put both in doubt. Tracks that are gone leave the doubt table.
+    fn encounters(&mut self, tracks: &[Track]) {
+        let r = self.cfg.swap_radius_m;
+        let usable: Vec<&Track> = tracks.iter().filter(|t| self.usable(t)).collect();
+        let mut close = Vec::new();
+        if r > 0.0 {
+            for (i, a) in usable.iter().enumerate() {
+                for b in &usable[i + 1..] {
+                    if (a.x - b.x).hypot(a.y - b.y) < r {
+                        close.push((a.id.min(b.id), a.id.max(b.id)));
+                    }
+                }
+            }
+        }
+        let named = |s: &Self, id: u64| {
+            s.evidence
+                .get(&id)
+                .is_some_and(|e| e.values().any(|v| *v >= s.cfg.min_evidence))
+        };
+        for &(a, b) in &close {
+            if self.close.contains(&(a, b)) || !(named(self, a) || named(self, b)) {
+                continue;
+            }
+            self.stats.encounters += 1;
+            let m = self.cfg.swap_mix;
+            let ea = self.evidence.get(&a).cloned().unwrap_or_default();
+            let eb = self.evidence.get(&b).cloned().unwrap_or_default();
+            let mut names: Vec<&String> = ea.keys().chain(eb.keys()).collect();
+            names.sort();
+            names.dedup();
+            let (mut na, mut nb) = (Evidence::new(), Evidence::new());
+            for n in names {
+                let (va, vb) = (
+                    ea.get(n).copied().unwrap_or(0.0),
+                    eb.get(n).copied().unwrap_or(0.0),
+                );
+                na.insert(n.clone(), (1.0 - m) * va + m * vb);
+                nb.insert(n.clone(), (1.0 - m) * vb + m * va);
+            }
+            self.evidence.insert(a, na);
+            self.evidence.insert(b, nb);
+            self.doubt.insert(a, b);
+            self.doubt.insert(b, a);
+        }
+        self.close = close;
+        let alive: Vec<u64> = tracks.iter().map(|t| t.id).collect();
+        self.doubt.retain(|id, _| alive.contains(id));
+    }
+
+    /// A face assigned to `track_id` settles the doubt of its encounter pair, once the two are
+    /// apart again (a face during the encounter may still be matched to the wrong one).
+    fn settle(&mut self, track_id: u64) {
+        let Some(&partner) = self.doubt.get(&track_id) else {
+            return;
+        };
+        let pair = (track_id.min(partner), track_id.max(partner));
+        if self.close.contains(&pair) {
+            return;
+        }
+        self.doubt.remove(&track_id);
+        if self.doubt.get(&partner) == Some(&track_id) {
+            self.doubt.remove(&partner);
+        }
     }
 
     fn decay_to(&mut self, stamp: Stamp) {
@@ -523,6 +644,8 @@ impl IdentityFusion for ImprovedFusion {
             self.lost.clear();
             self.session.clear();
             self.guesses.clear();
+            self.close.clear();
+            self.doubt.clear();
             self.last_decay = None;
         }
         self.decay_to(stamp);
@@ -556,6 +679,7 @@ impl IdentityFusion for ImprovedFusion {
             .map(|(_, t)| t.to_vec())
             .unwrap_or_default();
         self.handover(stamp, &latest);
+        self.encounters(&latest);
         self.relabel();
     }
 
@@ -685,6 +809,7 @@ impl IdentityFusion for ImprovedFusion {
             }
             let v = e.entry(name).or_default();
             *v = (*v + w).min(self.cfg.max_evidence);
+            self.settle(id);
         }
         self.stats.assigned_faces += assigned;
         self.stats.unassigned_faces += known.len() - assigned;
@@ -707,7 +832,13 @@ impl IdentityFusion for ImprovedFusion {
                     x: t.x,
                     y: t.y,
                     z: t.z,
-                    name_confidence: label.map(|(_, c)| *c).unwrap_or(0.0),
+                    name_confidence: label.map_or(0.0, |(_, c)| {
+                        if self.in_doubt(t.id) {
+                            c.min(self.cfg.swap_confidence)
+                        } else {
+                            *c
+                        }
+                    }),
                 }
             })
             .collect()

@@ -404,19 +404,26 @@ fn with_no_one_to_look_at_it_turns_to_the_last_seen_heading_then_sweeps() {
     let sweep = c.config().search_sweep_rps;
     let mut phases = Vec::new();
     let mut yaw_at_sweep = None;
-    turn_in_place(&mut c, 0.1, 8.0, &mut yaw, &|_| vec![], |cmd, phase, yaw| {
-        assert_eq!(cmd.twist.linear, 0.0);
-        if phases.last() != Some(&phase) {
-            phases.push(phase);
-            if phase == SearchPhase::Sweep {
-                yaw_at_sweep = Some(yaw);
+    turn_in_place(
+        &mut c,
+        0.1,
+        8.0,
+        &mut yaw,
+        &|_| vec![],
+        |cmd, phase, yaw| {
+            assert_eq!(cmd.twist.linear, 0.0);
+            if phases.last() != Some(&phase) {
+                phases.push(phase);
+                if phase == SearchPhase::Sweep {
+                    yaw_at_sweep = Some(yaw);
+                }
             }
-        }
-        if phase == SearchPhase::Sweep {
-            // Slowly, and always to the same side (no dithering about the last heading).
-            assert!(cmd.twist.angular > 0.0 && cmd.twist.angular <= sweep + 1e-9);
-        }
-    });
+            if phase == SearchPhase::Sweep {
+                // Slowly, and always to the same side (no dithering about the last heading).
+                assert!(cmd.twist.angular > 0.0 && cmd.twist.angular <= sweep + 1e-9);
+            }
+        },
+    );
     assert_eq!(phases, vec![SearchPhase::LastSeen, SearchPhase::Sweep]);
     // It faced her last heading first (odometry keeps it fixed while turning).
     let y = yaw_at_sweep.unwrap().to_degrees();

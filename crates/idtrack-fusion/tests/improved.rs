@@ -270,4 +270,107 @@ fn bad_config_named() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("exclusion"), "{e}");
+    let e = ImprovedFusion::new(ImprovedConfig {
+        swap_mix: 0.7,
+        ..ImprovedConfig::default()
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("swap_mix"), "{e}");
+}
+
+/// Alice (track 1, right) and Bob (track 2, left) are named by many faces; then they meet in
+/// front of the robot and walk apart again with the tracker's ids swapped (track 1 is Bob now).
+/// Returns the fusion after the encounter, before any new face, and the positions after it.
+fn meet_and_swap(cfg: ImprovedConfig) -> (ImprovedFusion, (f64, f64), (f64, f64)) {
+    let cam = camera();
+    let (right, left) = (at(2.5, -12.0), at(2.5, 12.0));
+    let mut f = ImprovedFusion::new(cfg).unwrap();
+    for k in 0..10 {
+        let t = 0.1 * k as f64;
+        f.on_tracks(s(t), &[tr(1, t, right), tr(2, t, left)]);
+        f.on_faces(s(t), &[face("alice", t, right), face("bob", t, left)], &cam);
+    }
+    // They meet (0.2 m apart) and part with the ids swapped: no face meanwhile.
+    let (mid_r, mid_l) = (at(2.5, -2.0), at(2.5, 2.0));
+    for k in 10..30 {
+        let t = 0.1 * k as f64;
+        let (p1, p2) = if k < 20 {
+            (mid_r, mid_l)
+        } else {
+            (left, right)
+        };
+        f.on_tracks(s(t), &[tr(1, t, p1), tr(2, t, p2)]);
+    }
+    (f, left, right)
+}
+
+fn confidence_of(f: &ImprovedFusion, id: u64) -> f64 {
+    f.people()
+        .into_iter()
+        .find(|p| p.track_id == Some(id))
+        .map_or(0.0, |p| p.name_confidence)
+}
+
+#[test]
+fn a_close_encounter_puts_both_names_in_doubt_until_a_face_settles_it() {
+    let cam = camera();
+    let (mut f, left, right) = meet_and_swap(ImprovedConfig::default());
+    assert_eq!(f.stats.encounters, 1, "one encounter, counted once");
+    // The names stay (no face says otherwise) but neither is trusted: a follower would look.
+    assert_eq!(name_of(&f, 1).as_deref(), Some("alice"));
+    assert_eq!(name_of(&f, 2).as_deref(), Some("bob"));
+    let cap = f.config().swap_confidence;
+    assert!(confidence_of(&f, 1) <= cap && confidence_of(&f, 2) <= cap);
+    assert!(f.in_doubt(1) && f.in_doubt(2));
+    // One face of Bob on track 1 (on the left now) swaps the names back and ends the doubt.
+    f.on_tracks(s(3.0), &[tr(1, 3.0, left), tr(2, 3.0, right)]);
+    f.on_faces(s(3.0), &[face("bob", 3.0, left)], &cam);
+    assert_eq!(name_of(&f, 1).as_deref(), Some("bob"));
+    assert_eq!(name_of(&f, 2).as_deref(), Some("alice"));
+    assert!(!f.in_doubt(1) && !f.in_doubt(2));
+    assert!(confidence_of(&f, 1) > 0.4 && confidence_of(&f, 2) > 0.4);
+}
+
+#[test]
+fn without_the_encounter_rule_the_swapped_names_stay_confident() {
+    let cam = camera();
+    let cfg = ImprovedConfig {
+        swap_radius_m: 0.0,
+        ..ImprovedConfig::default()
+    };
+    let (mut f, left, right) = meet_and_swap(cfg);
+    assert_eq!(f.stats.encounters, 0);
+    assert!(
+        confidence_of(&f, 1) > 0.9,
+        "Alice's name sits on Bob, trusted"
+    );
+    f.on_tracks(s(3.0), &[tr(1, 3.0, left), tr(2, 3.0, right)]);
+    f.on_faces(s(3.0), &[face("bob", 3.0, left)], &cam);
+    assert_eq!(
+        name_of(&f, 1).as_deref(),
+        Some("alice"),
+        "one face is not enough"
+    );
+}
+
+#[test]
+fn a_face_during_the_encounter_does_not_settle_it() {
+    let cam = camera();
+    let mut f = improved();
+    let (right, left) = (at(2.5, -12.0), at(2.5, 12.0));
+    for k in 0..10 {
+        let t = 0.1 * k as f64;
+        f.on_tracks(s(t), &[tr(1, t, right), tr(2, t, left)]);
+        f.on_faces(s(t), &[face("alice", t, right), face("bob", t, left)], &cam);
+    }
+    let (a, b) = (at(2.5, -3.0), at(2.5, 3.0));
+    f.on_tracks(s(1.0), &[tr(1, 1.0, a), tr(2, 1.0, b)]);
+    f.on_faces(s(1.0), &[face("alice", 1.0, a)], &cam);
+    assert!(f.in_doubt(1) && f.in_doubt(2));
+    // Apart again, Alice's face on track 1 settles both.
+    f.on_tracks(s(1.5), &[tr(1, 1.5, right), tr(2, 1.5, left)]);
+    f.on_faces(s(1.5), &[face("alice", 1.5, right)], &cam);
+    assert!(!f.in_doubt(1) && !f.in_doubt(2));
+    assert_eq!(name_of(&f, 1).as_deref(), Some("alice"));
 }
