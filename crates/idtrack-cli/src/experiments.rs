@@ -70,9 +70,9 @@ pub struct RunArgs {
     #[arg(long)]
     pub seeds: Option<u64>,
     /// Simulations run at once, on threads (`--faces model` only; results are identical to
-    /// one job's).
-    #[arg(long, default_value_t = 1)]
-    pub jobs: usize,
+    /// one job's). Default: the number of CPUs.
+    #[arg(long)]
+    pub jobs: Option<usize>,
     /// Face recognition: the statistical model or the real networks.
     #[arg(long, value_enum, default_value = "model")]
     pub faces: FacesArg,
@@ -184,16 +184,19 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
         plan.simulated_seconds()?,
         exps.len()
     );
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let mut results = match a.faces {
-        FacesArg::Model if a.jobs > 1 => {
+        FacesArg::Model if jobs > 1 => {
             let make = model_faces(params);
-            run_plan_parallel(&plan, a.jobs, &make, &|line| eprintln!("{line}"))?
+            run_plan_parallel(&plan, jobs, &make, &|line| eprintln!("{line}"))?
         }
         FacesArg::Model => run_plan(&plan, &mut model_faces(params), &mut |line| {
             eprintln!("{line}")
         })?,
         FacesArg::Real => {
-            if a.jobs > 1 {
+            if a.jobs.is_some_and(|j| j > 1) {
                 eprintln!("note: --faces real runs one simulation at a time (one set of networks)");
             }
             let mut make = real_faces(a.gallery.clone(), a.models_dir.clone())?;
@@ -217,7 +220,10 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
         "camera rate".into(),
         camera_rate.map_or("scenario default (30 Hz)".into(), |r| format!("{r} Hz")),
     );
-    s.insert("wall clock".into(), format!("{wall:.0} s"));
+    s.insert(
+        "wall clock".into(),
+        format!("{wall:.0} s ({jobs} simulations at a time)"),
+    );
     s.insert(
         "command".into(),
         std::env::args().collect::<Vec<_>>().join(" "),
