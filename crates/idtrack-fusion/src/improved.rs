@@ -36,12 +36,17 @@
 //!    anonymous tracker may swap their ids, and the names swap with them. Seen in Exp 5: three
 //!    people meet beside the robot, Obama's name moves to Kit's track with full confidence and the
 //!    robot follows Kit for 13 s. So at the start of an encounter the pair exchanges `swap_mix` of
-//!    its evidence (one face can then flip the names back) and both names are reported with at
-//!    most `swap_confidence`, below the follower's threshold, until a face is assigned to one of
-//!    the two after they have parted: the follower stops driving and looks at the target's track
-//!    (the search), which brings a face into view. The names themselves do not change, so
-//!    open-loop scores are unaffected; measured in closed loop (Exp 5, 3 seeds) see
-//!    docs/experiments.md.
+//!    its evidence (one face can then flip the names back), and when the two part their motion
+//!    is checked: each track against where its velocity at the start would have taken it. If
+//!    the ids kept explain it, nothing happens (people walking past each other cost nothing); if
+//!    swapped ids explain it, the evidence is exchanged; then, and when motion cannot tell,
+//!    both names are reported with at most `swap_confidence`, below the follower's
+//!    threshold, until a face is assigned to one of the two: the follower stops driving and looks
+//!    at the target's track (the search), which brings a face into view. Measured (measured face
+//!    model, Hungarian tracker association, Exp 5 seeds 1-3): target-correct 86.4/96.4/96.5 % ->
+//!    96.5/96.4/93.5 %, MOTA 90.4/87.5/89.4 -> 91.8/89.5/90.4, following at the end unchanged
+//!    (seeds 1 and 3); putting the names in doubt for the whole encounter instead cost 5-10 MOTA
+//!    points in closed loop (the robot stopped at every meeting).
 
 use crate::geometry::{head_height, CameraGeometry};
 use crate::history::TrackHistory;
@@ -108,11 +113,12 @@ pub struct ImprovedConfig {
     pub elimination_half_life_s: f64,
     /// Two tracks closer than this may have swapped identities in the tracker (people meeting or
     /// crossing: the anonymous tracker's association is ambiguous there), metres. At the start of
-    /// such an encounter `swap_mix` of each track's evidence moves to the other, and until a face
-    /// is assigned to one of the pair after they have separated again, the names of both are
-    /// reported with at most `swap_confidence` (a follower then looks instead of driving after a
-    /// possibly wrong person). 0.8 m: two shoulder widths, where a greedy/GNN tracker with a 1 m
-    /// gate confuses people walking past each other (Exp 5 swapped at about 0.5 m). 0 = off.
+    /// such an encounter `swap_mix` of each track's evidence moves to the other. When the two
+    /// part, their motion is checked (`swap_motion_margin_m`); unless it shows the ids kept, the
+    /// names of both are reported with at most `swap_confidence` until a face is assigned to one
+    /// of the pair (a follower then looks instead of driving after a possibly wrong person).
+    /// 0.8 m: two shoulder widths, where a tracker with a 1 m gate confuses people walking past
+    /// each other (Exp 5 swapped at about 0.5 m). 0 = off.
     pub swap_radius_m: f64,
     /// Share of evidence exchanged between the two tracks of an encounter (0 = none, 0.5 = the
     /// two become indistinguishable). 0.3 keeps the names but lets one face flip them back.
@@ -120,6 +126,14 @@ pub struct ImprovedConfig {
     /// Highest confidence reported for a name while its track is in doubt (keep it below the
     /// follower's `min_name_confidence`, 0.4).
     pub swap_confidence: f64,
+    /// Motion consistency: when the pair parts, each track's position is compared with where its
+    /// velocity at the start of the encounter would have taken it. If keeping the ids explains
+    /// the motion better than swapping them by this margin (summed over both, metres), the doubt
+    /// ends without a face; if swapping explains it better by the margin, the pair's evidence is
+    /// exchanged (the tracker swapped them) and the doubt stays until a face.
+    pub swap_motion_margin_m: f64,
+    /// Encounters longer than this are left to faces (constant velocity says little), seconds.
+    pub swap_motion_max_s: f64,
     pub history_s: f64,
     pub max_extrapolation_s: f64,
     pub require_confirmed: bool,
@@ -157,6 +171,8 @@ impl Default for ImprovedConfig {
             swap_radius_m: 0.8,
             swap_mix: 0.3,
             swap_confidence: 0.3,
+            swap_motion_margin_m: 0.3,
+            swap_motion_max_s: 3.0,
             history_s: 2.0,
             max_extrapolation_s: 0.3,
             require_confirmed: true,
@@ -188,6 +204,8 @@ impl ImprovedConfig {
                 self.elimination_min_session_evidence,
             ),
             ("elimination_half_life_s", self.elimination_half_life_s),
+            ("swap_motion_margin_m", self.swap_motion_margin_m),
+            ("swap_motion_max_s", self.swap_motion_max_s),
         ] {
             positive(src, f, v)?;
         }
@@ -256,6 +274,10 @@ pub struct ImprovedStats {
     pub guesses: usize,
     /// Close encounters of two tracks (possible identity swaps in the tracker).
     pub encounters: usize,
+    /// Encounters whose motion showed the ids kept (doubt ended without a face).
+    pub encounters_kept_by_motion: usize,
+    /// Encounters whose motion showed the ids swapped (evidence exchanged).
+    pub encounters_swapped_by_motion: usize,
 }
 
 type Evidence = BTreeMap<String, f64>;
@@ -290,7 +312,10 @@ pub struct ImprovedFusion {
     guesses: HashMap<u64, String>,
     /// Pairs of tracks (smaller id first) in a close encounter now.
     close: Vec<(u64, u64)>,
-    /// Tracks whose identity may have swapped with their partner's, until a face settles it.
+    /// Where an encounter started: both tracks (smaller id first) and the stamp.
+    encounter_start: HashMap<(u64, u64), (Track, Track, Stamp)>,
+    /// Tracks whose identity may have swapped with their partner's (an encounter that motion did
+    /// not settle), until a face settles it.
     doubt: HashMap<u64, u64>,
     last_decay: Option<Stamp>,
     pub stats: ImprovedStats,
@@ -309,6 +334,7 @@ impl ImprovedFusion {
             session: BTreeMap::new(),
             guesses: HashMap::new(),
             close: Vec::new(),
+            encounter_start: HashMap::new(),
             doubt: HashMap::new(),
             last_decay: None,
             stats: ImprovedStats::default(),
@@ -338,9 +364,9 @@ impl ImprovedFusion {
         self.doubt.contains_key(&track_id)
     }
 
-    /// Close encounters (see `swap_radius_m`): mix the evidence of a pair when it comes close,
-    /// and put both in doubt. Tracks that are gone leave the doubt table.
-    fn encounters(&mut self, tracks: &[Track]) {
+    /// Close encounters (see `swap_radius_m`): mix the evidence of a pair when it comes close;
+    /// when it parts, check the motion. Tracks that are gone leave the doubt table.
+    fn encounters(&mut self, stamp: Stamp, tracks: &[Track]) {
         let r = self.cfg.swap_radius_m;
         let usable: Vec<&Track> = tracks.iter().filter(|t| self.usable(t)).collect();
         let mut close = Vec::new();
@@ -363,6 +389,13 @@ impl ImprovedFusion {
                 continue;
             }
             self.stats.encounters += 1;
+            if let (Some(ta), Some(tb)) = (
+                tracks.iter().find(|t| t.id == a),
+                tracks.iter().find(|t| t.id == b),
+            ) {
+                self.encounter_start
+                    .insert((a, b), (ta.clone(), tb.clone(), stamp));
+            }
             let m = self.cfg.swap_mix;
             let ea = self.evidence.get(&a).cloned().unwrap_or_default();
             let eb = self.evidence.get(&b).cloned().unwrap_or_default();
@@ -380,12 +413,72 @@ impl ImprovedFusion {
             }
             self.evidence.insert(a, na);
             self.evidence.insert(b, nb);
-            self.doubt.insert(a, b);
-            self.doubt.insert(b, a);
+        }
+        let ended: Vec<(u64, u64)> = self
+            .close
+            .iter()
+            .filter(|p| !close.contains(p))
+            .copied()
+            .collect();
+        for pair in ended {
+            self.motion_check(stamp, pair, tracks);
         }
         self.close = close;
+        let close = &self.close;
+        self.encounter_start.retain(|p, _| close.contains(p));
         let alive: Vec<u64> = tracks.iter().map(|t| t.id).collect();
         self.doubt.retain(|id, _| alive.contains(id));
+    }
+
+    /// The end of an encounter: do the tracks' motions say the ids were kept or swapped? Kept:
+    /// nothing to doubt. Swapped: exchange the evidence, and doubt. Ambiguous, or too long to
+    /// tell: doubt. (A pair that ends because a track is gone is left to the handover.)
+    fn motion_check(&mut self, stamp: Stamp, (a, b): (u64, u64), tracks: &[Track]) {
+        let Some((a0, b0, t0)) = self.encounter_start.remove(&(a, b)) else {
+            return;
+        };
+        let dt = stamp.secs_since(t0);
+        let (Some(ta), Some(tb)) = (
+            tracks.iter().find(|t| t.id == a),
+            tracks.iter().find(|t| t.id == b),
+        ) else {
+            return;
+        };
+        let doubt = |s: &mut Self| {
+            s.doubt.insert(a, b);
+            s.doubt.insert(b, a);
+        };
+        if !(0.0..=self.cfg.swap_motion_max_s).contains(&dt) {
+            doubt(self);
+            return;
+        }
+        let ahead = |t: &Track| (t.x + t.vx * dt, t.y + t.vy * dt);
+        let (pa, pb) = (ahead(&a0), ahead(&b0));
+        let d = |t: &Track, p: (f64, f64)| (t.x - p.0).hypot(t.y - p.1);
+        let kept = d(ta, pa) + d(tb, pb);
+        let swapped = d(ta, pb) + d(tb, pa);
+        let m = self.cfg.swap_motion_margin_m;
+        if kept + m < swapped {
+            self.stats.encounters_kept_by_motion += 1;
+            for (x, y) in [(a, b), (b, a)] {
+                if self.doubt.get(&x) == Some(&y) {
+                    self.doubt.remove(&x);
+                }
+            }
+        } else if swapped + m < kept {
+            doubt(self);
+            self.stats.encounters_swapped_by_motion += 1;
+            let ea = self.evidence.remove(&a);
+            let eb = self.evidence.remove(&b);
+            if let Some(e) = ea {
+                self.evidence.insert(b, e);
+            }
+            if let Some(e) = eb {
+                self.evidence.insert(a, e);
+            }
+        } else {
+            doubt(self);
+        }
     }
 
     /// A face assigned to `track_id` settles the doubt of its encounter pair, once the two are
@@ -645,6 +738,7 @@ impl IdentityFusion for ImprovedFusion {
             self.session.clear();
             self.guesses.clear();
             self.close.clear();
+            self.encounter_start.clear();
             self.doubt.clear();
             self.last_decay = None;
         }
@@ -679,7 +773,7 @@ impl IdentityFusion for ImprovedFusion {
             .map(|(_, t)| t.to_vec())
             .unwrap_or_default();
         self.handover(stamp, &latest);
-        self.encounters(&latest);
+        self.encounters(stamp, &latest);
         self.relabel();
     }
 

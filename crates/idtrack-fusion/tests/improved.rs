@@ -291,11 +291,12 @@ fn meet_and_swap(cfg: ImprovedConfig) -> (ImprovedFusion, (f64, f64), (f64, f64)
         f.on_tracks(s(t), &[tr(1, t, right), tr(2, t, left)]);
         f.on_faces(s(t), &[face("alice", t, right), face("bob", t, left)], &cam);
     }
-    // They meet (0.2 m apart) and part with the ids swapped: no face meanwhile.
+    // They meet (0.2 m apart), stand together for 4 s (longer than motion can tell about) and
+    // part with the ids swapped: no face meanwhile.
     let (mid_r, mid_l) = (at(2.5, -2.0), at(2.5, 2.0));
-    for k in 10..30 {
+    for k in 10..60 {
         let t = 0.1 * k as f64;
-        let (p1, p2) = if k < 20 {
+        let (p1, p2) = if k < 50 {
             (mid_r, mid_l)
         } else {
             (left, right)
@@ -317,15 +318,16 @@ fn a_close_encounter_puts_both_names_in_doubt_until_a_face_settles_it() {
     let cam = camera();
     let (mut f, left, right) = meet_and_swap(ImprovedConfig::default());
     assert_eq!(f.stats.encounters, 1, "one encounter, counted once");
-    // The names stay (no face says otherwise) but neither is trusted: a follower would look.
+    // Standing together longer than motion can tell about: the names stay (no face says
+    // otherwise) but neither is trusted: a follower would look.
     assert_eq!(name_of(&f, 1).as_deref(), Some("alice"));
     assert_eq!(name_of(&f, 2).as_deref(), Some("bob"));
     let cap = f.config().swap_confidence;
     assert!(confidence_of(&f, 1) <= cap && confidence_of(&f, 2) <= cap);
     assert!(f.in_doubt(1) && f.in_doubt(2));
     // One face of Bob on track 1 (on the left now) swaps the names back and ends the doubt.
-    f.on_tracks(s(3.0), &[tr(1, 3.0, left), tr(2, 3.0, right)]);
-    f.on_faces(s(3.0), &[face("bob", 3.0, left)], &cam);
+    f.on_tracks(s(6.0), &[tr(1, 6.0, left), tr(2, 6.0, right)]);
+    f.on_faces(s(6.0), &[face("bob", 6.0, left)], &cam);
     assert_eq!(name_of(&f, 1).as_deref(), Some("bob"));
     assert_eq!(name_of(&f, 2).as_deref(), Some("alice"));
     assert!(!f.in_doubt(1) && !f.in_doubt(2));
@@ -345,8 +347,8 @@ fn without_the_encounter_rule_the_swapped_names_stay_confident() {
         confidence_of(&f, 1) > 0.9,
         "Alice's name sits on Bob, trusted"
     );
-    f.on_tracks(s(3.0), &[tr(1, 3.0, left), tr(2, 3.0, right)]);
-    f.on_faces(s(3.0), &[face("bob", 3.0, left)], &cam);
+    f.on_tracks(s(6.0), &[tr(1, 6.0, left), tr(2, 6.0, right)]);
+    f.on_faces(s(6.0), &[face("bob", 6.0, left)], &cam);
     assert_eq!(
         name_of(&f, 1).as_deref(),
         Some("alice"),
@@ -354,23 +356,56 @@ fn without_the_encounter_rule_the_swapped_names_stay_confident() {
     );
 }
 
-#[test]
-fn a_face_during_the_encounter_does_not_settle_it() {
+/// Alice (track 1) walks left at 1 m/s, Bob (track 2) right, 0.3 m apart in depth: they pass
+/// within the encounter radius. `swap`: after the meeting the tracker's ids change paths.
+fn walk_past(swap: bool) -> ImprovedFusion {
+    use idtrack_fusion::history::track;
     let cam = camera();
     let mut f = improved();
-    let (right, left) = (at(2.5, -12.0), at(2.5, 12.0));
+    let at_t = |id: u64, t: f64| {
+        let w = (t - 1.0).max(0.0);
+        let crossed = swap && w > 1.5;
+        let alice = id == 1;
+        if alice != crossed {
+            track(id, s(t), 2.5, -1.5 + w, 0.0, 1.0)
+        } else {
+            track(id, s(t), 2.8, 1.5 - w, 0.0, -1.0)
+        }
+    };
     for k in 0..10 {
         let t = 0.1 * k as f64;
-        f.on_tracks(s(t), &[tr(1, t, right), tr(2, t, left)]);
-        f.on_faces(s(t), &[face("alice", t, right), face("bob", t, left)], &cam);
+        let (a, b) = (at_t(1, t), at_t(2, t));
+        f.on_tracks(s(t), &[a.clone(), b.clone()]);
+        let faces = [face("alice", t, (a.x, a.y)), face("bob", t, (b.x, b.y))];
+        f.on_faces(s(t), &faces, &cam);
     }
-    let (a, b) = (at(2.5, -3.0), at(2.5, 3.0));
-    f.on_tracks(s(1.0), &[tr(1, 1.0, a), tr(2, 1.0, b)]);
-    f.on_faces(s(1.0), &[face("alice", 1.0, a)], &cam);
-    assert!(f.in_doubt(1) && f.in_doubt(2));
-    // Apart again, Alice's face on track 1 settles both.
-    f.on_tracks(s(1.5), &[tr(1, 1.5, right), tr(2, 1.5, left)]);
-    f.on_faces(s(1.5), &[face("alice", 1.5, right)], &cam);
-    assert!(!f.in_doubt(1) && !f.in_doubt(2));
+    for k in 10..40 {
+        let t = 0.1 * k as f64;
+        f.on_tracks(s(t), &[at_t(1, t), at_t(2, t)]);
+        if k == 25 {
+            // While they pass nothing is doubted yet (the robot keeps following).
+            assert!(!f.in_doubt(1) && !f.in_doubt(2));
+        }
+    }
+    assert_eq!(f.stats.encounters, 1);
+    f
+}
+
+#[test]
+fn people_walking_past_each_other_keep_their_names_by_motion() {
+    let f = walk_past(false);
+    assert_eq!(f.stats.encounters_kept_by_motion, 1);
+    assert!(!f.in_doubt(1) && !f.in_doubt(2), "no face needed");
     assert_eq!(name_of(&f, 1).as_deref(), Some("alice"));
+    assert!(confidence_of(&f, 1) > 0.4);
+}
+
+#[test]
+fn a_tracker_swap_against_the_motion_swaps_the_names_back() {
+    let f = walk_past(true);
+    assert_eq!(f.stats.encounters_swapped_by_motion, 1);
+    // Track 1 walks Bob's path now: it carries Bob's name, still in doubt until a face.
+    assert_eq!(name_of(&f, 1).as_deref(), Some("bob"));
+    assert_eq!(name_of(&f, 2).as_deref(), Some("alice"));
+    assert!(f.in_doubt(1) && f.in_doubt(2));
 }
