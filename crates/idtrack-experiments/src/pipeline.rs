@@ -14,7 +14,7 @@ use idtrack_fusion::{
     CameraGeometry, FaceDepth, FaceDepthConfig, FirstFrameConfig, FirstFrameIds, IdentityFusion,
     ImprovedConfig, ImprovedFusion, Perception, Snnts, SnntsConfig,
 };
-use idtrack_track::{PersonTracker, TrackerConfig};
+use idtrack_track::{AssociationMethod, PersonTracker, TrackerConfig};
 
 enum Fusion {
     FaceDepth(FaceDepth),
@@ -30,6 +30,17 @@ pub struct PipelineErrors {
     pub bad_depth: u64,
     pub faces_before_camera_info: u64,
     pub last_error: Option<String>,
+}
+
+/// The anonymous tracker every tracker-based method runs (the same for all, so the comparison
+/// stays fair): the tracker's defaults with global-nearest-neighbour (Hungarian) association, as
+/// SPENCER's tracker (the paper's) associates globally. Measured against greedy (fusion2, 11:55
+/// UTC, measured face model): Exp 1-4 seed 1 identical; Exp 5 seeds 1-3 identical except seed 3
+/// SNNTS target-correct 55 -> 70 %, MOTA 81 -> 90, and seed 1 improved MOTA 89.3 -> 90.4.
+pub fn tracker_config() -> TrackerConfig {
+    let mut cfg = TrackerConfig::new();
+    cfg.association.method = AssociationMethod::Hungarian;
+    cfg
 }
 
 /// A method's perception pipeline.
@@ -65,7 +76,7 @@ impl Pipeline {
         };
         let tracker = match method {
             Method::FaceDepth => None,
-            _ => Some(PersonTracker::new(TrackerConfig::new())?),
+            _ => Some(PersonTracker::new(tracker_config())?),
         };
         Ok(Pipeline {
             method,
