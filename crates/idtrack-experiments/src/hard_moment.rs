@@ -239,7 +239,8 @@ pub fn draw(
             .margin(15)
             .x_label_area_size(30)
             .y_label_area_size(40)
-            .build_cartesian_2d((cx - half)..(cx + half), (cy - half)..(cy + half))?;
+            // Room on the right for the labels, which are written to the right of each disc.
+            .build_cartesian_2d((cx - half)..(cx + half + 1.2), (cy - half)..(cy + half))?;
         chart
             .configure_mesh()
             .x_desc("x (m, world)")
@@ -295,7 +296,7 @@ pub fn draw(
             chart.draw_series(std::iter::once(Text::new(
                 tag,
                 (p.x + 0.2, p.y - 0.25),
-                ("sans-serif", 15).into_font().color(&c),
+                ("sans-serif", 13).into_font().color(&c),
             )))?;
         }
         // The method's estimates: a cross with its name, a line to the person of that name.
