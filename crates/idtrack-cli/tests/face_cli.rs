@@ -10,11 +10,10 @@
 use idtrack_core::testdata::shared_file;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn idtrack() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_idtrack"))
-}
+mod common;
+use common::{failed, idtrack, succeeded};
 
 fn in_ci() -> bool {
     std::env::var("CI").map(|v| v == "true").unwrap_or(false)
@@ -49,14 +48,9 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
+/// Stdout of a command that must succeed.
 fn ok(out: Output, what: &str) -> String {
-    assert!(
-        out.status.success(),
-        "{what} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
+    String::from_utf8(succeeded(out, what).stdout).unwrap()
 }
 
 /// Names of one `identify --json` line, sorted.
@@ -133,11 +127,7 @@ fn enroll_identify_draw_forget_threshold() {
         .arg(root.join("knn_examples/train"))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(out, "face enroll --folder");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("5 people"), "{err}");
     let list = ok(
@@ -208,11 +198,7 @@ fn enroll_identify_draw_forget_threshold() {
         .arg("obama")
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeded(out, "face forget obama");
     let list = ok(
         idtrack()
             .args(["face", "list", "--gallery"])
@@ -229,8 +215,7 @@ fn enroll_identify_draw_forget_threshold() {
         .arg("obama")
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("obama"));
+    assert!(failed(out).contains("obama"));
 
     // Choose the threshold from labelled photos: enrolled people's test photos and Obama's (now
     // a stranger). Symlinks into the shared data, nothing copied.
@@ -353,8 +338,7 @@ fn bad_galleries_and_images_are_clear_errors() {
         .arg(&img)
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("corrupt.gallery"));
+    assert!(failed(out).contains("corrupt.gallery"));
     assert_eq!(
         std::fs::read(&bad).unwrap(),
         b"this is not a gallery at all, just text"
@@ -365,8 +349,7 @@ fn bad_galleries_and_images_are_clear_errors() {
         .arg(dir.join("nope.gallery"))
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("nope.gallery"));
+    assert!(failed(out).contains("nope.gallery"));
     // An unknown detector is refused with the flag named.
     let out = idtrack()
         .args(["face", "enroll", "--gallery"])
@@ -375,8 +358,7 @@ fn bad_galleries_and_images_are_clear_errors() {
         .arg(&img)
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failed(out);
     assert!(err.contains("--detector") && err.contains("haar"), "{err}");
     // A truncated real gallery: enrol one photo, cut the file, then list.
     let good = dir.join("one.gallery");
@@ -397,8 +379,7 @@ fn bad_galleries_and_images_are_clear_errors() {
         .arg(&good)
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("one.gallery"));
+    assert!(failed(out).contains("one.gallery"));
     // An image that is not one.
     let notimg = dir.join("fake.jpg");
     std::fs::write(&notimg, b"not a jpeg").unwrap();
@@ -409,8 +390,7 @@ fn bad_galleries_and_images_are_clear_errors() {
         .arg(&notimg)
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failed(out);
     assert!(
         err.contains("fake.jpg") && !err.contains("panicked"),
         "{err}"

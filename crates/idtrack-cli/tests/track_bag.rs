@@ -1,9 +1,6 @@
 //! `idtrack track-bag` and `idtrack legs eval` on the real leg_tracker bags.
-use std::process::Command;
-
-fn idtrack() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_idtrack"))
-}
+mod common;
+use common::{failed, idtrack, succeeded};
 
 #[test]
 fn track_bag_on_the_leg_tracker_demo() {
@@ -29,11 +26,7 @@ fn track_bag_on_the_leg_tracker_demo() {
         .arg(&png)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(out, "track-bag on the demo bag");
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     assert_eq!(
@@ -75,8 +68,7 @@ fn track_bag_on_the_leg_tracker_demo() {
         .arg(dir.join("x.csv"))
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failed(out);
     assert!(err.contains("/nope") && err.contains("/scan"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -92,11 +84,7 @@ fn committed_leg_model_on_held_out_real_data() {
         .arg(&dir)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(out, "legs eval");
     let s = String::from_utf8_lossy(&out.stdout);
     let line = s
         .lines()
@@ -208,11 +196,7 @@ fn track_bag_on_mcap_runs_of_any_field_of_view() {
             .arg(&csv)
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{name}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = succeeded(out, &format!("track-bag on {name}"));
         assert!(String::from_utf8_lossy(&out.stderr).contains("odometry"));
         let text = std::fs::read_to_string(&csv).unwrap();
         let mut by_stamp = std::collections::BTreeMap::<i64, Vec<(f64, f64)>>::new();
@@ -287,8 +271,7 @@ fn track_bag_on_mcap_runs_of_any_field_of_view() {
         .arg(dir.join("x.csv"))
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failed(out);
     assert!(
         err.contains("/front_scan") && err.contains("/scan"),
         "{err}"
