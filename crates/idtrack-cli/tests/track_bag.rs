@@ -26,7 +26,7 @@ fn track_bag_on_the_leg_tracker_demo() {
         .arg(&png)
         .output()
         .unwrap();
-    let out = succeeded(out, "track-bag on the demo bag");
+    succeeded(out, "track-bag on the demo bag");
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     assert_eq!(
