@@ -128,7 +128,7 @@ impl TractNet {
                         // Same sample shape, another batch size: rewire the graph with the new
                         // batch (MobileFaceNet's file is fixed at 2; one face then costs one slot).
                         Some(f) if f.len() == shape.len() && f[1..] == shape[1..] => {
-                            Rebatch(shape[0]).translate_model(m).map_err(|e| {
+                            rebatch(m, shape[0]).map_err(|e| {
                                 anyhow!("{}: cannot run with batch {}: {e:?}", self.name, shape[0])
                             })?
                         }
@@ -139,6 +139,19 @@ impl TractNet {
                         ),
                     }
                 }
+            };
+            // Our rewrites on the decluttered graph (where they match): TensorFlow-style
+            // decomposed PReLU in one pass, channels-last depthwise convolutions vectorised.
+            let typed = match typed.clone().into_decluttered() {
+                Ok(d) => {
+                    let d = crate::prelu::fuse_decomposed_prelu(&d)
+                        .map(|(m, _)| m)
+                        .unwrap_or(d);
+                    crate::depthwise::replace_depthwise(&d)
+                        .map(|(m, _)| m)
+                        .unwrap_or(d)
+                }
+                Err(_) => typed,
             };
             // tract's decluttering can fail on some graphs (FaceNet's frozen TF graph trips its
             // axis-change pass on folded batch-norm biases); then only the codegen passes run.
@@ -161,27 +174,125 @@ impl TractNet {
     }
 }
 
-/// Rewires a typed model with another batch size on its input: every op is wired again so that
-/// its output facts are recomputed. Works for graphs whose ops do not hard-code the batch.
-#[derive(Debug)]
-struct Rebatch(usize);
+/// Time spent in one node of an optimised plan, summed over the profiled runs.
+#[derive(Debug, Clone)]
+pub struct NodeTime {
+    pub name: String,
+    /// The op's display, e.g. `Conv` or `OptMatMul`, with its main parameters.
+    pub op: String,
+    pub time: std::time::Duration,
+}
 
-impl Translate<TypedFact, Box<dyn TypedOp>, TypedFact, Box<dyn TypedOp>> for Rebatch {
+impl TractNet {
+    /// Runs the plan for `shape` `iters` times on `input` and returns every node's total time in
+    /// plan order: to find which ops dominate a network (`examples/profile_net.rs`).
+    pub fn profile(
+        &mut self,
+        input: &[f32],
+        shape: &[usize],
+        iters: usize,
+    ) -> Result<Vec<NodeTime>> {
+        let (plan, state) = self.plan(shape)?;
+        let model = plan.model();
+        let mut times = vec![std::time::Duration::ZERO; model.nodes().len()];
+        for _ in 0..iters {
+            let tensor = Tensor::from_shape(shape, input).map_err(|e| anyhow!("{e:?}"))?;
+            state
+                .run_plan_with_eval(tvec!(tensor.into_tvalue()), |ctx, st, node, inputs| {
+                    let t = std::time::Instant::now();
+                    let r = tract_onnx::tract_core::plan::eval(ctx, st, node, inputs);
+                    times[node.id] += t.elapsed();
+                    r
+                })
+                .map_err(|e| anyhow!("profiling: {e:?}"))?;
+        }
+        Ok(plan
+            .order_without_consts()
+            .iter()
+            .map(|&id| {
+                let n = model.node(id);
+                NodeTime {
+                    name: n.name.clone(),
+                    op: format!(
+                        "{} {}",
+                        n.op().name(),
+                        n.op().info().unwrap_or_default().join(" ")
+                    ),
+                    time: times[id],
+                }
+            })
+            .collect())
+    }
+}
+
+/// What a graph rewrite wires for one node: the new outlets, or None to copy the node as it is.
+pub type NodeRewrite<'a> = dyn Fn(
+        &TypedModel,
+        &TypedNode,
+        &mut TypedModel,
+        &HashMap<OutletId, OutletId>,
+    ) -> TractResult<Option<TVec<OutletId>>>
+    + 'a;
+
+/// Copies `model` node by node in evaluation order, asking `rewrite` for each node first; returns
+/// the new model and how many nodes `rewrite` replaced. Replaced nodes' former inputs that
+/// nothing uses any more stay in the graph unused: planning leaves them out.
+pub fn rewrite_nodes(
+    model: &TypedModel,
+    rewrite: &NodeRewrite,
+) -> TractResult<(TypedModel, usize)> {
+    let t = Rewriter {
+        rewrite,
+        count: std::sync::atomic::AtomicUsize::new(0),
+    };
+    let m = t.translate_model(model)?;
+    Ok((m, t.count.into_inner()))
+}
+
+struct Rewriter<'a, 'b> {
+    rewrite: &'b NodeRewrite<'a>,
+    count: std::sync::atomic::AtomicUsize,
+}
+
+impl std::fmt::Debug for Rewriter<'_, '_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Rewriter")
+    }
+}
+
+impl Translate<TypedFact, Box<dyn TypedOp>, TypedFact, Box<dyn TypedOp>> for Rewriter<'_, '_> {
     fn translate_node(
         &self,
-        _source: &TypedModel,
+        source: &TypedModel,
         node: &TypedNode,
         target: &mut TypedModel,
         mapping: &HashMap<OutletId, OutletId>,
     ) -> TractResult<TVec<OutletId>> {
-        if node.op_is::<tract_onnx::tract_core::ops::source::TypedSource>() {
-            let mut fact = node.outputs[0].fact.clone();
-            fact.shape.set(0, self.0.into());
-            return Ok(tvec!(target.add_source(&node.name, fact)?));
+        if let Some(o) = (self.rewrite)(source, node, target, mapping)? {
+            self.count
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            return Ok(o);
         }
         let inputs: TVec<OutletId> = node.inputs.iter().map(|i| mapping[i]).collect();
         target.wire_node(&node.name, node.op.clone(), &inputs)
     }
+}
+
+/// Rewires a typed model with another batch size on its input: every op is wired again so that
+/// its output facts are recomputed. Works for graphs whose ops do not hard-code the batch.
+fn rebatch(model: &TypedModel, batch: usize) -> TractResult<TypedModel> {
+    let source = |_: &TypedModel,
+                  node: &TypedNode,
+                  target: &mut TypedModel,
+                  _: &HashMap<OutletId, OutletId>| {
+        if !node.op_is::<tract_onnx::tract_core::ops::source::TypedSource>() {
+            return Ok(None);
+        }
+        let mut fact = node.outputs[0].fact.clone();
+        fact.shape.set(0, batch.into());
+        Ok(Some(tvec!(target.add_source(&node.name, fact)?)))
+    };
+    Ok(rewrite_nodes(model, &source)?.0)
 }
 
 impl Network for TractNet {

@@ -5,6 +5,9 @@
 //! PReLU after every convolution, so that expansion costs a good share of their time. When the
 //! slope is a constant along one axis (one slope per channel, as in every net here), this op does
 //! the same in one in-place pass; otherwise the original expansion is wired.
+//!
+//! TensorFlow graphs (MobileFaceNet's TFLite file) spell PReLU as `max(x, 0) + c * (x - |x|)`;
+//! [`fuse_decomposed_prelu`] rewrites that into the same op.
 
 use tract_onnx::prelude::*;
 use tract_onnx::tract_hir::internal::*;
@@ -22,13 +25,14 @@ impl ChannelPrelu {
         let c = shape[self.axis];
         let inner: usize = shape[self.axis + 1..].iter().product();
         let alpha: Vec<f32> = self.alpha.iter().map(|b| f32::from_bits(*b)).collect();
-        // Branch-free selects so that both loops vectorise.
+        // Always a multiply by a selected factor: a select vectorises, while
+        // `if y < 0 { y * a } else { y }` became a data-dependent branch (a misprediction on
+        // about every other value, 10 ns an element).
         if inner <= 1 {
             // Channels last (NHWC): one row of slopes per pixel.
             for row in v.chunks_exact_mut(c) {
                 for (x, &a) in row.iter_mut().zip(&alpha) {
-                    let y = *x;
-                    *x = if y < 0.0 { y * a } else { y };
+                    *x *= slope(*x, a);
                 }
             }
         } else {
@@ -36,11 +40,20 @@ impl ChannelPrelu {
             for (k, plane) in v.chunks_mut(inner).enumerate() {
                 let a = alpha[k % c];
                 for x in plane {
-                    let y = *x;
-                    *x = if y < 0.0 { y * a } else { y };
+                    *x *= slope(*x, a);
                 }
             }
         }
+    }
+}
+
+/// The factor of `y`: `a` below zero, else 1.
+#[inline(always)]
+fn slope(y: f32, a: f32) -> f32 {
+    if y < 0.0 {
+        a
+    } else {
+        1.0
     }
 }
 
@@ -188,6 +201,103 @@ pub fn onnx() -> tract_onnx::Onnx {
     o
 }
 
+/// Rewrites TensorFlow's decomposed PReLU, `max(x, 0) + c * (x - |x|)` (what MobileFaceNet's
+/// TFLite graph holds after every convolution), into one [`ChannelPrelu`] with slope `2c`.
+///
+/// tract runs that decomposition as three full passes over the activation (`Abs`, then
+/// `Sub+Mul`, then `Max+Add`), each writing a new tensor: about 29 % of MobileFaceNet's time.
+/// Call it on a decluttered model (where the slope is one constant `[1, .., 1, C]`). Returns the
+/// model and how many PReLUs were fused; anything that does not match exactly is copied as is.
+pub fn fuse_decomposed_prelu(model: &TypedModel) -> TractResult<(TypedModel, usize)> {
+    crate::backend::rewrite_nodes(model, &|source, node, target, mapping| {
+        let Some((x, op)) = match_decomposed(source, node) else {
+            return Ok(None);
+        };
+        target.wire_node(&node.name, op, &[mapping[&x]]).map(Some)
+    })
+}
+
+/// `node` is a binary op named `op` with one constant input: the other input and the constant.
+fn with_const<'a>(
+    m: &'a TypedModel,
+    node: &TypedNode,
+    op: &str,
+) -> Option<(OutletId, &'a Arc<Tensor>)> {
+    if node.op.name() != op || node.inputs.len() != 2 {
+        return None;
+    }
+    for (i, j) in [(0, 1), (1, 0)] {
+        if let Some(k) = m.outlet_fact(node.inputs[j]).ok()?.konst.as_ref() {
+            return Some((node.inputs[i], k));
+        }
+    }
+    None
+}
+
+/// The node producing `o` when it is used only once (so the rewrite leaves nothing dangling).
+fn single_use(m: &TypedModel, o: OutletId) -> Option<&TypedNode> {
+    (m.outlet_successors(o).len() == 1 && o.slot == 0).then(|| m.node(o.node))
+}
+
+/// `x` and the slope of `max(x, 0) + c * (x - |x|)` ending at the `Add` node `add`.
+fn match_decomposed(m: &TypedModel, add: &TypedNode) -> Option<(OutletId, ChannelPrelu)> {
+    if add.op.name() != "Add" || add.inputs.len() != 2 {
+        return None;
+    }
+    for (i, j) in [(0, 1), (1, 0)] {
+        let Some(max) = single_use(m, add.inputs[i]) else {
+            continue;
+        };
+        let Some((x, zero)) = with_const(m, max, "Max") else {
+            continue;
+        };
+        let zero_ok = zero
+            .cast_to::<f32>()
+            .ok()
+            .and_then(|z| {
+                z.to_plain_array_view::<f32>()
+                    .ok()
+                    .map(|s| s.iter().all(|v| *v == 0.0))
+            })
+            .unwrap_or(false);
+        if !zero_ok {
+            continue;
+        }
+        let Some(mul) = single_use(m, add.inputs[j]) else {
+            continue;
+        };
+        let Some((sub_out, c)) = with_const(m, mul, "Mul") else {
+            continue;
+        };
+        let Some(sub) = single_use(m, sub_out) else {
+            continue;
+        };
+        if sub.op.name() != "Sub" || sub.inputs.len() != 2 || sub.inputs[0] != x {
+            continue;
+        }
+        let Some(abs) = single_use(m, sub.inputs[1]) else {
+            continue;
+        };
+        if abs.op.name() != "Abs" || abs.inputs.as_slice() != [x] {
+            continue;
+        }
+        let xf = m.outlet_fact(x).ok()?;
+        if xf.datum_type != f32::datum_type() {
+            return None;
+        }
+        let slope = c.cast_to::<f32>().ok()?.into_owned();
+        let mut slope2 = slope.clone();
+        slope2
+            .to_plain_array_view_mut::<f32>()
+            .ok()?
+            .iter_mut()
+            .for_each(|v| *v *= 2.0);
+        let af = TypedFact::try_from(slope2).ok()?;
+        return channel_op(xf, &af).map(|op| (x, op));
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -232,5 +342,63 @@ mod tests {
         let a = konst(Tensor::zero::<f32>(&[4, 1, 3]).unwrap());
         assert!(channel_op(&x, &a).is_none());
         assert!(channel_op(&x, &f32::fact([3])).is_none());
+    }
+
+    /// `max(x, floor) + c * (x - |x|)` (with floor 0: PReLU as tract-tflite loads
+    /// MobileFaceNet's, decluttered).
+    fn decomposed_model(c: &[f32], floor: f32) -> TractResult<TypedModel> {
+        use tract_onnx::tract_core::ops::{binary::TypedBinOp, element_wise::ElementWiseOp, math};
+        let n = c.len();
+        let mut m = TypedModel::default();
+        let x = m.add_source("x", f32::fact([1, 3, 2, n]))?;
+        let floor = m.add_const("floor", tensor0(floor).broadcast_into_rank(4)?)?;
+        let relu = m.wire_node("relu", TypedBinOp(Box::new(math::Max), None), &[x, floor])?[0];
+        let abs = m.wire_node("abs", ElementWiseOp(Box::new(math::Abs {}), None), &[x])?[0];
+        let sub = m.wire_node("sub", TypedBinOp(Box::new(math::Sub), None), &[x, abs])?[0];
+        let c = m.add_const("c", tensor1(c).into_shape(&[1, 1, 1, n])?)?;
+        let mul = m.wire_node("mul", TypedBinOp(Box::new(math::Mul), None), &[sub, c])?[0];
+        let add = m.wire_node("add", TypedBinOp(Box::new(math::Add), None), &[relu, mul])?;
+        m.select_output_outlets(&add)?;
+        Ok(m)
+    }
+
+    #[test]
+    fn decomposed_prelu_is_fused_with_the_same_result() -> TractResult<()> {
+        let c = [0.125f32, -0.5, 0.3];
+        let m = decomposed_model(&c, 0.0)?;
+        let (fused, n) = fuse_decomposed_prelu(&m)?;
+        assert_eq!(n, 1);
+        let values: Vec<f32> = (0..18).map(|i| i as f32 * 0.7 - 6.0).collect();
+        let x = tensor1(&values).into_shape(&[1, 3, 2, 3])?;
+        let run = |m: TypedModel| -> TractResult<Vec<f32>> {
+            let out = m
+                .into_optimized()?
+                .into_runnable()?
+                .run(tvec!(x.clone().into_tvalue()))?;
+            Ok(out[0]
+                .to_plain_array_view::<f32>()?
+                .iter()
+                .copied()
+                .collect())
+        };
+        let (want, got) = (run(m)?, run(fused)?);
+        for (i, (w, g)) in want.iter().zip(&got).enumerate() {
+            // The slope is 2c: x < 0 gives x + c * 2x.
+            let v = values[i];
+            let expect = if v < 0.0 { 2.0 * c[i % 3] * v } else { v };
+            assert!(
+                (w - expect).abs() < 1e-5 && (g - expect).abs() < 1e-5,
+                "{i}: {w} {g} {expect}"
+            );
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn a_near_miss_is_not_fused() -> TractResult<()> {
+        // `max(x, 0.5)` is not a ReLU: nothing may change.
+        let m = decomposed_model(&[0.1, 0.2], 0.5)?;
+        assert_eq!(fuse_decomposed_prelu(&m)?.1, 0);
+        Ok(())
     }
 }

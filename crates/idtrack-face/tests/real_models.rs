@@ -448,18 +448,7 @@ fn retinaface_finds_and_names_the_same_faces() {
         let img = load_rgb(&root.join(rel), Stamp::ZERO).unwrap();
         let found = rf.detect(&img).unwrap();
         let reference = p.detector.detect(&img).unwrap();
-        let mut f32img = Vec::new();
-        idtrack_face::imgproc::to_f32(&img, &mut f32img);
-        let mut inputs = Vec::new();
-        for f in &found {
-            p.embedder.align(
-                &f32img,
-                img.width as usize,
-                img.height as usize,
-                f,
-                &mut inputs,
-            );
-        }
+        let inputs = align_all(&p, &img, &found);
         let embs = if found.is_empty() {
             Vec::new()
         } else {
@@ -501,6 +490,29 @@ fn retinaface_finds_and_names_the_same_faces() {
     assert!(rf.detect(&bad).is_err());
 }
 
+/// The embedder input of `faces` in `img`, end to end.
+fn align_all(p: &FacePipeline, img: &RgbImage, faces: &[idtrack_face::FaceDetection]) -> Vec<f32> {
+    let mut f32img = Vec::new();
+    idtrack_face::imgproc::to_f32(img, &mut f32img);
+    let mut inputs = Vec::new();
+    for f in faces {
+        p.embedder.align(
+            &f32img,
+            img.width as usize,
+            img.height as usize,
+            f,
+            &mut inputs,
+        );
+    }
+    inputs
+}
+
+/// The embedder input of every face the pipeline's detector finds in `img`: (faces, inputs).
+fn aligned_faces(p: &mut FacePipeline, img: &RgbImage) -> (usize, Vec<f32>) {
+    let faces = p.detector.detect(img).unwrap();
+    (faces.len(), align_all(p, img, &faces))
+}
+
 /// The rebatched MobileFaceNet (the file fixes batch 2): a face embedded alone, in a pair and in
 /// a batch of three gets the same embedding.
 #[test]
@@ -513,20 +525,8 @@ fn mobilefacenet_batches_agree() {
         Stamp::ZERO,
     )
     .unwrap();
-    let faces = p.detector.detect(&img).unwrap();
-    assert_eq!(faces.len(), 3);
-    let mut f32img = Vec::new();
-    idtrack_face::imgproc::to_f32(&img, &mut f32img);
-    let mut inputs = Vec::new();
-    for f in &faces {
-        p.embedder.align(
-            &f32img,
-            img.width as usize,
-            img.height as usize,
-            f,
-            &mut inputs,
-        );
-    }
+    let (n, inputs) = aligned_faces(&mut p, &img);
+    assert_eq!(n, 3);
     let per = inputs.len() / 3;
     let all = p.embedder.embed_aligned(&inputs, 3).unwrap();
     let pair = p.embedder.embed_aligned(&inputs[per..], 2).unwrap();
@@ -536,4 +536,52 @@ fn mobilefacenet_batches_agree() {
     }
     // Different faces stay different.
     assert!(cosine(&all[0], &all[1]) < 0.5);
+}
+
+/// Our graph rewrites (one-pass PReLU, vectorised channels-last depthwise convolution, see
+/// `prelu.rs` and `depthwise.rs`) compute what stock tract computes on the real MobileFaceNet:
+/// the same three faces at the file's own batch of 2, through both.
+#[test]
+fn rewritten_mobilefacenet_matches_stock_tract() {
+    use idtrack_face::backend::{NetOutput, Network, TractNet};
+    use tract_onnx::prelude::*;
+    let (Some(root), Some(m), Some(mut p)) = (faces_dir(), models(), pipeline()) else {
+        return;
+    };
+    let img = load_rgb(
+        &root.join("knn_examples/test/obama_and_biden.jpg"),
+        Stamp::ZERO,
+    )
+    .unwrap();
+    let (n, mut inputs) = aligned_faces(&mut p, &img);
+    assert!(n >= 2);
+    inputs.truncate(inputs.len() / n * 2);
+    let shape = [2, 112, 112, 3];
+    let stock = tract_tflite::tflite()
+        .model_for_path(&m.embedder_path)
+        .unwrap()
+        .into_optimized()
+        .unwrap()
+        .into_runnable()
+        .unwrap()
+        .run(tvec!(Tensor::from_shape(&shape, &inputs)
+            .unwrap()
+            .into_tvalue()))
+        .unwrap();
+    let stock: Vec<f32> = stock[0]
+        .to_plain_array_view::<f32>()
+        .unwrap()
+        .iter()
+        .copied()
+        .collect();
+    let mut ours = vec![NetOutput::default()];
+    let mut net = TractNet::load(&m.embedder_path).unwrap();
+    net.run(&inputs, &shape, &mut ours).unwrap();
+    assert_eq!(ours[0].data.len(), stock.len());
+    for (a, b) in ours[0].data.chunks(192).zip(stock.chunks(192)) {
+        let (mut a, mut b) = (a.to_vec(), b.to_vec());
+        idtrack_face::embed::l2_normalise(&mut a);
+        idtrack_face::embed::l2_normalise(&mut b);
+        assert!(cosine(&a, &b) > 0.99999, "{}", cosine(&a, &b));
+    }
 }
