@@ -141,13 +141,17 @@ impl TractNet {
                 }
             };
             // Our rewrites on the decluttered graph (where they match): TensorFlow-style
-            // decomposed PReLU in one pass, channels-last depthwise convolutions vectorised.
+            // decomposed PReLU in one pass, depthwise convolutions vectorised, nearest-neighbour
+            // resizes as a gather.
             let typed = match typed.clone().into_decluttered() {
                 Ok(d) => {
                     let d = crate::prelu::fuse_decomposed_prelu(&d)
                         .map(|(m, _)| m)
                         .unwrap_or(d);
-                    crate::depthwise::replace_depthwise(&d)
+                    let d = crate::depthwise::replace_depthwise(&d)
+                        .map(|(m, _)| m)
+                        .unwrap_or(d);
+                    crate::nearest::replace_nearest_resize(&d)
                         .map(|(m, _)| m)
                         .unwrap_or(d)
                 }
@@ -276,6 +280,36 @@ impl Translate<TypedFact, Box<dyn TypedOp>, TypedFact, Box<dyn TypedOp>> for Rew
         let inputs: TVec<OutletId> = node.inputs.iter().map(|i| mapping[i]).collect();
         target.wire_node(&node.name, node.op.clone(), &inputs)
     }
+}
+
+/// Replaces every node for which `convert` gives an op by that op on the node's first input
+/// (for rewrites whose other inputs are constants folded into the op).
+pub fn replace_ops<O: TypedOp>(
+    model: &TypedModel,
+    convert: impl Fn(&TypedModel, &TypedNode) -> TractResult<Option<O>>,
+) -> TractResult<(TypedModel, usize)> {
+    rewrite_nodes(model, &|source, node, target, mapping| {
+        let Some(op) = convert(source, node)? else {
+            return Ok(None);
+        };
+        target
+            .wire_node(&node.name, op, &[mapping[&node.inputs[0]]])
+            .map(Some)
+    })
+}
+
+/// Optimises and runs a one-input model: the values of its first output (tests of rewrites).
+#[cfg(test)]
+pub(crate) fn run_typed(m: TypedModel, x: &Tensor) -> TractResult<Vec<f32>> {
+    let out = m
+        .into_optimized()?
+        .into_runnable()?
+        .run(tvec!(x.clone().into_tvalue()))?;
+    Ok(out[0]
+        .to_plain_array_view::<f32>()?
+        .iter()
+        .copied()
+        .collect())
 }
 
 /// Rewires a typed model with another batch size on its input: every op is wired again so that

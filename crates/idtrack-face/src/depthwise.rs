@@ -457,19 +457,13 @@ fn convert(model: &TypedModel, node: &TypedNode) -> TractResult<Option<Depthwise
 /// Replaces every float depthwise `Conv` of a decluttered, concrete-shape model by
 /// [`Depthwise`]; returns the model and how many were replaced.
 pub fn replace_depthwise(model: &TypedModel) -> TractResult<(TypedModel, usize)> {
-    crate::backend::rewrite_nodes(model, &|source, node, target, mapping| {
-        let Some(op) = convert(source, node)? else {
-            return Ok(None);
-        };
-        target
-            .wire_node(&node.name, op, &[mapping[&node.inputs[0]]])
-            .map(Some)
-    })
+    crate::backend::replace_ops(model, convert)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::backend::run_typed;
     use tract_onnx::tract_core::ops::cnn::{KernelFormat, PaddingSpec, PoolSpec};
 
     /// Deterministic values in [-1, 1].
@@ -522,14 +516,6 @@ mod tests {
         Ok(m)
     }
 
-    fn run(m: TypedModel, x: &Tensor) -> TractResult<Tensor> {
-        let out = m
-            .into_optimized()?
-            .into_runnable()?
-            .run(tvec!(x.clone().into_tvalue()))?;
-        Ok(out[0].clone().into_tensor())
-    }
-
     #[test]
     fn matches_tracts_depthwise_convolution() -> TractResult<()> {
         use DataFormat::*;
@@ -579,16 +565,11 @@ mod tests {
             let (replaced, n) = replace_depthwise(&m)?;
             assert_eq!(n, 1, "{what}: not replaced");
             let x = tensor1(&values(shape.iter().product(), 11)).into_shape(shape)?;
-            let want = run(m, &x)?;
-            let got = run(replaced, &x)?;
-            assert_eq!(want.shape(), got.shape(), "{what}");
-            let (w, g) = (
-                want.to_plain_array_view::<f32>()?,
-                got.to_plain_array_view::<f32>()?,
-            );
+            let (w, g) = (run_typed(m, &x)?, run_typed(replaced, &x)?);
+            assert_eq!(w.len(), g.len(), "{what}");
             let worst = w
                 .iter()
-                .zip(g.iter())
+                .zip(&g)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0f32, f32::max);
             assert!(worst < 1e-4, "{what}: max difference {worst}");

@@ -17,6 +17,7 @@ pub mod gallery;
 pub mod imgproc;
 pub mod models;
 pub mod mtcnn;
+pub mod nearest;
 pub mod prelu;
 pub mod retinaface;
 

@@ -301,6 +301,7 @@ fn match_decomposed(m: &TypedModel, add: &TypedNode) -> Option<(OutletId, Channe
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::backend::run_typed;
 
     #[test]
     fn negative_values_are_scaled_per_channel() {
@@ -370,18 +371,7 @@ mod tests {
         assert_eq!(n, 1);
         let values: Vec<f32> = (0..18).map(|i| i as f32 * 0.7 - 6.0).collect();
         let x = tensor1(&values).into_shape(&[1, 3, 2, 3])?;
-        let run = |m: TypedModel| -> TractResult<Vec<f32>> {
-            let out = m
-                .into_optimized()?
-                .into_runnable()?
-                .run(tvec!(x.clone().into_tvalue()))?;
-            Ok(out[0]
-                .to_plain_array_view::<f32>()?
-                .iter()
-                .copied()
-                .collect())
-        };
-        let (want, got) = (run(m)?, run(fused)?);
+        let (want, got) = (run_typed(m, &x)?, run_typed(fused, &x)?);
         for (i, (w, g)) in want.iter().zip(&got).enumerate() {
             // The slope is 2c: x < 0 gives x + c * 2x.
             let v = values[i];
