@@ -2,6 +2,9 @@
 //! its face is visible, what the method believes, and what the follower commands.
 //! `cargo run --release -p idtrack-experiments --example trace_follow -- exp5 snnts [seconds] [camera_hz] [seed]`
 //! (owned by the fusion engineer; a diagnostic, not part of the experiments).
+//! `TRACE_WINDOW=84,90` also prints every scan in that time window: the people (ground truth,
+//! base frame), the tracker's fused detections and every track (tentative ones too), to see how
+//! the anonymous tracker swaps ids.
 use idtrack_core::{ControlInput, Controller, SensorMessage, Twist};
 use idtrack_experiments::face_model::FaceModelParams;
 use idtrack_experiments::pipeline::Pipeline;
@@ -85,6 +88,10 @@ fn main() -> anyhow::Result<()> {
         target: target.clone(),
         drive,
     };
+    let window: Option<(f64, f64)> = std::env::var("TRACE_WINDOW").ok().and_then(|w| {
+        let (a, b) = w.split_once(',')?;
+        Some((a.parse().ok()?, b.parse().ok()?))
+    });
     let mut next = 0.0;
     println!("   t | target gt r/brg  face | est(target) r/brg conf tid | others | cmd v w stop");
     while !sim.is_done() {
@@ -96,6 +103,12 @@ fn main() -> anyhow::Result<()> {
             continue;
         };
         let t = gt.stamp.secs_f64();
+        let scanned = msgs.iter().any(|m| matches!(m, SensorMessage::Scan(_)));
+        if let (Some((a, b)), true) = (window, scanned) {
+            if t >= a && t <= b {
+                print_scan(t, gt, &rig.robot.perception);
+            }
+        }
         if t < next {
             continue;
         }
@@ -111,13 +124,7 @@ fn main() -> anyhow::Result<()> {
             .iter()
             .filter(|p| p.name.as_deref() != Some(target.as_str()))
             .map(|p| {
-                // The true person nearest to the estimate.
-                let truth = gtb
-                    .iter()
-                    .map(|g| ((g.2 - p.x).hypot(g.3 - p.y), g.1))
-                    .min_by(|a, b| a.0.total_cmp(&b.0))
-                    .filter(|g| g.0 < 0.75)
-                    .map_or("?", |g| &g.1[..3]);
+                let truth = nearest_truth(&gtb, p.x, p.y, 0.75);
                 format!(
                     "{}[{truth}]@{:.1}/{:.0}",
                     p.name.as_deref().unwrap_or("-"),
@@ -152,4 +159,64 @@ fn main() -> anyhow::Result<()> {
         rig.robot.perception.diagnostics()
     );
     Ok(())
+}
+
+/// One scan of `TRACE_WINDOW`: truth, detections, tracks (base frame, x/y in metres).
+fn print_scan(t: f64, gt: &idtrack_core::GroundTruthFrame, p: &Pipeline) {
+    let Some(tr) = p.tracker() else { return };
+    let gtb = gt.people_in_base();
+    let truth: Vec<String> = gtb
+        .iter()
+        .map(|g| format!("{}({:.2},{:.2})", &g.1[..3], g.2, g.3))
+        .collect();
+    let dets: Vec<String> = tr
+        .last_detections()
+        .iter()
+        .map(|d| {
+            format!(
+                "({:.2},{:.2} L{}{} c{:.2})",
+                d.detection.x,
+                d.detection.y,
+                d.legs,
+                if d.detection.modality.depth {
+                    format!("D{:.2}", d.detection.z)
+                } else {
+                    String::new()
+                },
+                d.detection.confidence
+            )
+        })
+        .collect();
+    let tracks: Vec<String> = tr
+        .all_tracks()
+        .iter()
+        .map(|k| {
+            let who = nearest_truth(&gtb, k.x, k.y, 0.5);
+            format!(
+                "#{}{}[{who}]({:.2},{:.2} v{:.2},{:.2} m{})",
+                k.id,
+                if k.confirmed { "" } else { "t" },
+                k.x,
+                k.y,
+                k.vx,
+                k.vy,
+                k.misses
+            )
+        })
+        .collect();
+    println!(
+        "  {t:6.2} truth {} | dets {} | tracks {}",
+        truth.join(" "),
+        dets.join(" "),
+        tracks.join(" ")
+    );
+}
+
+/// The first three letters of the true person nearest to (x, y) within `gate` metres, else "?".
+fn nearest_truth<'a>(gtb: &[(u32, &'a str, f64, f64)], x: f64, y: f64, gate: f64) -> &'a str {
+    gtb.iter()
+        .map(|g| ((g.2 - x).hypot(g.3 - y), g.1))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .filter(|g| g.0 < gate)
+        .map_or("?", |g| &g.1[..3])
 }

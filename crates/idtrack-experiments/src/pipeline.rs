@@ -119,6 +119,11 @@ impl Pipeline {
         }
     }
 
+    /// The anonymous tracker (`None` for the face + depth baseline), for diagnostics.
+    pub fn tracker(&self) -> Option<&PersonTracker> {
+        self.tracker.as_ref()
+    }
+
     /// Diagnostics of the improved fusion.
     pub fn improved(&self) -> Option<&ImprovedFusion> {
         match &self.fusion {
@@ -194,7 +199,12 @@ impl Perception for Pipeline {
     fn on_message(&mut self, msg: &SensorMessage) {
         match msg {
             SensorMessage::CameraInfo { info, .. } => self.set_camera_info(*info),
-            SensorMessage::Robot(r) => self.odom = Some(r.odom),
+            SensorMessage::Robot(r) => {
+                self.odom = Some(r.odom);
+                if let Fusion::Improved(f) = &mut self.fusion {
+                    f.set_odometry(r.odom);
+                }
+            }
             SensorMessage::Scan(scan) => {
                 // A scan with faces still pending means their depth image never came.
                 self.flush_pending(true);

@@ -72,8 +72,20 @@ pub struct FollowConfig {
     pub drive_bearing_limit_rad: f64,
     /// Below this name confidence the robot stops (`IdentityUncertain`).
     pub min_name_confidence: f64,
-    /// Anything closer than this (from the base origin) stops forward motion at once, metres.
+    /// Anything in the way closer than this (from the base origin) stops translation at once,
+    /// metres.
     pub safety_distance_m: f64,
+    /// Half-width of the path swept by straight motion, metres: a return closer than
+    /// `safety_distance_m` stops forward motion only when it is ahead (x >= 0) and within this of
+    /// the path (|y| smaller), reverse motion only when it is behind. A return beside the path
+    /// cannot come closer than this half-width by straight motion; 0.45 m, the safety distance
+    /// itself, so the robot's own straight motion never brings anything closer than the safety
+    /// distance. Why: with the stop in every direction a person standing beside the robot froze
+    /// it while the target walked away (Exp 5, seed 2, improved fusion: 3 s of safety stops with
+    /// `biden` at 0.4-0.5 m and 68-79 deg, the run ended with the target 2.7 m away and not
+    /// followed). Infinity: stop for anything within the distance (the earlier behaviour, and
+    /// what [`FollowController::command`] with a single distance does).
+    pub safety_corridor_half_width_m: f64,
     /// Follow-closest keeps its current person unless another is closer by this margin, metres.
     pub closest_switch_margin_m: f64,
     /// Bearing dead band for facing, radians (avoids hunting).
@@ -115,6 +127,7 @@ impl Default for FollowConfig {
             drive_bearing_limit_rad: 1.0,
             min_name_confidence: 0.4,
             safety_distance_m: 0.45,
+            safety_corridor_half_width_m: 0.45,
             closest_switch_margin_m: 0.3,
             bearing_deadband_rad: 0.03,
             search: true,
@@ -167,6 +180,13 @@ impl FollowConfig {
                 "must be >= 0",
             ));
         }
+        if self.safety_corridor_half_width_m.is_nan() || self.safety_corridor_half_width_m <= 0.0 {
+            return Err(InputError::bad_field(
+                src,
+                "safety_corridor_half_width_m",
+                "must be > 0 (infinity: any direction)",
+            ));
+        }
         if self.safety_distance_m >= self.follow_distance_m {
             return Err(InputError::bad_field(
                 src,
@@ -207,6 +227,42 @@ struct Look {
     track_id: u64,
     /// When the candidate first came within `search_view_rad`.
     in_view_since: Option<Stamp>,
+}
+
+/// The closest obstacles in the robot's straight path (base frame), for the safety stop.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Obstacles {
+    /// Closest point ahead (x > 0) within the corridor, distance from the base origin, metres.
+    pub ahead_m: Option<f64>,
+    /// Closest point behind (x < 0) within the corridor, metres.
+    pub behind_m: Option<f64>,
+}
+
+impl Obstacles {
+    /// From obstacle points in the base frame and the corridor half-width (infinity: every point
+    /// counts both ways). Non-finite points are ignored.
+    pub fn from_points(points: impl IntoIterator<Item = (f64, f64)>, half_width: f64) -> Self {
+        let mut o = Obstacles::default();
+        let min = |a: Option<f64>, b: f64| Some(a.map_or(b, |a| a.min(b)));
+        for (x, y) in points {
+            if !(x.is_finite() && y.is_finite()) {
+                continue;
+            }
+            let d = x.hypot(y);
+            if half_width.is_infinite() {
+                o.ahead_m = min(o.ahead_m, d);
+                o.behind_m = min(o.behind_m, d);
+            } else if y.abs() < half_width {
+                if x >= 0.0 {
+                    o.ahead_m = min(o.ahead_m, d);
+                }
+                if x <= 0.0 {
+                    o.behind_m = min(o.behind_m, d);
+                }
+            }
+        }
+        o
+    }
 }
 
 /// The following controller.
@@ -502,13 +558,30 @@ impl FollowController {
             .cloned()
     }
 
-    /// The command for this instant. While the target is lost or uncertain `stop` says why and
-    /// the twist has no translation, but it may turn in place (the search).
+    /// The command for this instant with only the distance to the closest obstacle known (any
+    /// direction): translation stops whenever it is within `safety_distance_m`. See
+    /// [`FollowController::command_with`].
     pub fn command(
         &mut self,
         stamp: Stamp,
         people: &[IdentifiedPerson],
         obstacles_closest_m: Option<f64>,
+    ) -> FollowCommand {
+        let o = Obstacles {
+            ahead_m: obstacles_closest_m,
+            behind_m: obstacles_closest_m,
+        };
+        self.command_with(stamp, people, &o)
+    }
+
+    /// The command for this instant. While the target is lost or uncertain `stop` says why and
+    /// the twist has no translation, but it may turn in place (the search). `obstacles`: the
+    /// closest returns in the path ahead and behind ([`Obstacles::from_points`]).
+    pub fn command_with(
+        &mut self,
+        stamp: Stamp,
+        people: &[IdentifiedPerson],
+        obstacles: &Obstacles,
     ) -> FollowCommand {
         let yaw_only = matches!(self.cfg.mode, FollowMode::FaceTarget(_));
         self.advance_pose(stamp);
@@ -567,13 +640,22 @@ impl FollowController {
             step(prev.linear, desired.linear, self.cfg.max_linear_accel),
             step(prev.angular, desired.angular, self.cfg.max_angular_accel),
         );
-        // Safety: all translation stops at once when anything is too close (the obstacle may be
-        // behind); turning in place is allowed (the base is round).
-        if let Some(d) = obstacles_closest_m {
-            if d.is_finite() && d < self.cfg.safety_distance_m {
-                out.linear = 0.0;
-                stop = Some(StopReason::SafetyStop);
-            }
+        // Safety: translation towards an obstacle in the path stops at once; turning in place is
+        // allowed (the base is round).
+        let blocked =
+            |d: Option<f64>| d.is_some_and(|d| d.is_finite() && d < self.cfg.safety_distance_m);
+        let blocked = if out.linear > 0.0 {
+            blocked(obstacles.ahead_m)
+        } else if out.linear < 0.0 {
+            blocked(obstacles.behind_m)
+        } else {
+            // Standing: report the stop when the path either way is blocked (as before).
+            blocked(obstacles.ahead_m) && desired.linear > 0.0
+                || blocked(obstacles.behind_m) && desired.linear < 0.0
+        };
+        if blocked {
+            out.linear = 0.0;
+            stop = Some(StopReason::SafetyStop);
         }
         self.last = Some((stamp, out));
         FollowCommand {

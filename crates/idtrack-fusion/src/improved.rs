@@ -52,7 +52,9 @@ use crate::geometry::{head_height, CameraGeometry};
 use crate::history::TrackHistory;
 use crate::snnts::positive;
 use crate::IdentityFusion;
-use idtrack_core::{wrap_angle, FaceObservation, IdentifiedPerson, InputError, Stamp, Track};
+use idtrack_core::{
+    wrap_angle, FaceObservation, IdentifiedPerson, InputError, Pose2D, Stamp, Track,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 
@@ -318,6 +320,8 @@ pub struct ImprovedFusion {
     /// not settle), until a face settles it.
     doubt: HashMap<u64, u64>,
     last_decay: Option<Stamp>,
+    /// The robot's odometry pose (see [`ImprovedFusion::set_odometry`]).
+    odom: Pose2D,
     pub stats: ImprovedStats,
 }
 
@@ -337,8 +341,32 @@ impl ImprovedFusion {
             encounter_start: HashMap::new(),
             doubt: HashMap::new(),
             last_decay: None,
+            odom: Pose2D::default(),
             stats: ImprovedStats::default(),
         })
+    }
+
+    /// The robot's pose in the odometry frame at the next tracker output. The motion check of
+    /// close encounters compares where people went in this fixed frame: in the base frame a
+    /// robot that turns (following, searching at up to 1.2 rad/s) moves everyone, and the check
+    /// said "swapped" or "cannot tell" for pairs that kept their ids (Exp 5 seed 1, 20 s run:
+    /// 1 of 3 encounters judged swapped, the target's name then in doubt and the robot stopped
+    /// 2.1 m from it). Without odometry the base frame is used (a robot that stands).
+    pub fn set_odometry(&mut self, pose: Pose2D) {
+        self.odom = pose;
+    }
+
+    /// A track in the odometry frame (position and velocity).
+    fn in_odom(&self, t: &Track) -> Track {
+        let p = self.odom.transform_point(nalgebra::Point2::new(t.x, t.y));
+        let (s, c) = self.odom.theta.sin_cos();
+        Track {
+            x: p.x,
+            y: p.y,
+            vx: c * t.vx - s * t.vy,
+            vy: s * t.vx + c * t.vy,
+            ..t.clone()
+        }
     }
 
     pub fn config(&self) -> &ImprovedConfig {
@@ -393,8 +421,8 @@ impl ImprovedFusion {
                 tracks.iter().find(|t| t.id == a),
                 tracks.iter().find(|t| t.id == b),
             ) {
-                self.encounter_start
-                    .insert((a, b), (ta.clone(), tb.clone(), stamp));
+                let (ta, tb) = (self.in_odom(ta), self.in_odom(tb));
+                self.encounter_start.insert((a, b), (ta, tb, stamp));
             }
             let m = self.cfg.swap_mix;
             let ea = self.evidence.get(&a).cloned().unwrap_or_default();
@@ -444,6 +472,7 @@ impl ImprovedFusion {
         ) else {
             return;
         };
+        let (ta, tb) = (&self.in_odom(ta), &self.in_odom(tb));
         let doubt = |s: &mut Self| {
             s.doubt.insert(a, b);
             s.doubt.insert(b, a);

@@ -23,7 +23,7 @@ pub mod robot;
 pub mod snnts;
 
 pub use baselines::{FaceDepth, FaceDepthConfig, FaceDepthStats, FirstFrameConfig, FirstFrameIds};
-pub use follow::{FollowConfig, FollowController, FollowMode, SearchPhase};
+pub use follow::{FollowConfig, FollowController, FollowMode, Obstacles, SearchPhase};
 pub use geometry::CameraGeometry;
 pub use history::TrackHistory;
 pub use improved::{ImprovedConfig, ImprovedFusion, ImprovedStats};

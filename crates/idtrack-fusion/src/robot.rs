@@ -6,7 +6,7 @@
 //! (`SensorMessage::Robot`) goes to the controller's search memory. Nothing here reads
 //! [`ControlInput::ground_truth`] (nor the true pose in `RobotState`).
 
-use crate::follow::FollowController;
+use crate::follow::{FollowController, Obstacles};
 use idtrack_core::{
     ControlInput, Controller, FollowCommand, IdentifiedPerson, LaserScan, SensorMessage,
     SensorMount, Stamp, Twist,
@@ -24,14 +24,22 @@ pub trait Perception {
 /// Distance from the base origin (in the ground plane) to the closest valid laser return, metres.
 /// Beams that are no return (inf, NaN, 0, out of range) are ignored.
 pub fn closest_return_m(scan: &LaserScan, laser_mount: &SensorMount) -> Option<f64> {
+    returns_in_base(scan, laser_mount)
+        .map(|(x, y)| x.hypot(y))
+        .min_by(f64::total_cmp)
+}
+
+/// The scan's valid returns in the base frame (ground plane), metres.
+pub fn returns_in_base(
+    scan: &LaserScan,
+    laser_mount: &SensorMount,
+) -> impl Iterator<Item = (f64, f64)> {
     let iso = laser_mount.body_to_base();
     let (pts, _) = scan.points();
-    pts.iter()
-        .map(|(_, p)| {
-            let q = iso * Point3::new(p.x, p.y, 0.0);
-            q.x.hypot(q.y)
-        })
-        .min_by(f64::total_cmp)
+    pts.into_iter().map(move |(_, p)| {
+        let q = iso * Point3::new(p.x, p.y, 0.0);
+        (q.x, q.y)
+    })
 }
 
 /// A robot that perceives with `P` and moves with a [`FollowController`].
@@ -73,7 +81,13 @@ impl<P: Perception> FollowingRobot<P> {
             self.closest_return_seen_m = self.closest_return_seen_m.min(c);
         }
         let people = self.perception.people(scan.stamp);
-        let cmd = self.controller.command(scan.stamp, &people, closest);
+        let obstacles = Obstacles::from_points(
+            returns_in_base(scan, &self.laser_mount),
+            self.controller.config().safety_corridor_half_width_m,
+        );
+        let cmd = self
+            .controller
+            .command_with(scan.stamp, &people, &obstacles);
         self.commands.push(cmd);
         Some(cmd.twist)
     }

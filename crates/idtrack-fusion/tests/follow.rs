@@ -1,7 +1,7 @@
 //! The following controllers: on synthetic inputs, and in closed loop with a small kinematic
 //! world (the simulator crate is tested with them in idtrack-experiments).
 use idtrack_core::{IdentifiedPerson, Stamp, StopReason, Twist};
-use idtrack_fusion::{FollowConfig, FollowController, FollowMode, SearchPhase};
+use idtrack_fusion::{FollowConfig, FollowController, FollowMode, Obstacles, SearchPhase};
 
 fn person(name: Option<&str>, id: u64, x: f64, y: f64, conf: f64) -> IdentifiedPerson {
     IdentifiedPerson {
@@ -250,6 +250,67 @@ fn safety_stop_halts_translation_at_once() {
     assert_eq!(cmd.stop, Some(StopReason::SafetyStop));
     assert_eq!(cmd.twist.linear, 0.0);
     assert!(cmd.twist.angular > 0.0, "may still turn to the target");
+}
+
+/// The safety stop looks at the path: a person standing beside the robot does not stop it from
+/// following (Exp 5, seed 2), one ahead in the path does, one behind does not stop forward motion.
+#[test]
+fn safety_stop_only_for_returns_in_the_path() {
+    let cfg = FollowConfig::default();
+    let w = cfg.safety_corridor_half_width_m;
+    let alice = [person(Some("alice"), 1, 3.0, 0.0, 0.9)];
+    let drive = |points: &[(f64, f64)]| {
+        let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+        let o = Obstacles::from_points(points.iter().copied(), w);
+        let mut cmd = c.command_with(s(0.0), &alice, &o);
+        for k in 1..20 {
+            cmd = c.command_with(s(k as f64 * 0.1), &alice, &o);
+        }
+        cmd
+    };
+    // Beside: 0.5 m away at 70 deg (|y| = 0.47 m, outside the 0.45 m corridor), as biden was.
+    let beside = drive(&[(
+        0.5 * 70f64.to_radians().cos(),
+        0.5 * 70f64.to_radians().sin(),
+    )]);
+    assert!(beside.stop.is_none(), "{beside:?}");
+    assert!(beside.twist.linear > 0.3);
+    let behind = drive(&[(-0.3, 0.1)]);
+    assert!(
+        behind.stop.is_none() && behind.twist.linear > 0.3,
+        "{behind:?}"
+    );
+    let ahead = drive(&[(0.35, 0.2)]);
+    assert_eq!(ahead.stop, Some(StopReason::SafetyStop));
+    assert_eq!(ahead.twist.linear, 0.0);
+    // The same returns with the stop in every direction (a single distance): all stop.
+    let mut c = ctl(FollowMode::FollowTarget("alice".into()));
+    let o = Obstacles::from_points([(-0.3, 0.1)], f64::INFINITY);
+    let cmd = c.command_with(s(0.0), &alice, &o);
+    assert_eq!(cmd.stop, Some(StopReason::SafetyStop));
+}
+
+#[test]
+fn obstacles_split_by_the_corridor() {
+    let o = Obstacles::from_points(
+        [
+            (1.0, 0.1),
+            (0.6, 0.0),
+            (0.0, 0.3),
+            (-0.5, 0.2),
+            (0.1, 2.0),
+            (f64::NAN, 0.0),
+        ],
+        0.45,
+    );
+    assert!((o.ahead_m.unwrap() - 0.3).abs() < 1e-12, "{o:?}");
+    assert!((o.behind_m.unwrap() - 0.3).abs() < 1e-12, "{o:?}");
+    let o = Obstacles::from_points([(1.0, 0.1), (0.1, 2.0)], 0.45);
+    assert!((o.ahead_m.unwrap() - 1.0f64.hypot(0.1)).abs() < 1e-12);
+    assert_eq!(o.behind_m, None);
+    let o = Obstacles::from_points([(0.1, 2.0)], f64::INFINITY);
+    assert_eq!(o.ahead_m, o.behind_m);
+    assert!(o.ahead_m.is_some());
 }
 
 #[test]

@@ -350,6 +350,8 @@ pub struct PersonTracker {
     /// Buffered depth detections, odometry frame.
     depth_buffer: Vec<PersonDetection>,
     output: Vec<Track>,
+    /// The detections of the last update, base frame (diagnostics, as SPENCER publishes them).
+    last_detections: Vec<FusedDetection>,
     stats: TrackerStats,
 }
 
@@ -391,6 +393,7 @@ impl PersonTracker {
             last_odom: Pose2D::default(),
             depth_buffer: Vec::new(),
             output: Vec::new(),
+            last_detections: Vec::new(),
             stats: TrackerStats::default(),
         })
     }
@@ -419,6 +422,12 @@ impl PersonTracker {
         &self.output
     }
 
+    /// The fused detections the last update associated, base frame (for diagnostics and
+    /// visualisation; SPENCER publishes the same on its detection topic).
+    pub fn last_detections(&self) -> &[FusedDetection] {
+        &self.last_detections
+    }
+
     /// All tracks including tentative ones, base frame of the last update.
     pub fn all_tracks(&self) -> Vec<Track> {
         let stamp = self.last_stamp.unwrap_or_default();
@@ -430,6 +439,7 @@ impl PersonTracker {
         self.tracks.clear();
         self.depth_buffer.clear();
         self.output.clear();
+        self.last_detections.clear();
         self.last_stamp = None;
         self.stats.resets += 1;
     }
@@ -557,6 +567,8 @@ impl PersonTracker {
         }
         let odom = odom.unwrap_or(self.last_odom);
         self.last_odom = odom;
+        self.last_detections.clear();
+        self.last_detections.extend_from_slice(detections);
         let dt = self
             .last_stamp
             .map(|l| stamp.secs_since(l))
