@@ -7,6 +7,9 @@
 #   scripts/bench_face.sh --detector retinaface --min-face 32
 # onnxruntime (and tflite2onnx / ai-edge-litert for the TFLite MobileFaceNet) are installed into a
 # virtualenv here, for the benchmark only. Needs the models: `idtrack models install`.
+# Which ops of one network take the time (per-node profile, one core):
+#   taskset -c 0 cargo run --release -p idtrack-face --example profile_net -- \
+#     ~/.cache/idtrack/models/MobileFaceNet.tflite 1,112,112,3
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ITERS="${ITERS:-30}"
