@@ -65,14 +65,18 @@ pub struct DataArgs {
     /// Only segments within this range (metres) are used, as the leg detector ignores the rest.
     #[arg(long, default_value_t = LegDetectorConfig::default().max_range)]
     pub max_range: f64,
-    /// Decision threshold on the forest's leg probability.
-    #[arg(long, default_value_t = 0.5)]
+    /// Decision threshold on the forest's leg probability (default: the one the tracker uses).
+    #[arg(long, default_value_t = LegDetectorConfig::default().min_confidence)]
     pub threshold: f64,
     /// Also cross-validate over the time blocks (`legs train` only): fold j holds out every
     /// block with `index % test_every == j`; scores are pooled over all folds, so every real
     /// segment is scored once by a model that did not see its block.
     #[arg(long)]
     pub cv: bool,
+    /// With `--cv`: cross-validate over the training blocks only (the held-out test blocks are
+    /// left out entirely), for choosing hyper-parameters without looking at the test blocks.
+    #[arg(long)]
+    pub cv_train_only: bool,
 }
 
 #[derive(Args)]
@@ -234,6 +238,9 @@ struct LoadStats {
     pos_scans: usize,
     pos_listed: usize,
     pos_matched: usize,
+    /// Matched legs whose segment centroid is not the listed position (> 1 mm): our segmentation
+    /// cut that leg differently from leg_tracker's.
+    pos_inexact: usize,
     neg_scans: usize,
 }
 
@@ -320,6 +327,7 @@ fn load_samples(
                         if dist <= d.match_radius {
                             if k == 1 {
                                 stats.pos_matched += 1;
+                                stats.pos_inexact += (dist > 1e-3) as usize;
                             }
                             out.push(Sample {
                                 f: feats[i],
@@ -554,8 +562,8 @@ fn train(a: TrainArgs) -> Result<()> {
     let npos = ytr.iter().filter(|&&y| y).count();
     let tpos = yte.iter().filter(|&&y| y).count();
     eprintln!(
-        "positive bags: {} scans, {} listed legs, {} matched a segment within {} m",
-        st.pos_scans, st.pos_listed, st.pos_matched, a.data.match_radius
+        "positive bags: {} scans, {} listed legs, {} matched a segment within {} m ({} not within 1 mm)",
+        st.pos_scans, st.pos_listed, st.pos_matched, a.data.match_radius, st.pos_inexact
     );
     eprintln!(
         "training: {npos} legs, {} non-legs; test: {tpos} legs, {} non-legs",
@@ -593,17 +601,19 @@ fn train(a: TrainArgs) -> Result<()> {
         );
         writeln!(
             w,
-            "label,test,source,p,{}",
+            "label,test,source,block,native,p,{}",
             idtrack_track::FEATURE_NAMES.join(",")
         )?;
         for s in &samples {
             let f: Vec<String> = s.f.0.iter().map(|v| format!("{v:.5}")).collect();
             writeln!(
                 w,
-                "{},{},{},{:.4},{}",
+                "{},{},{},{},{},{:.4},{}",
                 s.y as u8,
                 s.test as u8,
                 s.source,
+                s.block as i64,
+                s.native as u8,
                 clf.probability(&s.f),
                 f.join(",")
             )?;
@@ -729,10 +739,16 @@ fn cross_validate(
     }
     let k = a.data.test_every.max(2);
     let (mut p, mut y) = (Vec::new(), Vec::new());
-    for fold in 0..k {
+    // The test blocks are those with `block % k == k - 1` (`is_test_block`).
+    let folds = if a.data.cv_train_only { k - 1 } else { k };
+    let usable = |s: &Sample| !(a.data.cv_train_only && s.test);
+    for fold in 0..folds {
         let held = |s: &Sample| s.block != u64::MAX && s.block % k == fold;
-        let tr: Vec<&Sample> = samples.iter().filter(|s| !held(s)).collect();
-        let te: Vec<&Sample> = samples.iter().filter(|s| held(s) && s.native).collect();
+        let tr: Vec<&Sample> = samples.iter().filter(|s| usable(s) && !held(s)).collect();
+        let te: Vec<&Sample> = samples
+            .iter()
+            .filter(|s| usable(s) && held(s) && s.native)
+            .collect();
         let xtr: Vec<LegFeatures> = tr.iter().map(|s| s.f).collect();
         let ytr: Vec<bool> = tr.iter().map(|s| s.y).collect();
         let wtr: Vec<f64> = tr
@@ -749,7 +765,12 @@ fn cross_validate(
         y.extend(yte);
     }
     let s = BinaryScores::from_probabilities(&p, &y, a.data.threshold);
-    print_scores(&format!("cv {k}-fold pooled"), &s);
+    let what = if a.data.cv_train_only {
+        " (training blocks only)"
+    } else {
+        ""
+    };
+    print_scores(&format!("cv {folds}-fold pooled{what}"), &s);
     print_sweep_p(&p, &y);
     Ok(())
 }

@@ -101,10 +101,10 @@ fn committed_leg_model_on_held_out_real_data() {
             .unwrap()
     };
     let recall = num("recall ");
-    assert!(recall >= 0.8, "{line}");
-    // The last F1 on the line is the balanced one.
+    assert!(recall >= 0.85, "{line}");
+    // The last F1 on the line is the balanced one (measured 0.916 at the tracker's threshold).
     let bf1: f64 = line.rsplit("F1 ").next().unwrap().trim().parse().unwrap();
-    assert!(bf1 >= 0.85, "{line}");
+    assert!(bf1 >= 0.90, "{line}");
 }
 
 /// The scan cropped to `[-half_fov, half_fov]` (radians) and every `step`-th beam kept, optionally

@@ -187,17 +187,13 @@ impl BoostedStumps {
                 format!("expected `{FORMAT}`, found `{}`", m.format),
             ));
         }
-        if m.feature_names != FEATURE_NAMES {
-            return Err(bad(
-                "feature_names",
-                format!("model was trained on other features: {:?}", m.feature_names),
-            ));
-        }
+        let mut m = m;
+        let map = crate::forest::feature_map(&m.feature_names, source)?;
         if m.stumps.is_empty() {
             return Err(bad("stumps", "no stumps".into()));
         }
         for (i, s) in m.stumps.iter().enumerate() {
-            if s.feature as usize >= NUM_FEATURES
+            if s.feature as usize >= map.len()
                 || !s.alpha.is_finite()
                 || !s.threshold.is_finite()
                 || (s.polarity != 1 && s.polarity != -1)
@@ -205,6 +201,10 @@ impl BoostedStumps {
                 return Err(bad(&format!("stumps[{i}]"), format!("invalid stump {s:?}")));
             }
         }
+        for s in m.stumps.iter_mut() {
+            s.feature = map[s.feature as usize];
+        }
+        m.feature_names = FEATURE_NAMES.iter().map(|s| s.to_string()).collect();
         Ok(m)
     }
 

@@ -12,7 +12,7 @@ use nalgebra::{Matrix2, Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
 /// Number of features in [`LegFeatures`].
-pub const NUM_FEATURES: usize = 17;
+pub const NUM_FEATURES: usize = 24;
 
 /// Names of the features, in vector order (stable: the model file depends on it).
 pub const FEATURE_NAMES: [&str; NUM_FEATURES] = [
@@ -36,7 +36,21 @@ pub const FEATURE_NAMES: [&str; NUM_FEATURES] = [
     "occluded_right", // 1 when the beam after the segment hits something closer
     // ours
     "arc_extent", // (beam span) * |angle_increment| * distance: the angular size in metres, independent of resolution
+    // scale-normalised shape (ours): the sums above grow with the point count, so the same leg
+    // looks different at 1 m and at 4 m; per-point RMS values do not
+    "line_rms",           // sqrt(linearity / n): RMS distance to the fitted line, metres
+    "circle_rms",         // sqrt(circularity / n): RMS residual of the fitted circle, metres
+    "distance_per_point", // distance / n (leg_tracker)
+    // neighbourhood (Arras et al.'s jump distances; leg_tracker leaves them out): capped at 1 m,
+    // 1 m when there is no return there
+    "jump_prev", // distance from the first return to the return of the beam before the segment
+    "jump_next", // distance from the last return to the return of the beam after the segment
+    "nearest_return", // distance from the centroid to the nearest return outside the segment's beams
+    "nearest_return_far_side", // the same on the side (before / after the segment) where it is further
 ];
+
+/// Cap of the neighbourhood features, metres (what lies further away says nothing about a leg).
+const NEIGHBOUR_CAP: f64 = 1.0;
 
 /// The feature vector of one segment (order of [`FEATURE_NAMES`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -228,12 +242,37 @@ pub fn compute_features(seg: &Segment, scan: &LaserScan) -> LegFeatures {
     f[14] = occ_left;
     f[15] = occ_right;
     f[16] = arc_extent;
+    f[17] = (linearity / nf).sqrt();
+    f[18] = (circularity / nf).sqrt();
+    f[19] = distance / nf;
+    let (jp, jn, near_prev, near_next) = neighbourhood(seg, scan, mean);
+    f[20] = jp;
+    f[21] = jn;
+    f[22] = near_prev.min(near_next);
+    f[23] = near_prev.max(near_next);
     for v in f.iter_mut() {
         if !v.is_finite() {
             *v = 0.0;
         }
     }
     LegFeatures(f)
+}
+
+/// Beam `j` (wrapped round a 360 degree scan, `None` past the ends of a narrower one) and its
+/// range, when it has a usable return.
+fn beam_return(scan: &LaserScan, j: isize) -> Option<(usize, f64)> {
+    let nb = scan.ranges.len() as isize;
+    let inc = (scan.angle_increment as f64).abs();
+    let full = nb as f64 * inc >= std::f64::consts::TAU - 1.5 * inc;
+    let j = if (0..nb).contains(&j) {
+        j
+    } else if full && nb > 0 {
+        j.rem_euclid(nb)
+    } else {
+        return None;
+    } as usize;
+    let r = scan.ranges[j];
+    scan.classify(r).ok().map(|_| (j, r as f64))
 }
 
 /// Whether the beams just outside the segment hit something closer than its end points. A dropped
@@ -244,27 +283,57 @@ fn occlusion_flags(seg: &Segment, scan: &LaserScan) -> (f64, f64) {
     if n == 0 || nb == 0 {
         return (0.0, 0.0);
     }
-    let inc = (scan.angle_increment as f64).abs();
-    let full = nb as f64 * inc >= std::f64::consts::TAU - 1.5 * inc;
-    let neighbour = |i: usize, step: isize| -> Option<f64> {
-        let j = i as isize + step;
-        let j = if j < 0 || j >= nb as isize {
-            if !full {
-                return None;
-            }
-            j.rem_euclid(nb as isize)
-        } else {
-            j
-        } as usize;
-        let r = scan.ranges[j];
-        scan.classify(r).ok().map(|_| r as f64)
-    };
-    let flag = |i: usize, step: isize, r: f64| match neighbour(i, step) {
-        Some(rn) if rn < r => 1.0,
+    let flag = |i: usize, step: isize, r: f64| match beam_return(scan, i as isize + step) {
+        Some((_, rn)) if rn < r => 1.0,
         _ => 0.0,
     };
     (
         flag(seg.beams[0], -1, seg.ranges[0]),
         flag(seg.beams[n - 1], 1, seg.ranges[n - 1]),
     )
+}
+
+/// Jump distances to the returns of the beams just outside the segment, and the distances from
+/// `centre` to the nearest return before and after the segment's beam span (searched over the
+/// beams that can lie within [`NEIGHBOUR_CAP`]). All capped at [`NEIGHBOUR_CAP`].
+fn neighbourhood(seg: &Segment, scan: &LaserScan, centre: Vector2<f64>) -> (f64, f64, f64, f64) {
+    let nb = scan.ranges.len();
+    let n = seg.len();
+    if n == 0 || nb == 0 {
+        return (NEIGHBOUR_CAP, NEIGHBOUR_CAP, NEIGHBOUR_CAP, NEIGHBOUR_CAP);
+    }
+    let inc = (scan.angle_increment as f64).abs();
+    let point = |j: isize| -> Option<Vector2<f64>> {
+        let (j, r) = beam_return(scan, j)?;
+        let a = scan.angle(j);
+        Some(Vector2::new(r * a.cos(), r * a.sin()))
+    };
+    let first = seg.beams[0] as isize;
+    let last = seg.beams[n - 1] as isize;
+    let last = if last < first {
+        last + nb as isize
+    } else {
+        last
+    };
+    let jump = |j: isize, p: Point2<f64>| {
+        point(j).map_or(NEIGHBOUR_CAP, |q| (q - p.coords).norm().min(NEIGHBOUR_CAP))
+    };
+    let jp = jump(first - 1, seg.points[0]);
+    let jn = jump(last + 1, seg.points[n - 1]);
+    let d = centre.norm();
+    let window = if d <= NEIGHBOUR_CAP {
+        nb
+    } else {
+        ((NEIGHBOUR_CAP / d).asin() / inc).ceil() as usize + 1
+    };
+    // Never so far round a 360 degree scan that the search comes back into the segment.
+    let span = (last - first + 1) as usize;
+    let window = window.min(nb.saturating_sub(span) / 2) as isize;
+    let near = |dir: isize, from: isize| {
+        (1..=window)
+            .filter_map(|k| point(from + dir * k))
+            .map(|q| (q - centre).norm())
+            .fold(NEIGHBOUR_CAP, f64::min)
+    };
+    (jp, jn, near(-1, first), near(1, last))
 }

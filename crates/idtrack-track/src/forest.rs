@@ -81,7 +81,7 @@ impl Tree {
             } as usize;
         }
     }
-    fn check(&self, source: &str, t: usize) -> Result<(), ModelError> {
+    fn check(&self, source: &str, t: usize, n_features: usize) -> Result<(), ModelError> {
         let n = self.feature.len();
         let bad = |m: String| ModelError::Invalid {
             path: source.into(),
@@ -114,7 +114,7 @@ impl Tree {
                 }
                 continue;
             }
-            if f as usize >= NUM_FEATURES {
+            if f as usize >= n_features {
                 return Err(bad(format!("node {i} uses feature {f}")));
             }
             // Children must point forward so prediction always terminates.
@@ -206,13 +206,8 @@ impl RandomForest {
                 message: format!("expected `{FORMAT}`, found `{}`", m.format),
             });
         }
-        if m.feature_names != FEATURE_NAMES {
-            return Err(ModelError::Invalid {
-                path: source.into(),
-                field: "feature_names".into(),
-                message: format!("model was trained on other features: {:?}", m.feature_names),
-            });
-        }
+        let mut m = m;
+        let map = feature_map(&m.feature_names, source)?;
         if m.trees.is_empty() {
             return Err(ModelError::Invalid {
                 path: source.into(),
@@ -220,9 +215,13 @@ impl RandomForest {
                 message: "no trees".into(),
             });
         }
-        for (i, t) in m.trees.iter().enumerate() {
-            t.check(source, i)?;
+        for (i, t) in m.trees.iter_mut().enumerate() {
+            t.check(source, i, map.len())?;
+            for f in t.feature.iter_mut().filter(|f| **f != LEAF) {
+                *f = map[*f as usize];
+            }
         }
+        m.feature_names = FEATURE_NAMES.iter().map(|s| s.to_string()).collect();
         Ok(m)
     }
 
@@ -350,6 +349,26 @@ pub(crate) fn bin_features(x: &[LegFeatures], nbins: usize) -> Binned {
         })
         .collect();
     (edges, binned)
+}
+
+/// Where each feature a model file names is in today's [`FEATURE_NAMES`], so that a model trained
+/// on an earlier (smaller) feature set keeps working after features are added. A name that no
+/// longer exists is an error naming the file.
+pub(crate) fn feature_map(names: &[String], source: &str) -> Result<Vec<u8>, ModelError> {
+    names
+        .iter()
+        .map(|n| {
+            FEATURE_NAMES
+                .iter()
+                .position(|k| k == n)
+                .map(|i| i as u8)
+                .ok_or_else(|| ModelError::Invalid {
+                    path: source.into(),
+                    field: "feature_names".into(),
+                    message: format!("unknown feature `{n}` (known: {FEATURE_NAMES:?})"),
+                })
+        })
+        .collect()
 }
 
 /// A leg model file of either kind (random forest or AdaBoost), told apart by its `format` field.

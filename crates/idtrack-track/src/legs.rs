@@ -15,7 +15,10 @@ use std::sync::Arc;
 #[serde(default)]
 pub struct LegDetectorConfig {
     pub segment: SegmentConfig,
-    /// Segments whose leg probability is below this are not legs. 0.5 is the forest's majority vote.
+    /// Segments whose leg probability is below this are not legs. 0.4 for the committed forest:
+    /// among the thresholds whose false-positive rate in cross-validation over the training blocks
+    /// stays at or below the previous model's at 0.5 (0.083), the one with the highest F1
+    /// (docs/tracker.md). A model trained otherwise may want its own.
     pub min_confidence: f64,
     /// Segments further than this from the sensor are ignored, metres (few beams hit a leg there).
     pub max_range: f64,
@@ -29,7 +32,7 @@ impl Default for LegDetectorConfig {
     fn default() -> Self {
         LegDetectorConfig {
             segment: SegmentConfig::default(),
-            min_confidence: 0.5,
+            min_confidence: 0.4,
             max_range: 12.0,
             max_segment_width: 0.8,
         }
@@ -137,6 +140,13 @@ pub struct PairingConfig {
     /// the 0.13 m jump distance): a person on its own, counted as seen with both legs. Metres; a
     /// leg seen by a laser is 0.08-0.15 m wide.
     pub merged_pair_min_width: f64,
+    /// A segment that wide counts as two legs only from this leg probability on; below it, it is
+    /// one leg (a person only as a single leg). One segment claiming two legs is stronger
+    /// evidence than one leg, and the round clutter that looks most like two merged legs (bins,
+    /// pillars of 0.12-0.15 m radius) sits at p 0.5-0.8 where real merged pairs are at 0.73-0.97
+    /// (10th-90th percentile of the leg_tracker positives at least 0.22 m wide). 0.6 was chosen
+    /// on the simulator (`idtrack track-sim`, docs/tracker.md).
+    pub merged_pair_min_confidence: f64,
 }
 
 impl Default for PairingConfig {
@@ -146,6 +156,7 @@ impl Default for PairingConfig {
             single_leg_min_confidence: 0.6,
             single_leg_factor: 0.7,
             merged_pair_min_width: 0.22,
+            merged_pair_min_confidence: 0.6,
         }
     }
 }
@@ -168,14 +179,16 @@ pub fn pair_legs(
     stamp: Stamp,
     cfg: &PairingConfig,
 ) -> Vec<LaserPerson> {
-    let merged = |i: usize| {
+    // Too wide to pair with another leg; a person by itself when confident enough.
+    let wide = |i: usize| {
         widths
             .get(i)
             .is_some_and(|w| *w >= cfg.merged_pair_min_width)
     };
+    let merged = |i: usize| wide(i) && legs[i].confidence >= cfg.merged_pair_min_confidence;
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-    for i in (0..legs.len()).filter(|&i| !merged(i)) {
-        for j in (i + 1..legs.len()).filter(|&j| !merged(j)) {
+    for i in (0..legs.len()).filter(|&i| !wide(i)) {
+        for j in (i + 1..legs.len()).filter(|&j| !wide(j)) {
             let d = (legs[i].x - legs[j].x).hypot(legs[i].y - legs[j].y);
             if d <= cfg.max_leg_distance {
                 pairs.push((d, i, j));
@@ -231,4 +244,46 @@ pub fn base_to_laser(mount: &idtrack_core::SensorMount, x: f64, y: f64) -> Point
     let (s, c) = mount.yaw.sin_cos();
     let (dx, dy) = (x - mount.x, y - mount.y);
     Point2::new(c * dx + s * dy, -s * dx + c * dy)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn leg(x: f64, y: f64, confidence: f64) -> LegDetection {
+        LegDetection { x, y, confidence }
+    }
+
+    #[test]
+    fn legs_pair_and_wide_segments_need_confidence_to_count_as_two_legs() {
+        let cfg = PairingConfig::default();
+        // Two narrow legs 0.3 m apart: one person between them, two legs.
+        let p = pair_legs(
+            &[leg(2.0, 0.0, 0.9), leg(2.0, 0.3, 0.8)],
+            &[0.1, 0.1],
+            Stamp::ZERO,
+            &cfg,
+        );
+        assert_eq!(p.len(), 1);
+        assert_eq!(p[0].legs, 2);
+        assert!((p[0].detection.y - 0.15).abs() < 1e-12);
+        assert!((p[0].detection.confidence - 0.98).abs() < 1e-12);
+        // A confident wide segment is a merged pair and does not pair with the narrow leg 0.3 m
+        // away, which is a person on one leg; an unsure wide one (a bin?) is one leg below the
+        // single-leg minimum: no person.
+        let legs = [leg(3.0, 0.0, 0.9), leg(3.0, 0.3, 0.7), leg(1.0, 1.0, 0.55)];
+        let p = pair_legs(&legs, &[0.3, 0.1, 0.3], Stamp::ZERO, &cfg);
+        assert_eq!(p.len(), 2, "{p:?}");
+        assert_eq!((p[0].legs, p[0].detection.y), (2, 0.0));
+        assert_eq!((p[1].legs, p[1].detection.y), (1, 0.3));
+        assert!((p[1].detection.confidence - 0.7 * cfg.single_leg_factor).abs() < 1e-12);
+        // The unsure wide one counts as a leg only when single legs are allowed that low.
+        let low = PairingConfig {
+            single_leg_min_confidence: 0.5,
+            ..cfg
+        };
+        let p = pair_legs(&legs[2..], &[0.3], Stamp::ZERO, &low);
+        assert_eq!(p.len(), 1);
+        assert_eq!(p[0].legs, 1);
+    }
 }

@@ -202,3 +202,60 @@ fn adaboost_learns_legs_from_a_small_labelled_set() {
     assert!(e.contains("stumps[0]"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Model files name their features; a file whose list is in another order, or is a shorter list
+/// from before features were added, is read by name and predicts what it predicted before.
+#[test]
+fn model_files_are_read_by_feature_name() {
+    let (mut xtr, ytr) = dataset(1, 300);
+    let (mut xte, _) = dataset(2, 60);
+    // Features 17.. constant: no tree can use them, as in a model trained before they existed.
+    for v in xtr.iter_mut().chain(xte.iter_mut()) {
+        for f in v.0.iter_mut().skip(17) {
+            *f = 0.0;
+        }
+    }
+    let params = ForestParams {
+        n_trees: 5,
+        ..Default::default()
+    };
+    let f = RandomForest::train(&xtr, &ytr, &params);
+    let json: serde_json::Value = serde_json::from_str(&f.to_json()).unwrap();
+    let n = idtrack_track::NUM_FEATURES as u64;
+    // Reversed list, tree feature indices rewritten to match.
+    let mut rev = json.clone();
+    rev["feature_names"].as_array_mut().unwrap().reverse();
+    for t in rev["trees"].as_array_mut().unwrap() {
+        for v in t["f"].as_array_mut().unwrap() {
+            let i = v.as_u64().unwrap();
+            if i < n {
+                *v = serde_json::json!(n - 1 - i);
+            }
+        }
+    }
+    // The first 17 names only (the committed model of the previous session had these).
+    let mut old = json.clone();
+    old["feature_names"].as_array_mut().unwrap().truncate(17);
+    for (what, v) in [("reversed", rev), ("17 features", old)] {
+        let g = RandomForest::from_json(&v.to_string(), what).unwrap();
+        for x in &xte {
+            assert_eq!(f.probability(x), g.probability(x), "{what}");
+        }
+    }
+    // A tree using a feature beyond a short list is an error naming the tree.
+    let mut short = json.clone();
+    short["feature_names"].as_array_mut().unwrap().truncate(1);
+    let used_beyond = short["trees"].as_array().unwrap().iter().any(|t| {
+        t["f"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|v| (1..n).contains(&v.as_u64().unwrap()))
+    });
+    if used_beyond {
+        let e = RandomForest::from_json(&short.to_string(), "m.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("m.json") && e.contains("trees["), "{e}");
+    }
+}

@@ -212,3 +212,62 @@ fn occlusion_flags_see_what_is_in_front() {
         0.0
     );
 }
+
+#[test]
+fn neighbourhood_features_measure_what_is_around_the_segment() {
+    let g = ScanGeometry {
+        noise_std: 0.0,
+        ..ScanGeometry::full(1600)
+    };
+    let leg = Circle {
+        x: 2.0,
+        y: 0.0,
+        r: 0.06,
+    };
+    let features_of_leg = |s: &LaserScan| {
+        let seg = segment_scan(s, &SegmentConfig::default(), "x").unwrap();
+        let g = seg
+            .segments
+            .iter()
+            .find(|g| (g.centroid() - Point2::new(1.95, 0.0)).norm() < 0.05)
+            .expect("the leg's segment");
+        compute_features(g, s)
+    };
+    // Alone in an empty world: nothing within the 1 m cap.
+    let s = render_scan(Stamp::ZERO, &g, &[leg], &[], 1);
+    let f = features_of_leg(&s);
+    for name in ["jump_prev", "jump_next", "nearest_return"] {
+        assert_eq!(f.get(name).unwrap(), 1.0, "{name}");
+    }
+    // Its scale-free shape: on the circle, far from a line.
+    assert!(f.get("circle_rms").unwrap() < 1e-6);
+    assert!(f.get("line_rms").unwrap() > 0.003);
+    let n = f.get("num_points").unwrap();
+    assert!((f.get("distance_per_point").unwrap() - f.get("distance").unwrap() / n).abs() < 1e-12);
+    // The other leg 0.3 m to its side: the nearest return is that leg's near side.
+    let other = Circle {
+        x: 2.0,
+        y: 0.3,
+        r: 0.06,
+    };
+    let s = render_scan(Stamp::ZERO, &g, &[leg, other], &[], 1);
+    let f = features_of_leg(&s);
+    let near = f.get("nearest_return").unwrap();
+    assert!(near > 0.2 && near < 0.3, "nearest return {near}");
+    // Beams between the legs miss both, so the jumps to the neighbouring beams are still "nothing".
+    assert_eq!(f.get("jump_prev").unwrap(), 1.0);
+    // A wall 0.4 m behind: every neighbouring beam hits it, 0.4-0.5 m behind the leg's ends.
+    let w = Wall {
+        a: Point2::new(2.4, -3.0),
+        b: Point2::new(2.4, 3.0),
+    };
+    let s = render_scan(Stamp::ZERO, &g, &[leg], &[w], 1);
+    let f = features_of_leg(&s);
+    for name in ["jump_prev", "jump_next"] {
+        let j = f.get(name).unwrap();
+        assert!(j > 0.35 && j < 0.5, "{name} {j}");
+    }
+    let near = f.get("nearest_return").unwrap();
+    assert!(near > 0.4 && near < 0.5, "nearest return {near}");
+    assert!(f.0.iter().all(|v| v.is_finite()));
+}
