@@ -24,7 +24,13 @@ pub trait Perception {
 /// Distance from the base origin (in the ground plane) to the closest valid laser return, metres.
 /// Beams that are no return (inf, NaN, 0, out of range) are ignored.
 pub fn closest_return_m(scan: &LaserScan, laser_mount: &SensorMount) -> Option<f64> {
-    returns_in_base(scan, laser_mount)
+    closest_m(returns_in_base(scan, laser_mount))
+}
+
+/// Distance from the base origin to the closest of `points` (base frame), metres.
+fn closest_m(points: impl IntoIterator<Item = (f64, f64)>) -> Option<f64> {
+    points
+        .into_iter()
         .map(|(x, y)| x.hypot(y))
         .min_by(f64::total_cmp)
 }
@@ -76,13 +82,15 @@ impl<P: Perception> FollowingRobot<P> {
         let SensorMessage::Scan(scan) = msg else {
             return None;
         };
-        let closest = closest_return_m(scan, &self.laser_mount);
-        if let Some(c) = closest {
+        // The scan's returns in the base frame, once: for the closest-return record and the
+        // safety corridor.
+        let returns: Vec<(f64, f64)> = returns_in_base(scan, &self.laser_mount).collect();
+        if let Some(c) = closest_m(returns.iter().copied()) {
             self.closest_return_seen_m = self.closest_return_seen_m.min(c);
         }
         let people = self.perception.people(scan.stamp);
         let obstacles = Obstacles::from_points(
-            returns_in_base(scan, &self.laser_mount),
+            returns,
             self.controller.config().safety_corridor_half_width_m,
         );
         let cmd = self
