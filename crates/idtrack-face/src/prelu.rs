@@ -21,24 +21,25 @@ pub struct ChannelPrelu {
 }
 
 impl ChannelPrelu {
+    /// In place. The slopes are read from their bit patterns where used (`from_bits` is free),
+    /// so an evaluation allocates nothing.
     fn apply(&self, v: &mut [f32], shape: &[usize]) {
         let c = shape[self.axis];
         let inner: usize = shape[self.axis + 1..].iter().product();
-        let alpha: Vec<f32> = self.alpha.iter().map(|b| f32::from_bits(*b)).collect();
         // Always a multiply by a selected factor: a select vectorises, while
         // `if y < 0 { y * a } else { y }` became a data-dependent branch (a misprediction on
         // about every other value, 10 ns an element).
         if inner <= 1 {
             // Channels last (NHWC): one row of slopes per pixel.
             for row in v.chunks_exact_mut(c) {
-                for (x, &a) in row.iter_mut().zip(&alpha) {
-                    *x *= slope(*x, a);
+                for (x, &a) in row.iter_mut().zip(&self.alpha) {
+                    *x *= slope(*x, f32::from_bits(a));
                 }
             }
         } else {
             // Channels first (NCHW): one slope per plane.
             for (k, plane) in v.chunks_mut(inner).enumerate() {
-                let a = alpha[k % c];
+                let a = f32::from_bits(self.alpha[k % c]);
                 for x in plane {
                     *x *= slope(*x, a);
                 }
