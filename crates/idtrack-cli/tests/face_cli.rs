@@ -10,10 +10,17 @@
 use idtrack_core::testdata::shared_file;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Output;
+use std::process::{Command, Output};
 
 mod common;
 use common::{failed, idtrack, succeeded};
+
+/// `idtrack face SUB --gallery GALLERY`, for the test to add the rest.
+fn face(sub: &str, gallery: impl AsRef<std::ffi::OsStr>) -> Command {
+    let mut c = idtrack();
+    c.args(["face", sub, "--gallery"]).arg(gallery);
+    c
+}
 
 fn in_ci() -> bool {
     std::env::var("CI").map(|v| v == "true").unwrap_or(false)
@@ -85,9 +92,8 @@ const TEST: &[(&str, &[&str])] = &[
 ];
 
 fn identify_json(gallery: &Path, images: &[PathBuf], extra: &[&str]) -> Vec<Vec<String>> {
-    let out = idtrack()
-        .args(["face", "identify", "--json", "--gallery"])
-        .arg(gallery)
+    let out = face("identify", gallery)
+        .arg("--json")
         .args(extra)
         .args(images)
         .output()
@@ -120,9 +126,7 @@ fn enroll_identify_draw_forget_threshold() {
     let gallery = dir.join("team.gallery");
 
     // Enrol the training folder (<name>/ subfolders).
-    let out = idtrack()
-        .args(["face", "enroll", "--gallery"])
-        .arg(&gallery)
+    let out = face("enroll", &gallery)
         .arg("--folder")
         .arg(root.join("knn_examples/train"))
         .output()
@@ -130,14 +134,7 @@ fn enroll_identify_draw_forget_threshold() {
     let out = succeeded(out, "face enroll --folder");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("5 people"), "{err}");
-    let list = ok(
-        idtrack()
-            .args(["face", "list", "--gallery"])
-            .arg(&gallery)
-            .output()
-            .unwrap(),
-        "face list",
-    );
+    let list = ok(face("list", &gallery).output().unwrap(), "face list");
     for n in [
         "alex_lacamoire",
         "biden",
@@ -192,29 +189,12 @@ fn enroll_identify_draw_forget_threshold() {
     );
 
     // Forget Obama: he comes out unknown, everyone else is still named.
-    let out = idtrack()
-        .args(["face", "forget", "--gallery"])
-        .arg(&gallery)
-        .arg("obama")
-        .output()
-        .unwrap();
+    let out = face("forget", &gallery).arg("obama").output().unwrap();
     succeeded(out, "face forget obama");
-    let list = ok(
-        idtrack()
-            .args(["face", "list", "--gallery"])
-            .arg(&gallery)
-            .output()
-            .unwrap(),
-        "face list",
-    );
+    let list = ok(face("list", &gallery).output().unwrap(), "face list");
     assert!(!list.contains("obama"), "{list}");
     // Forgetting someone who is not there is an error naming them.
-    let out = idtrack()
-        .args(["face", "forget", "--gallery"])
-        .arg(&gallery)
-        .arg("obama")
-        .output()
-        .unwrap();
+    let out = face("forget", &gallery).arg("obama").output().unwrap();
     assert!(failed(out).contains("obama"));
 
     // Choose the threshold from labelled photos: enrolled people's test photos and Obama's (now
@@ -233,9 +213,8 @@ fn enroll_identify_draw_forget_threshold() {
         std::os::unix::fs::symlink(&src, d.join(src.file_name().unwrap())).unwrap();
     }
     let out = ok(
-        idtrack()
-            .args(["face", "threshold", "--write", "--gallery"])
-            .arg(&gallery)
+        face("threshold", &gallery)
+            .arg("--write")
             .arg("--labelled")
             .arg(&lab)
             .output()
@@ -256,14 +235,7 @@ fn enroll_identify_draw_forget_threshold() {
         .collect();
     assert_eq!(nums.len(), 3, "{op}");
     assert_eq!((nums[1], nums[2]), (1.0, 0.0), "{op}");
-    let list = ok(
-        idtrack()
-            .args(["face", "list", "--gallery"])
-            .arg(&gallery)
-            .output()
-            .unwrap(),
-        "face list",
-    );
+    let list = ok(face("list", &gallery).output().unwrap(), "face list");
     assert!(
         list.contains(&format!("threshold {:.3}", nums[0])) && !list.contains("(default)"),
         "threshold not written: {list}"
@@ -331,9 +303,7 @@ fn bad_galleries_and_images_are_clear_errors() {
         assert!(!err.contains("panicked"), "{err}");
     }
     // Enrolling into a corrupt gallery is refused and leaves the file as it was.
-    let out = idtrack()
-        .args(["face", "enroll", "--gallery"])
-        .arg(&bad)
+    let out = face("enroll", &bad)
         .args(["--person", "obama"])
         .arg(&img)
         .output()
@@ -344,16 +314,10 @@ fn bad_galleries_and_images_are_clear_errors() {
         b"this is not a gallery at all, just text"
     );
     // A missing gallery and a missing image are named too.
-    let out = idtrack()
-        .args(["face", "list", "--gallery"])
-        .arg(dir.join("nope.gallery"))
-        .output()
-        .unwrap();
+    let out = face("list", dir.join("nope.gallery")).output().unwrap();
     assert!(failed(out).contains("nope.gallery"));
     // An unknown detector is refused with the flag named.
-    let out = idtrack()
-        .args(["face", "enroll", "--gallery"])
-        .arg(dir.join("g.gallery"))
+    let out = face("enroll", dir.join("g.gallery"))
         .args(["--detector", "haar", "--person", "x"])
         .arg(&img)
         .output()
@@ -363,9 +327,7 @@ fn bad_galleries_and_images_are_clear_errors() {
     // A truncated real gallery: enrol one photo, cut the file, then list.
     let good = dir.join("one.gallery");
     ok(
-        idtrack()
-            .args(["face", "enroll", "--gallery"])
-            .arg(&good)
+        face("enroll", &good)
             .args(["--person", "obama"])
             .arg(&img)
             .output()
@@ -374,22 +336,13 @@ fn bad_galleries_and_images_are_clear_errors() {
     );
     let bytes = std::fs::read(&good).unwrap();
     std::fs::write(&good, &bytes[..bytes.len() / 2]).unwrap();
-    let out = idtrack()
-        .args(["face", "list", "--gallery"])
-        .arg(&good)
-        .output()
-        .unwrap();
+    let out = face("list", &good).output().unwrap();
     assert!(failed(out).contains("one.gallery"));
     // An image that is not one.
     let notimg = dir.join("fake.jpg");
     std::fs::write(&notimg, b"not a jpeg").unwrap();
     std::fs::write(&good, &bytes).unwrap();
-    let out = idtrack()
-        .args(["face", "identify", "--gallery"])
-        .arg(&good)
-        .arg(&notimg)
-        .output()
-        .unwrap();
+    let out = face("identify", &good).arg(&notimg).output().unwrap();
     let err = failed(out);
     assert!(
         err.contains("fake.jpg") && !err.contains("panicked"),
