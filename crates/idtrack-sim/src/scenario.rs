@@ -545,12 +545,13 @@ impl Default for PersonConfig {
     }
 }
 
-const BUILTIN: [(&str, &str); 5] = [
+const BUILTIN: [(&str, &str); 6] = [
     ("exp1", include_str!("../scenarios/exp1.toml")),
     ("exp2", include_str!("../scenarios/exp2.toml")),
     ("exp3", include_str!("../scenarios/exp3.toml")),
     ("exp4", include_str!("../scenarios/exp4.toml")),
     ("exp5", include_str!("../scenarios/exp5.toml")),
+    ("exp5_crossing", include_str!("../scenarios/exp5_crossing.toml")),
 ];
 
 impl Scenario {
