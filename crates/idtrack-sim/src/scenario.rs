@@ -518,6 +518,11 @@ pub struct PersonConfig {
     pub look_around_deg: f64,
     /// Time windows `[start, end]` (seconds) in which the person looks away from the robot.
     pub turn_away: Vec<[f64; 2]>,
+    /// `[beyond_m, within_m]`: a person who leads the robot stops walking and turns to face it
+    /// when the robot is more than `beyond_m` away, and walks on once it is within `within_m`
+    /// (a user who is being followed looks back and waits for a robot that has fallen behind).
+    /// Absent: the person ignores the robot.
+    pub wait_for_robot: Option<[f64; 2]>,
     pub shirt: [u8; 3],
     pub trousers: [u8; 3],
     pub hair: [u8; 3],
@@ -537,6 +542,7 @@ impl Default for PersonConfig {
             looped: true,
             look_around_deg: 25.0,
             turn_away: vec![],
+            wait_for_robot: None,
             shirt: [40, 90, 170],
             trousers: [50, 50, 60],
             hair: [45, 32, 22],
@@ -551,7 +557,10 @@ const BUILTIN: [(&str, &str); 6] = [
     ("exp3", include_str!("../scenarios/exp3.toml")),
     ("exp4", include_str!("../scenarios/exp4.toml")),
     ("exp5", include_str!("../scenarios/exp5.toml")),
-    ("exp5_crossing", include_str!("../scenarios/exp5_crossing.toml")),
+    (
+        "exp5_crossing",
+        include_str!("../scenarios/exp5_crossing.toml"),
+    ),
 ];
 
 impl Scenario {
@@ -844,6 +853,18 @@ impl Scenario {
                         Some(i),
                         "waypoints",
                         "wait must be >= 0".into(),
+                    ));
+                }
+            }
+            if let Some([beyond, within]) = p.wait_for_robot {
+                if !(within > 0.0 && beyond > within && beyond.is_finite()) {
+                    return Err(err(
+                        "person",
+                        Some(i),
+                        "wait_for_robot",
+                        format!(
+                            "must be [beyond_m, within_m] with beyond_m > within_m > 0, got [{beyond}, {within}]"
+                        ),
                     ));
                 }
             }

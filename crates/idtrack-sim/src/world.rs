@@ -170,6 +170,8 @@ pub struct Person {
     plan: Plan,
     look_target: f64,
     next_look: f64,
+    /// Standing to wait for a robot that fell behind (`PersonConfig::wait_for_robot`).
+    waiting_for_robot: bool,
 }
 
 /// Social-force parameters (Helbing & Molnar 1995 style, tuned for a small room).
@@ -225,6 +227,7 @@ impl Person {
             },
             look_target: 0.0,
             next_look: rng.gen::<f64>() * 2.0,
+            waiting_for_robot: false,
         }
     }
 
@@ -284,8 +287,17 @@ impl Person {
                 _ => break,
             }
         }
+        if let Some([beyond, within]) = self.cfg.wait_for_robot {
+            let d = (robot.x - self.x).hypot(robot.y - self.y);
+            if d > beyond {
+                self.waiting_for_robot = true;
+            } else if d < within {
+                self.waiting_for_robot = false;
+            }
+        }
         let mut des = [0.0, 0.0];
         match self.plan {
+            Plan::Walking if self.waiting_for_robot => facing = Facing::Robot,
             Plan::Walking => {
                 let g = self.waypoints[self.wp];
                 let (dx, dy) = (g[0] - self.x, g[1] - self.y);
@@ -681,5 +693,54 @@ mod tests {
         let l = p.legs();
         let sep = ((l[0][0] - l[1][0]).powi(2) + (l[0][1] - l[1][1]).powi(2)).sqrt();
         assert!((sep - 2.0 * HIP_HALF_WIDTH).abs() < 0.02, "{sep}");
+    }
+
+    #[test]
+    fn leader_waits_facing_a_robot_that_fell_behind_and_walks_on_when_it_comes() {
+        let mut cfg = PersonConfig {
+            name: "a".into(),
+            start: [0.0, 0.0],
+            yaw_deg: 0.0,
+            wait_for_robot: Some([2.5, 1.5]),
+            ..Default::default()
+        };
+        cfg.waypoints.push(crate::scenario::Waypoint {
+            x: 3.5,
+            y: 0.0,
+            wait: 100.0,
+            face: Facing::Keep,
+            yaw_deg: 0.0,
+        });
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut robot = Pose2D::new(-1.0, 0.0, 0.0);
+        let mut p = Person::new(0, &cfg, 0.0, robot, &mut rng);
+        let mut t = 0.0;
+        let mut run = |p: &mut Person, robot: Pose2D, secs: f64, rng: &mut ChaCha8Rng| {
+            for _ in 0..(secs / 0.01) as usize {
+                p.update(t, 0.01, robot, 0.26, &[], &[], rng);
+                t += 0.01;
+            }
+        };
+        // The robot stands at x = -1: the person walks off, stops once 2.5 m from it (slowing down
+        // takes a few tenths of a metre)...
+        run(&mut p, robot, 10.0, &mut rng);
+        let d = (p.x - robot.x).hypot(p.y - robot.y);
+        assert!((2.5..3.1).contains(&d), "stopped {d:.2} m from the robot");
+        assert!(p.speed() < 0.05, "standing: {}", p.speed());
+        // ... turned round to face it, head included.
+        let to_robot = (robot.y - p.y).atan2(robot.x - p.x);
+        assert!(
+            wrap_angle(p.head_yaw() - to_robot).abs() < 0.35,
+            "{}",
+            p.head_yaw()
+        );
+        // Still waiting while the robot is 2 m away (between the two distances).
+        robot = Pose2D::new(p.x - 2.0, 0.0, 0.0);
+        run(&mut p, robot, 3.0, &mut rng);
+        assert!(p.speed() < 0.05);
+        // Within 1.5 m: walks on to the waypoint.
+        robot = Pose2D::new(p.x - 1.2, 0.0, 0.0);
+        run(&mut p, robot, 8.0, &mut rng);
+        assert!((p.x - 3.5).abs() < 0.35, "reached the waypoint: {:.2}", p.x);
     }
 }
