@@ -4,7 +4,9 @@
 //! [`FollowCommand`] out, time from the stamps. It covers the paper's three closed-loop
 //! experiments ([`FollowMode`]): turning on the spot to face a named person (Exp 3), following
 //! whoever is closest (Exp 4), and following a named person (Exp 5). The paper used "a simple
-//! proportional controller"; this is one, on bearing and on distance error, with the limits a real
+//! proportional controller"; this is one, on bearing and on distance error, plus the followed
+//! person's own speed away from the robot fed forward (`velocity_feedforward`: without it the robot
+//! trails a walking person by `v / kp_linear` beyond the follow distance), with the limits a real
 //! base needs: speed and acceleration limits, turning before driving when the target is far off to
 //! the side, a stop (decelerating within the limits) when the target is lost or its identity is
 //! uncertain, and an immediate safety stop of forward motion when anything is closer than
@@ -25,7 +27,7 @@ use crate::snnts::positive;
 use idtrack_core::{
     wrap_angle, FollowCommand, IdentifiedPerson, InputError, Pose2D, Stamp, StopReason, Twist,
 };
-use nalgebra::Point2;
+use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
@@ -60,6 +62,14 @@ pub struct FollowConfig {
     pub follow_distance_m: f64,
     /// Forward speed per metre of distance error, 1/s.
     pub kp_linear: f64,
+    /// Gain on the followed person's own speed away from the robot (feed-forward), 0..=1.
+    /// Why: a proportional controller alone only moves when it lags, so behind a person walking
+    /// at `v` it settles at `follow_distance_m + v / kp_linear` (1.7 m behind a 0.55 m/s walker
+    /// with the defaults) and falls out of reach at every stop-and-go. With the person's speed
+    /// added it keeps about `follow_distance_m`. 0: the pure proportional controller.
+    pub velocity_feedforward: f64,
+    /// Time constant of the smoothing of that speed (differentiated positions), seconds.
+    pub velocity_smoothing_s: f64,
     /// Yaw rate per radian of bearing, 1/s.
     pub kp_angular: f64,
     pub max_linear_mps: f64,
@@ -118,6 +128,8 @@ impl Default for FollowConfig {
             mode: FollowMode::FollowClosest,
             follow_distance_m: 1.0,
             kp_linear: 0.8,
+            velocity_feedforward: 1.0,
+            velocity_smoothing_s: 0.5,
             kp_angular: 1.8,
             max_linear_mps: 0.8,
             max_reverse_mps: 0.2,
@@ -170,8 +182,16 @@ impl FollowConfig {
             ("search_max_rps", self.search_max_rps),
             ("search_memory_s", self.search_memory_s),
             ("search_max_range_m", self.search_max_range_m),
+            ("velocity_smoothing_s", self.velocity_smoothing_s),
         ] {
             positive(src, f, v)?;
+        }
+        if !(0.0..=1.0).contains(&self.velocity_feedforward) {
+            return Err(InputError::bad_field(
+                src,
+                "velocity_feedforward",
+                "must be in [0, 1]",
+            ));
         }
         if !(self.max_reverse_mps.is_finite() && self.max_reverse_mps >= 0.0) {
             return Err(InputError::bad_field(
@@ -229,6 +249,55 @@ struct Look {
     in_view_since: Option<Stamp>,
 }
 
+/// The followed person's velocity in the odometry frame, smoothed from successive positions of
+/// the same track.
+#[derive(Debug, Clone, Copy)]
+struct PersonMotion {
+    stamp: Stamp,
+    track_id: Option<u64>,
+    at: Point2<f64>,
+    velocity: Vector2<f64>,
+}
+
+impl PersonMotion {
+    /// Positions closer in time than this are not differentiated (the same scan seen twice).
+    const MIN_DT_S: f64 = 0.05;
+    /// A longer gap, another track or a faster jump starts again from rest.
+    const MAX_DT_S: f64 = 0.5;
+    const MAX_SPEED_MPS: f64 = 3.0;
+
+    fn update(
+        prev: Option<PersonMotion>,
+        stamp: Stamp,
+        track_id: Option<u64>,
+        at: Point2<f64>,
+        tau_s: f64,
+    ) -> PersonMotion {
+        let fresh = PersonMotion {
+            stamp,
+            track_id,
+            at,
+            velocity: Vector2::zeros(),
+        };
+        let Some(p) = prev.filter(|p| p.track_id == track_id) else {
+            return fresh;
+        };
+        let dt = stamp.secs_since(p.stamp);
+        if dt < Self::MIN_DT_S {
+            return p;
+        }
+        let raw = (at - p.at) / dt;
+        if dt > Self::MAX_DT_S || raw.norm() > Self::MAX_SPEED_MPS {
+            return fresh;
+        }
+        let a = 1.0 - (-dt / tau_s).exp();
+        PersonMotion {
+            velocity: p.velocity + a * (raw - p.velocity),
+            ..fresh
+        }
+    }
+}
+
 /// The closest obstacles in the robot's straight path (base frame), for the safety stop.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Obstacles {
@@ -274,6 +343,8 @@ pub struct FollowController {
     current: Option<(Option<u64>, f64, f64)>,
     /// The robot's pose in its odometry frame (given, or integrated from the commands).
     pose: Pose2D,
+    /// How the followed person moves, for the feed-forward.
+    motion: Option<PersonMotion>,
     odometry_given: bool,
     /// Where the named target was last followed: stamp, odometry-frame position, track id.
     last_seen: Option<(Stamp, Point2<f64>, Option<u64>)>,
@@ -295,6 +366,7 @@ impl FollowController {
             last: None,
             current: None,
             pose: Pose2D::default(),
+            motion: None,
             odometry_given: false,
             last_seen: None,
             look: None,
@@ -587,8 +659,9 @@ impl FollowController {
         self.advance_pose(stamp);
         let (desired, mut stop) = match self.select(people) {
             Ok(p) => {
+                // Where the person is in the odometry frame.
+                let w = self.pose.transform_point(Point2::new(p.x, p.y));
                 if self.cfg.mode.target().is_some() {
-                    let w = self.pose.transform_point(Point2::new(p.x, p.y));
                     self.last_seen = Some((stamp, w, p.track_id));
                     self.look = None;
                     self.looked_at.clear();
@@ -603,11 +676,26 @@ impl FollowController {
                 } else {
                     self.cfg.kp_angular * bearing
                 };
+                self.motion = Some(PersonMotion::update(
+                    self.motion,
+                    stamp,
+                    p.track_id,
+                    w,
+                    self.cfg.velocity_smoothing_s,
+                ));
+                // The person's own speed away from the robot (never towards: backing off is the
+                // proportional term's job).
+                let away = (w - Point2::new(self.pose.x, self.pose.y))
+                    .try_normalize(1e-6)
+                    .zip(self.motion)
+                    .map_or(0.0, |(dir, m)| m.velocity.dot(&dir).max(0.0));
                 let linear = if yaw_only || bearing.abs() > self.cfg.drive_bearing_limit_rad {
                     0.0
                 } else {
                     // Slow down while turning: full speed only when facing the target.
-                    self.cfg.kp_linear * (range - self.cfg.follow_distance_m) * bearing.cos()
+                    (self.cfg.velocity_feedforward * away
+                        + self.cfg.kp_linear * (range - self.cfg.follow_distance_m))
+                        * bearing.cos()
                 };
                 (Twist::new(linear, angular), None)
             }

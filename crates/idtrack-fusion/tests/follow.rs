@@ -490,3 +490,52 @@ fn with_no_one_to_look_at_it_turns_to_the_last_seen_heading_then_sweeps() {
     let y = yaw_at_sweep.unwrap().to_degrees();
     assert!((y - 100.0).abs() < 15.0, "{y}");
 }
+
+/// Mean distance to a person starting 2 m ahead and walking straight away at `speed` (perceived at
+/// 10 Hz, exactly), over the last 10 of 20 s; the robot is driven by the controller's commands.
+fn distance_behind_a_walker(cfg: FollowConfig, speed: f64) -> f64 {
+    let mut c = FollowController::new(cfg).unwrap();
+    let (mut rx, mut twist) = (0.0f64, Twist::ZERO);
+    let dt = 0.05;
+    let mut sum = (0.0, 0usize);
+    for k in 0..(20.0 / dt) as usize {
+        let t = k as f64 * dt;
+        let d = 2.0 + speed * t - rx;
+        if k % 2 == 0 {
+            twist = c
+                .command(s(t), &[person(Some("alice"), 1, d, 0.0, 0.9)], None)
+                .twist;
+        }
+        if t >= 10.0 {
+            sum = (sum.0 + d, sum.1 + 1);
+        }
+        rx += twist.linear * dt;
+    }
+    sum.0 / sum.1 as f64
+}
+
+#[test]
+fn keeps_about_the_follow_distance_behind_a_walking_target() {
+    let cfg = FollowConfig::with_mode(FollowMode::FollowTarget("alice".into()));
+    let with = distance_behind_a_walker(cfg.clone(), 0.55);
+    let proportional_only = distance_behind_a_walker(
+        FollowConfig {
+            velocity_feedforward: 0.0,
+            ..cfg.clone()
+        },
+        0.55,
+    );
+    // Proportional alone settles at 1 + 0.55 / 0.8 = 1.69 m; with the walker's speed fed forward
+    // it stays near the 1 m asked for.
+    assert!(
+        (proportional_only - 1.69).abs() < 0.1,
+        "proportional only: {proportional_only:.2} m"
+    );
+    assert!(
+        (with - cfg.follow_distance_m).abs() < 0.15,
+        "with feed-forward: {with:.2} m"
+    );
+    // A person standing 2 m away: the feed-forward adds nothing, the robot stops at the distance.
+    let standing = distance_behind_a_walker(cfg, 0.0);
+    assert!((standing - 1.0).abs() < 0.05, "{standing:.2}");
+}
