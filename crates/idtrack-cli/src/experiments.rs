@@ -66,7 +66,8 @@ pub struct RunArgs {
     /// A fast run (< 2 min): one seed, 20 s per experiment, camera at 10 Hz.
     #[arg(long)]
     pub quick: bool,
-    /// Number of seeds (1..=N). Default 3, or 1 with --quick.
+    /// Number of seeds (1..=N). Default 6 (closed-loop runs differ by up to 20 points from one
+    /// seed to the next, so fewer seeds say little), or 1 with --quick.
     #[arg(long)]
     pub seeds: Option<u64>,
     /// Simulations run at once, on threads (`--faces model` only; results are identical to
@@ -79,7 +80,8 @@ pub struct RunArgs {
     /// Parameter file of the face model (default: the measured file shipped with idtrack).
     #[arg(long)]
     pub face_params: Option<PathBuf>,
-    /// Experiments to run, comma-separated (default exp1,...,exp5).
+    /// Experiments to run, comma-separated (default exp1,...,exp5 and the stress test
+    /// exp5_crossing).
     #[arg(long, value_delimiter = ',')]
     pub exp: Vec<String>,
     /// Methods to run, comma-separated (facenet_depth, tracker_first_frame_ids, snnts, improved).
@@ -130,13 +132,14 @@ pub fn run(a: ExperimentsArgs) -> anyhow::Result<()> {
 }
 
 fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
-    let seeds = a.seeds.unwrap_or(if a.quick { 1 } else { 3 });
+    let seeds = a.seeds.unwrap_or(if a.quick { 1 } else { 6 });
     if seeds == 0 {
         bail!("--seeds must be at least 1");
     }
     let exps: Vec<String> = if a.exp.is_empty() {
         idtrack_experiments::report::EXPS
             .iter()
+            .chain(&idtrack_experiments::report::EXTRA_EXPS)
             .map(|s| s.to_string())
             .collect()
     } else {

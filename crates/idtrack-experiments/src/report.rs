@@ -147,6 +147,10 @@ pub mod paper {
 }
 
 pub const EXPS: [&str; 5] = ["exp1", "exp2", "exp3", "exp4", "exp5"];
+/// Run by default beside the paper's five and reported with them, but not averaged into Table I
+/// and II: `exp5_crossing`, Exp 5 with the others crossing between robot and target about every
+/// 3 s (a stress test; the paper's people cross "on occasions").
+pub const EXTRA_EXPS: [&str; 1] = ["exp5_crossing"];
 
 impl Results {
     fn seeds(&self, exp: &str, m: Method) -> &[SeedResult] {
@@ -201,14 +205,24 @@ impl Results {
         mean_std(&per_seed)
     }
 
+    /// The experiments that were run: the paper's five in order, then the others by name.
     pub fn exps(&self) -> Vec<&str> {
-        EXPS.iter()
+        let mut v: Vec<&str> = EXPS
+            .iter()
             .copied()
             .filter(|e| self.runs.contains_key(*e))
-            .collect()
+            .collect();
+        v.extend(
+            self.runs
+                .keys()
+                .map(String::as_str)
+                .filter(|e| !EXPS.contains(e)),
+        );
+        v
     }
 
-    /// `results.json`: exp -> method -> metric means over seeds, plus `std` and `seeds`.
+    /// `results.json`: exp -> method -> metric means over seeds, plus `std`, `per_seed` and
+    /// `seeds`.
     pub fn to_json(&self) -> Value {
         let mut root = Map::new();
         for (exp, methods) in &self.runs {
@@ -220,6 +234,7 @@ impl Results {
                 keys.dedup();
                 let mut means = Map::new();
                 let mut stds = Map::new();
+                let mut per_seed = Map::new();
                 for k in keys {
                     let v: Vec<f64> = seeds
                         .iter()
@@ -227,9 +242,13 @@ impl Results {
                         .collect();
                     let (m, s) = mean_std(&v);
                     means.insert(k.clone(), num(m));
-                    stds.insert(k, num(s));
+                    stds.insert(k.clone(), num(s));
+                    per_seed.insert(k, Value::Array(v.into_iter().map(num).collect()));
                 }
                 means.insert("std".into(), Value::Object(stds));
+                // The values behind each mean, in the order of `seeds` (one bad seed is easy to
+                // find, and a mean can be recomputed over a subset).
+                means.insert("per_seed".into(), Value::Object(per_seed));
                 means.insert(
                     "seeds".into(),
                     json!(seeds.iter().map(|s| s.seed).collect::<Vec<_>>()),
@@ -434,6 +453,13 @@ by hand at the first frame), `snnts` (the paper's method), `improved` (ours, not
         s.push('\n');
         s.push_str(&self.table2());
         s.push_str("\n## All metrics\n\n");
+        if self.exps().iter().any(|e| !EXPS.contains(e)) {
+            s.push_str(
+                "Rows other than exp1..exp5 are not the paper's experiments and are not in the \
+averages of Table I and II (`exp5_crossing`: Exp 5 with the two others crossing between robot and \
+target about every 3 s, a stress test).\n\n",
+            );
+        }
         s.push_str(&self.table_extra());
         s.push_str("\n## Checks from issue 6\n\n");
         for (text, ok) in self.checks() {

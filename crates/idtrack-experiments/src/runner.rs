@@ -229,7 +229,7 @@ impl EndWatch {
             FollowMode::FollowTarget(n) => match people.iter().find(|p| p.1 == n) {
                 Some(p) => {
                     let d = p.2.hypot(p.3);
-                    (d < 2.0 && p.3.atan2(p.2).abs() < 45f64.to_radians(), d)
+                    (d < 1.5 && p.3.atan2(p.2).abs() < 45f64.to_radians(), d)
                 }
                 None => (false, f64::NAN),
             },

@@ -10,18 +10,24 @@ fn run(exp: &str, methods: Vec<Method>) -> idtrack_experiments::report::Results 
     run_plan(&plan, &mut faces, &mut |_| {}).unwrap()
 }
 
+/// The paper's method and ours, each driving the robot: it ends within 1.5 m of the named target,
+/// following it, and no laser return ever comes within the safety distance.
 #[test]
-fn follow_target_ends_near_the_target() {
-    let r = run("exp5", vec![Method::Improved]);
-    let s = &r.runs["exp5"]["improved"][0];
-    let f = s.follow.as_ref().unwrap();
-    assert!(
-        f.final_target_distance_m < 1.5,
-        "ended {} m from the target",
-        f.final_target_distance_m
-    );
-    assert!(f.following_at_end);
-    assert!(s.metrics.identity.target_frames_correct > 0.3);
+fn follow_target_ends_near_the_target_and_never_too_close() {
+    let safety = idtrack_fusion::FollowConfig::default().safety_distance_m;
+    let r = run("exp5", vec![Method::Snnts, Method::Improved]);
+    for m in ["snnts", "improved"] {
+        let s = &r.runs["exp5"][m][0];
+        let f = s.follow.as_ref().unwrap();
+        assert!(
+            f.final_target_distance_m < 1.5,
+            "{m}: ended {} m from the target",
+            f.final_target_distance_m
+        );
+        assert!(f.following_at_end, "{m}: {f:?}");
+        assert!(f.min_clearance_m > safety, "{m}: {f:?}");
+        assert!(s.metrics.identity.target_frames_correct > 0.8, "{m}");
+    }
 }
 
 #[test]
