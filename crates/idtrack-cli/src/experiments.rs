@@ -32,7 +32,8 @@ pub struct HardMomentArgs {
     #[arg(long, default_value = "docs/img/experiments_hard_moment.png")]
     pub out: PathBuf,
     /// A follow experiment (the improved fusion drives, SNNTS runs beside it on the same data).
-    #[arg(long, default_value = "exp5")]
+    /// Default: the crossing stress test, where people cross between robot and target often.
+    #[arg(long, default_value = "exp5_crossing")]
     pub exp: String,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
