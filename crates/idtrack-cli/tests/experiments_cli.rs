@@ -1,0 +1,96 @@
+//! `idtrack experiments` end to end: a short run writes the report, the charts and a
+//! `results.json` with per-seed values for the paper's Exp 5 and the stress test beside it; bad
+//! arguments fail with a message naming them.
+mod common;
+use common::{failed, idtrack, succeeded};
+use std::path::PathBuf;
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("idtrack-exp-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn short_run_writes_report_charts_and_per_seed_results() {
+    let out = out_dir("short");
+    succeeded(
+        idtrack()
+            .args(["experiments", "--quick", "--duration", "10", "--seeds", "2"])
+            .args(["--exp", "exp5,exp5_crossing", "--methods", "snnts,improved"])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap(),
+        "idtrack experiments",
+    );
+    for f in [
+        "report.md",
+        "results.json",
+        "frame_categories.png",
+        "clearmot.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    for exp in ["exp5", "exp5_crossing"] {
+        for m in ["snnts", "improved"] {
+            let r = &json[exp][m];
+            assert_eq!(r["seeds"], serde_json::json!([1, 2]), "{exp}/{m}");
+            // The mean is the mean of the per-seed values it is reported with.
+            let v: Vec<f64> = r["per_seed"]["target_frames_correct"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            assert_eq!(v.len(), 2);
+            let mean = r["target_frames_correct"].as_f64().unwrap();
+            assert!((mean - (v[0] + v[1]) / 2.0).abs() < 1e-12, "{exp}/{m}");
+            assert!((0.0..=1.0).contains(&mean));
+        }
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("| exp5_crossing | snnts |"), "{report}");
+    assert!(report.contains("not the paper's experiments"), "{report}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bad_arguments_are_named() {
+    let out = out_dir("bad");
+    let err = failed(
+        idtrack()
+            .args(["experiments", "--quick", "--exp", "exp9", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("exp9") && err.contains("exp5_crossing"),
+        "{err}"
+    );
+    let err = failed(
+        idtrack()
+            .args([
+                "experiments",
+                "--quick",
+                "--methods",
+                "snnts,magic",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("magic"), "{err}");
+    let err = failed(
+        idtrack()
+            .args(["experiments", "--seeds", "0", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("--seeds"), "{err}");
+}
