@@ -12,6 +12,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+// Parsed once per run: the size of the biggest variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 pub enum LegsCommand {
     /// Train the leg classifier (random forest) from the leg_tracker ROS1 bags and print held-out
@@ -108,6 +110,13 @@ pub struct TrainArgs {
     /// listed, so the model works on coarser scanners than the 0.33 deg training data.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     pub decimate: Vec<usize>,
+    /// Training-only augmentation: also learn from the scans with Gaussian range noise of this
+    /// fraction of the range added (standard deviation; 0 = as recorded), for each value listed
+    /// and each `--decimate` factor, so the model works on noisier scanners than the training
+    /// data (whose leg returns at 3-4 m lie within a few mm of a circle; an RPLIDAR's scatter
+    /// by 1-2 cm).
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    pub range_noise: Vec<f64>,
     /// Features to leave out (comma separated names; they are zeroed so no tree can split on them).
     #[arg(long, value_delimiter = ',')]
     pub drop_features: Vec<String>,
@@ -217,20 +226,64 @@ fn data_dir(d: &DataArgs) -> PathBuf {
         .unwrap_or_else(|| idtrack_core::testdata::shared_dir().join("data/leg_tracker"))
 }
 
-/// Every k-th beam of a scan (a coarser scanner over the same scene).
-fn decimate(scan: &LaserScan, k: usize) -> LaserScan {
-    if k <= 1 {
-        return scan.clone();
+/// One augmented copy of the training scans: every `k`-th beam, then range noise of
+/// `noise * range` (standard deviation). `(1, 0.0)` is the scan as recorded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Variant {
+    k: usize,
+    noise: f64,
+}
+
+impl Variant {
+    const NATIVE: Variant = Variant { k: 1, noise: 0.0 };
+    fn native(&self) -> bool {
+        *self == Self::NATIVE
     }
-    let mut s = scan.clone();
-    s.angle_increment *= k as f32;
-    s.ranges = scan.ranges.iter().step_by(k).copied().collect();
-    s.intensities = if scan.intensities.is_empty() {
-        vec![]
-    } else {
-        scan.intensities.iter().step_by(k).copied().collect()
-    };
-    s
+    /// The variant of `scan`; the noise seed is taken from the scan's stamp, the decimation and
+    /// `salt` (which bag or topic), so retraining reproduces the same samples.
+    fn apply(&self, scan: &LaserScan, salt: u64) -> LaserScan {
+        let s = idtrack_track::augment::decimate(scan, self.k);
+        if self.noise > 0.0 {
+            let seed = (scan.stamp.nanos() as u64)
+                ^ salt.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                ^ ((self.k as u64) << 56)
+                ^ self.noise.to_bits();
+            idtrack_track::augment::add_range_noise(&s, self.noise, seed)
+        } else {
+            s
+        }
+    }
+}
+
+/// A stable number for a bag or topic name (FNV-1a), to seed its noise.
+fn bag_salt(name: &str) -> u64 {
+    name.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Every combination of `--decimate` and `--range-noise`.
+fn variants(a: &TrainArgs) -> Result<Vec<Variant>> {
+    if let Some(n) = a
+        .range_noise
+        .iter()
+        .find(|n| !(n.is_finite() && **n >= 0.0 && **n < 0.2))
+    {
+        bail!("--range-noise: expected fractions of the range in [0, 0.2), got {n}");
+    }
+    if a.decimate.contains(&0) {
+        bail!("--decimate: factors must be >= 1");
+    }
+    let mut v = Vec::new();
+    for &k in &a.decimate {
+        for &noise in &a.range_noise {
+            v.push(Variant { k, noise });
+        }
+    }
+    if v.is_empty() {
+        bail!("--decimate and --range-noise must each list at least one value");
+    }
+    Ok(v)
 }
 
 #[derive(Default)]
@@ -247,7 +300,7 @@ struct LoadStats {
 fn load_samples(
     d: &DataArgs,
     det: &LegDetector,
-    factors: &[usize],
+    variants: &[Variant],
     stats: &mut LoadStats,
 ) -> Result<Vec<Sample>> {
     let dir = data_dir(d);
@@ -309,13 +362,17 @@ fn load_samples(
             let block = block_of(d, secs);
             // Held-out data is scored at the sensor's own resolution only (cross-validation
             // needs every block at every resolution: each is training data in other folds).
-            let fs: &[usize] = if test && !d.cv { &[1] } else { factors };
-            for &k in fs {
-                let s = decimate(scan, k);
+            let vs: &[Variant] = if test && !d.cv {
+                &[Variant::NATIVE]
+            } else {
+                variants
+            };
+            for v in vs {
+                let s = v.apply(scan, bag_salt(name));
                 let (seg, feats) = det.describe(&s, &src)?;
                 let cents: Vec<_> = seg.segments.iter().map(|s| s.centroid()).collect();
                 for &(lx, ly, _) in legs {
-                    if k == 1 {
+                    if v.native() {
                         stats.pos_listed += 1;
                     }
                     let best = cents
@@ -325,7 +382,7 @@ fn load_samples(
                         .min_by(|a, b| a.1.total_cmp(&b.1));
                     if let Some((i, dist)) = best {
                         if dist <= d.match_radius {
-                            if k == 1 {
+                            if v.native() {
                                 stats.pos_matched += 1;
                                 stats.pos_inexact += (dist > 1e-3) as usize;
                             }
@@ -335,7 +392,7 @@ fn load_samples(
                                 test,
                                 source: 0,
                                 block,
-                                native: k == 1,
+                                native: v.native(),
                             });
                             n += 1;
                             ntest += test as usize;
@@ -372,9 +429,13 @@ fn load_samples(
                 let secs = scan.stamp.secs_since(t0);
                 let test = is_test_block(d, secs);
                 let block = block_of(d, secs);
-                let fs: &[usize] = if test && !d.cv { &[1] } else { factors };
-                for &k in fs {
-                    let s = decimate(&scan, k);
+                let vs: &[Variant] = if test && !d.cv {
+                    &[Variant::NATIVE]
+                } else {
+                    variants
+                };
+                for v in vs {
+                    let s = v.apply(&scan, bag_salt(name) ^ bag_salt(topic));
                     let (_, feats) = det.describe(&s, &format!("{src}:{topic}"))?;
                     for f in feats {
                         if test {
@@ -388,7 +449,7 @@ fn load_samples(
                             test,
                             source: 0,
                             block,
-                            native: k == 1,
+                            native: v.native(),
                         });
                     }
                 }
@@ -409,7 +470,7 @@ fn sim_samples(
     names: &[String],
     seconds: f64,
     det: &LegDetector,
-    factors: &[usize],
+    variants: &[Variant],
 ) -> Result<Vec<Sample>> {
     use idtrack_core::SensorMessage;
     let mut out = Vec::new();
@@ -435,8 +496,8 @@ fn sim_samples(
                 .filter(|l| (l[0][0] - l[1][0]).hypot(l[0][1] - l[1][1]) < 0.3)
                 .map(|l| [(l[0][0] + l[1][0]) / 2.0, (l[0][1] + l[1][1]) / 2.0])
                 .collect();
-            for &k in factors {
-                let s = decimate(scan, k);
+            for v in variants {
+                let s = v.apply(scan, bag_salt(name));
                 let (seg, feats) = det.describe(&s, name)?;
                 for (g, f) in seg.segments.iter().zip(feats) {
                     let w = pose.transform_point(g.centroid());
@@ -464,7 +525,7 @@ fn sim_samples(
                         test: false,
                         source: 1,
                         block: u64::MAX,
-                        native: k == 1,
+                        native: v.native(),
                     });
                 }
             }
@@ -535,8 +596,9 @@ fn train(a: TrainArgs) -> Result<()> {
     // The detector's classifier is not used for describing; any model will do.
     let det = LegDetector::with_default_model(cfg);
     let mut st = LoadStats::default();
-    let mut samples = load_samples(&a.data, &det, &a.decimate, &mut st)?;
-    samples.extend(sim_samples(&a.sim, a.sim_seconds, &det, &a.decimate)?);
+    let vs = variants(&a)?;
+    let mut samples = load_samples(&a.data, &det, &vs, &mut st)?;
+    samples.extend(sim_samples(&a.sim, a.sim_seconds, &det, &vs)?);
     samples.retain(|s| s.f.0[13] <= a.data.max_range);
     for name in &a.drop_features {
         let Some(i) = idtrack_track::FEATURE_NAMES.iter().position(|n| n == name) else {
@@ -815,7 +877,7 @@ fn eval(a: EvalArgs) -> Result<()> {
     let forest = load_model(&a.model)?;
     let det = LegDetector::with_default_model(LegDetectorConfig::default());
     let mut st = LoadStats::default();
-    let samples = load_samples(&a.data, &det, &[1], &mut st)?;
+    let samples = load_samples(&a.data, &det, &[Variant::NATIVE], &mut st)?;
     let test: Vec<&Sample> = samples
         .iter()
         .filter(|s| s.test && s.f.0[13] <= a.data.max_range)

@@ -20,6 +20,13 @@ pub struct LegDetectorConfig {
     /// stays at or below the previous model's at 0.5 (0.083), the one with the highest F1
     /// (docs/tracker.md). A model trained otherwise may want its own.
     pub min_confidence: f64,
+    /// Segments whose leg probability is at least this but below `min_confidence` are "weak legs"
+    /// ([`LegScan::weak_legs`]): too unsure to start or confirm a track, but the tracker uses them
+    /// to keep updating a confirmed, moving person's track (hysteresis, as trackers do with two
+    /// detection thresholds). On the simulator's scanner, people at 2-5 m show no leg at
+    /// p >= 0.4 in half to three quarters of the scans, and a third of their legs lie at p 0.2-0.4
+    /// (`examples/miss_causes.rs`). `min_confidence` or more: off.
+    pub track_min_confidence: f64,
     /// Segments further than this from the sensor are ignored, metres (few beams hit a leg there).
     pub max_range: f64,
     /// Segments wider than this (first to last return) are not legs and are not classified, metres.
@@ -33,6 +40,7 @@ impl Default for LegDetectorConfig {
         LegDetectorConfig {
             segment: SegmentConfig::default(),
             min_confidence: 0.4,
+            track_min_confidence: 0.2,
             max_range: 12.0,
             max_segment_width: 0.8,
         }
@@ -47,6 +55,9 @@ pub struct LegScan {
     /// Width (first-to-last return) of each leg's segment, metres: a segment much wider than a leg
     /// is both legs of a person standing with their feet together, merged into one segment.
     pub widths: Vec<f64>,
+    /// Segments with `track_min_confidence <= p < min_confidence`, scan frame, and their widths.
+    pub weak_legs: Vec<LegDetection>,
+    pub weak_widths: Vec<f64>,
     pub segments: usize,
     pub dropped: DroppedBeams,
     pub rejected_segments: usize,
@@ -95,6 +106,8 @@ impl LegDetector {
         let seg = segment_scan(scan, &self.config.segment, source)?;
         let mut legs = Vec::new();
         let mut widths = Vec::new();
+        let mut weak_legs = Vec::new();
+        let mut weak_widths = Vec::new();
         for s in &seg.segments {
             let n = s.len();
             if n == 0 || (s.points[0] - s.points[n - 1]).norm() > self.config.max_segment_width {
@@ -106,18 +119,24 @@ impl LegDetector {
             }
             let f = compute_features(s, scan);
             let p = self.classifier.probability(&f);
+            let leg = LegDetection {
+                x: c.x,
+                y: c.y,
+                confidence: p,
+            };
             if p >= self.config.min_confidence {
-                legs.push(LegDetection {
-                    x: c.x,
-                    y: c.y,
-                    confidence: p,
-                });
+                legs.push(leg);
                 widths.push(f.0[3]);
+            } else if p >= self.config.track_min_confidence {
+                weak_legs.push(leg);
+                weak_widths.push(f.0[3]);
             }
         }
         Ok(LegScan {
             legs,
             widths,
+            weak_legs,
+            weak_widths,
             segments: seg.segments.len(),
             dropped: seg.dropped,
             rejected_segments: seg.rejected_segments,

@@ -12,8 +12,10 @@
 //! - [`depth`]: depth image -> upper-body detections (any size, u16 mm or f32 m)
 //! - [`fusion`]: laser + depth detections -> fused detections (0.5 m gate)
 //! - [`tracker`]: [`PersonTracker`], everything above plus tracking.
+//! - [`augment`]: training-time scan augmentation (coarser beams, noisier ranges).
 //! - [`odom`]: [`OdomBuffer`], the base pose at a scan's stamp from odometry at its own rate.
 
+pub mod augment;
 pub mod boost;
 pub mod depth;
 pub mod features;

@@ -100,11 +100,7 @@ pub fn render_scan(
     seed: u64,
 ) -> LaserScan {
     let mut rng = SplitMix(seed);
-    let mut gauss = move || {
-        let u1 = ((rng.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
-        let u2 = ((rng.next_u64() >> 11) as f64) / (1u64 << 53) as f64;
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    };
+    let mut gauss = move || rng.gauss();
     let ranges = (0..g.beams)
         .map(|i| {
             let a = g.angle_min + i as f64 * g.angle_increment;

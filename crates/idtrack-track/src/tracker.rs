@@ -119,6 +119,14 @@ pub struct LifecycleConfig {
     /// `max(max_occluded_frames, stationary_window)` frames instead (reported only while their
     /// detection rate holds).
     pub coast_limit_by_hits: bool,
+    /// A confirmed track that has moved is updated by a weak leg detection (below
+    /// `legs.min_confidence`, see `LegDetectorConfig::track_min_confidence`) within this
+    /// distance of its prediction, metres, when no detection matched it ...
+    pub weak_max_distance: f64,
+    /// ... for at most this many frames in a row; then it coasts as without (and is deleted after
+    /// `max_occluded_frames`), so a track that weak clutter (a chair leg at p 0.3) caught does
+    /// not live on. 0 disables weak updates.
+    pub max_weak_frames: u32,
 }
 
 impl Default for LifecycleConfig {
@@ -137,6 +145,8 @@ impl Default for LifecycleConfig {
             stationary_window: 30,
             stationary_max_coast: 6,
             coast_limit_by_hits: true,
+            weak_max_distance: 0.5,
+            max_weak_frames: 120,
         }
     }
 }
@@ -204,6 +214,18 @@ impl TrackerConfig {
         )?;
         pos("association.max_distance", self.association.max_distance)?;
         pos("fusion.gate", self.fusion.gate)?;
+        pos(
+            "lifecycle.weak_max_distance",
+            self.lifecycle.weak_max_distance,
+        )?;
+        let tm = self.legs.track_min_confidence;
+        if !(0.0..=1.0).contains(&tm) {
+            return Err(InputError::bad_field(
+                source,
+                "legs.track_min_confidence",
+                format!("must be in [0, 1], got {tm}"),
+            ));
+        }
         let l = &self.lifecycle;
         if !(0.0..=1.0).contains(&l.stationary_min_hit_rate) {
             return Err(InputError::bad_field(
@@ -306,6 +328,8 @@ struct TrackState {
     depth_hits: u32,
     origin: Point2<f64>,
     max_travel: f64,
+    /// Consecutive frames updated by weak detections only.
+    weak_run: u32,
 }
 
 impl TrackState {
@@ -472,6 +496,7 @@ impl PersonTracker {
             .collect();
         let people = pair_legs(&legs_base, &ls.widths, scan.stamp, &self.config.pairing);
         self.stats.laser_people += people.len() as u64;
+        let weak = self.weak_people(&people, &legs_base, &ls, laser_mount, scan.stamp);
         let odom_now = odom.unwrap_or(self.last_odom);
         // The depth frame nearest in time to the scan (within the window) is fused; it and every
         // older frame are then dropped, so each depth frame is used at most once.
@@ -506,7 +531,50 @@ impl PersonTracker {
         let unused = before - self.depth_buffer.len() - depth_now.len();
         self.stats.depth_expired += unused as u64;
         let fused = fuse_detections(&people, &depth_now, &self.config.fusion);
-        Ok(self.process_detections(scan.stamp, &fused, odom))
+        Ok(self.process_detections_with_weak(scan.stamp, &fused, &weak, odom))
+    }
+
+    /// What the legs that made no person say: the weak legs (below `legs.min_confidence`) and
+    /// the confident legs pairing left out (a lone leg below `single_leg_min_confidence`), paired
+    /// down to `legs.track_min_confidence`, away (> fusion gate) from every person found.
+    /// Base frame.
+    fn weak_people(
+        &self,
+        people: &[crate::legs::LaserPerson],
+        strong_base: &[idtrack_core::LegDetection],
+        ls: &crate::legs::LegScan,
+        laser_mount: &SensorMount,
+        stamp: Stamp,
+    ) -> Vec<FusedDetection> {
+        let lc = &self.config.legs;
+        if lc.track_min_confidence >= lc.min_confidence || ls.weak_legs.is_empty() {
+            return Vec::new();
+        }
+        let mut legs = strong_base.to_vec();
+        let mut widths = ls.widths.clone();
+        legs.extend(ls.weak_legs.iter().map(|l| {
+            let p = laser_to_base(laser_mount, l.x, l.y);
+            idtrack_core::LegDetection {
+                x: p.x,
+                y: p.y,
+                confidence: l.confidence,
+            }
+        }));
+        widths.extend_from_slice(&ls.weak_widths);
+        let relaxed = PairingConfig {
+            single_leg_min_confidence: lc.track_min_confidence,
+            ..self.config.pairing
+        };
+        let gate = self.config.fusion.gate;
+        pair_legs(&legs, &widths, stamp, &relaxed)
+            .into_iter()
+            .filter(|w| {
+                people.iter().all(|p| {
+                    (p.detection.x - w.detection.x).hypot(p.detection.y - w.detection.y) > gate
+                })
+            })
+            .map(FusedDetection::from)
+            .collect()
     }
 
     /// Runs the upper-body detector on a depth frame and buffers its detections; they are fused
@@ -559,6 +627,20 @@ impl PersonTracker {
         detections: &[FusedDetection],
         odom: Option<Pose2D>,
     ) -> Vec<Track> {
+        self.process_detections_with_weak(stamp, detections, &[], odom)
+    }
+
+    /// [`Self::process_detections`] plus `weak` detections (base frame), which only update
+    /// confirmed tracks that have moved (`lifecycle.motion_evidence`) and found no detection:
+    /// they never start, confirm or raise the confidence of a track, and never keep static
+    /// clutter reported (its hit rate counts only real detections).
+    pub fn process_detections_with_weak(
+        &mut self,
+        stamp: Stamp,
+        detections: &[FusedDetection],
+        weak: &[FusedDetection],
+        odom: Option<Pose2D>,
+    ) -> Vec<Track> {
         if let Some(last) = self.last_stamp {
             if stamp < last {
                 // A bag that loops, or a clock reset: old tracks cannot be predicted backwards.
@@ -578,29 +660,33 @@ impl PersonTracker {
 
         // Detections into the odometry frame, with their measurement variance.
         let kc = self.config.kalman;
-        let dets: Vec<(PersonDetection, f64, u8)> = detections
-            .iter()
-            .filter(|d| d.detection.x.is_finite() && d.detection.y.is_finite())
-            .map(|d| {
-                let p = odom.transform_point(Point2::new(d.detection.x, d.detection.y));
-                let std = if d.legs >= 2 {
-                    kc.laser_std
-                } else if d.legs == 1 {
-                    kc.single_leg_std
-                } else {
-                    kc.depth_std
-                };
-                (
-                    PersonDetection {
-                        x: p.x,
-                        y: p.y,
-                        ..d.detection
-                    },
-                    std * std,
-                    d.legs,
-                )
-            })
-            .collect();
+        let to_odom = |detections: &[FusedDetection]| -> Vec<(PersonDetection, f64, u8)> {
+            detections
+                .iter()
+                .filter(|d| d.detection.x.is_finite() && d.detection.y.is_finite())
+                .map(|d| {
+                    let p = odom.transform_point(Point2::new(d.detection.x, d.detection.y));
+                    let std = if d.legs >= 2 {
+                        kc.laser_std
+                    } else if d.legs == 1 {
+                        kc.single_leg_std
+                    } else {
+                        kc.depth_std
+                    };
+                    (
+                        PersonDetection {
+                            x: p.x,
+                            y: p.y,
+                            ..d.detection
+                        },
+                        std * std,
+                        d.legs,
+                    )
+                })
+                .collect()
+        };
+        let dets = to_odom(detections);
+        let weak = to_odom(weak);
 
         // Predict.
         let f = Matrix4::new(
@@ -645,13 +731,40 @@ impl PersonTracker {
             }
         }
 
-        // Update.
+        // Weak detections, for moving confirmed tracks still without one.
         let lc = self.config.lifecycle;
-        for (t, a) in self.tracks.iter_mut().zip(&assignment) {
+        let mut weak_assignment: Vec<Option<usize>> = vec![None; self.tracks.len()];
+        if !weak.is_empty() {
+            let ti: Vec<usize> = (0..self.tracks.len())
+                .filter(|&i| {
+                    let t = &self.tracks[i];
+                    t.confirmed
+                        && assignment[i].is_none()
+                        && t.max_travel >= lc.motion_evidence
+                        && t.weak_run < lc.max_weak_frames
+                })
+                .collect();
+            let mut costs: Vec<Option<f64>> = Vec::with_capacity(ti.len() * weak.len());
+            for &i in &ti {
+                let v = self.tracks[i].view();
+                for w in &weak {
+                    let near =
+                        (w.0.x - v.position.x).hypot(w.0.y - v.position.y) <= lc.weak_max_distance;
+                    costs.push(self.distance.cost(&v, &w.0, w.1).filter(|_| near));
+                }
+            }
+            for (a, b) in greedy(&costs, ti.len(), weak.len()) {
+                weak_assignment[ti[a]] = Some(b);
+            }
+        }
+
+        // Update.
+        for (k, (t, a)) in self.tracks.iter_mut().zip(&assignment).enumerate() {
             match a {
                 Some(j) => {
                     let (d, var, legs) = &dets[*j];
                     kalman_update(t, Vector2::new(d.x, d.y), *var);
+                    t.weak_run = 0;
                     t.hits += 1;
                     t.misses = 0;
                     t.history |= 1;
@@ -670,7 +783,17 @@ impl PersonTracker {
                     let travel = (Point2::new(t.x[0], t.x[1]) - t.origin).norm();
                     t.max_travel = t.max_travel.max(travel);
                 }
-                None => t.misses += 1,
+                None => match weak_assignment[k] {
+                    Some(j) => {
+                        let (d, var, _) = &weak[j];
+                        kalman_update(t, Vector2::new(d.x, d.y), *var);
+                        t.weak_run += 1;
+                        t.hits += 1;
+                        t.misses = 0;
+                        t.history |= 1;
+                    }
+                    None => t.misses += 1,
+                },
             }
         }
         let window_mask = if lc.confirm_window >= 32 {
@@ -756,6 +879,7 @@ impl PersonTracker {
                 depth_hits: d.modality.depth as u32,
                 origin: Point2::new(d.x, d.y),
                 max_travel: 0.0,
+                weak_run: 0,
             });
             self.next_id += 1;
             self.stats.tracks_created += 1;

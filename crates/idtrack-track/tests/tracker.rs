@@ -270,16 +270,29 @@ fn a_briefly_seen_track_is_not_coasted_for_long() {
     assert!(alive <= 4, "coasted for {alive} frames");
 }
 
+/// A way to break a config, and the field the error must name.
+type BadConfig = (fn(&mut TrackerConfig), &'static str);
+
 #[test]
 fn bad_config_is_an_error_naming_the_field() {
-    let mut cfg = TrackerConfig::new();
-    cfg.kalman.accel_std = -1.0;
-    let e = PersonTracker::new(cfg).unwrap_err().to_string();
-    assert!(e.contains("kalman.accel_std"), "{e}");
-    let mut cfg = TrackerConfig::new();
-    cfg.lifecycle.confirm_hits = 9;
-    let e = PersonTracker::new(cfg).unwrap_err().to_string();
-    assert!(e.contains("confirm_window"), "{e}");
+    let cases: [BadConfig; 4] = [
+        (|c| c.kalman.accel_std = -1.0, "kalman.accel_std"),
+        (|c| c.lifecycle.confirm_hits = 9, "confirm_window"),
+        (
+            |c| c.legs.track_min_confidence = f64::NAN,
+            "legs.track_min_confidence",
+        ),
+        (
+            |c| c.lifecycle.weak_max_distance = 0.0,
+            "lifecycle.weak_max_distance",
+        ),
+    ];
+    for (break_it, field) in cases {
+        let mut cfg = TrackerConfig::new();
+        break_it(&mut cfg);
+        let e = PersonTracker::new(cfg).unwrap_err().to_string();
+        assert!(e.contains(field), "{e}");
+    }
 }
 
 #[test]
@@ -432,4 +445,125 @@ fn fusion_keeps_modality_and_gates_at_half_a_metre() {
     assert_eq!((b.x, b.y, b.z), (2.0, 0.0, 1.6), "laser x, y and depth z");
     assert!(b.confidence > 0.9);
     assert_eq!(f.iter().filter(|d| !d.detection.modality.laser).count(), 1);
+}
+
+fn weak_det(stamp: Stamp, x: f64, y: f64) -> FusedDetection {
+    let mut d = laser_det(stamp, x, y);
+    d.detection.confidence = 0.3;
+    d.legs = 1;
+    d
+}
+
+/// A walker seen confidently for 2 s, then for 4 s only as weak legs while turning; `weak`
+/// false gives the tracker nothing in those 4 s. Returns (frames of the weak part with a track on
+/// the walker, ids seen there, the tracker).
+fn walker_through_weak_legs(cfg: TrackerConfig, weak: bool) -> (usize, Vec<u64>, PersonTracker) {
+    let mut tr = PersonTracker::new(cfg).unwrap();
+    let (mut on, mut ids) = (0, Vec::new());
+    for k in 0..60 {
+        let t = k as f64 * DT;
+        let s = Stamp::from_secs_f64(t);
+        // 1 m/s along +y, then a quarter circle of 1 m radius and on along -x.
+        let p = if t < 2.0 {
+            (2.0, -2.0 + t)
+        } else if t < 2.0 + std::f64::consts::FRAC_PI_2 {
+            let a = t - 2.0;
+            (1.0 + a.cos(), a.sin())
+        } else {
+            (1.0 - (t - 2.0 - std::f64::consts::FRAC_PI_2), 1.0)
+        };
+        let out = if t < 2.0 {
+            tr.process_detections(s, &[laser_det(s, p.0, p.1)], None)
+        } else {
+            let w = [weak_det(s, p.0, p.1)];
+            tr.process_detections_with_weak(s, &[], if weak { &w } else { &[] }, None)
+        };
+        if t >= 2.0 {
+            if let Some(tk) = near(&out, p.0, p.1) {
+                on += 1;
+                if !ids.contains(&tk.id) {
+                    ids.push(tk.id);
+                }
+            }
+        }
+    }
+    (on, ids, tr)
+}
+
+#[test]
+fn weak_legs_keep_a_walking_persons_track_but_never_start_one() {
+    let cfg = TrackerConfig::new();
+    // With the weak legs the track follows the turn under the same id for all 40 frames.
+    let (on, ids, tr) = walker_through_weak_legs(cfg, true);
+    assert_eq!(on, 40, "tracked in {on}/40 weak-only frames");
+    assert_eq!(ids.len(), 1, "{ids:?}");
+    assert!(!tr.tracks()[0].is_occluded);
+    // Without them it coasts straight on, leaves the turning walker and is deleted.
+    let (on, _, tr) = walker_through_weak_legs(cfg, false);
+    assert!(on < 15, "coasting followed the turn for {on} frames");
+    assert!(tr.tracks().is_empty(), "{:?}", tr.tracks());
+    // Weak legs only update for `max_weak_frames` in a row, then the track coasts.
+    let mut short = cfg;
+    short.lifecycle.max_weak_frames = 10;
+    let (on, _, _) = walker_through_weak_legs(short, true);
+    assert!((10..25).contains(&on), "{on}");
+    // Weak legs alone never start or confirm a track, however long they last.
+    let mut tr = PersonTracker::new(cfg).unwrap();
+    for k in 0..50 {
+        let s = Stamp::from_secs_f64(k as f64 * DT);
+        let w = [weak_det(s, 2.0, -2.0 + 0.1 * k as f64)];
+        assert!(tr.process_detections_with_weak(s, &[], &w, None).is_empty());
+    }
+    assert!(tr.all_tracks().is_empty());
+}
+
+#[test]
+fn weak_legs_do_not_update_a_track_that_never_moved() {
+    // A standing person (or a bin the classifier liked) confirmed from two-leg detections: weak
+    // legs at the same spot do not count as seeing it, so its miss count grows.
+    let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
+    for k in 0..20 {
+        let s = Stamp::from_secs_f64(k as f64 * DT);
+        tr.process_detections(s, &[laser_det(s, 3.0, 0.5)], None);
+    }
+    assert_eq!(tr.tracks().len(), 1);
+    for k in 20..24 {
+        let s = Stamp::from_secs_f64(k as f64 * DT);
+        tr.process_detections_with_weak(s, &[], &[weak_det(s, 3.0, 0.5)], None);
+    }
+    let t = &tr.all_tracks()[0];
+    assert_eq!(t.misses, 4, "{t:?}");
+}
+
+#[test]
+fn leg_segments_between_the_two_thresholds_are_weak_legs() {
+    use idtrack_track::{LegDetector, LegDetectorConfig};
+    let g = ScanGeometry::full(1600);
+    let circles = person_legs(3.0, 0.5, 0.0, 0.3);
+    let scan = render_scan(Stamp::ZERO, &g, &circles, &room(), 3);
+    // Every leg segment the default model calls a leg counts as a weak leg when the detection
+    // threshold is out of reach, and none does with the weak threshold at the detection one.
+    let strict = LegDetectorConfig {
+        min_confidence: 1.01,
+        track_min_confidence: 0.0,
+        ..Default::default()
+    };
+    let normal = LegDetector::with_default_model(LegDetectorConfig::default())
+        .detect(&scan, "t")
+        .unwrap();
+    assert!(!normal.legs.is_empty());
+    let weak = LegDetector::with_default_model(strict)
+        .detect(&scan, "t")
+        .unwrap();
+    assert!(weak.legs.is_empty());
+    assert!(weak.weak_legs.len() >= normal.legs.len());
+    assert_eq!(weak.weak_legs.len(), weak.weak_widths.len());
+    let off = LegDetectorConfig {
+        track_min_confidence: LegDetectorConfig::default().min_confidence,
+        ..Default::default()
+    };
+    let none = LegDetector::with_default_model(off)
+        .detect(&scan, "t")
+        .unwrap();
+    assert!(none.weak_legs.is_empty());
 }
