@@ -5,59 +5,18 @@
 //! `TRACE_WINDOW=84,90` also prints every scan in that time window: the people (ground truth,
 //! base frame), the tracker's fused detections and every track (tentative ones too), to see how
 //! the anonymous tracker swaps ids.
-use idtrack_core::{ControlInput, Controller, SensorMessage, Twist};
-use idtrack_experiments::face_model::FaceModelParams;
+mod common;
+use common::{exp_and_method, truth_and_scan, Rig};
 use idtrack_experiments::pipeline::Pipeline;
-use idtrack_experiments::runner::{
-    follow_mode, gallery_names, scenario, FaceSource, ModelFaces, RunSettings,
-};
+use idtrack_experiments::runner::{follow_mode, scenario, RunSettings};
 use idtrack_experiments::Method;
-use idtrack_fusion::{CameraGeometry, FollowConfig, FollowController, FollowingRobot, Perception};
+use idtrack_fusion::Perception;
 use idtrack_sim::{FaceSet, Simulator};
 use std::sync::Arc;
 
-struct Rig {
-    robot: FollowingRobot<Pipeline>,
-    faces: ModelFaces,
-    camera: Option<CameraGeometry>,
-    mount: idtrack_core::SensorMount,
-    known_faces_seen: usize,
-    target_faces_seen: usize,
-    target: String,
-    /// Stationary experiments: perceive only, never move.
-    drive: bool,
-}
-
-impl Controller for Rig {
-    fn on_message(&mut self, input: &ControlInput<'_>) -> Option<Twist> {
-        let msg = input.message;
-        if let SensorMessage::CameraInfo { info, .. } = msg {
-            self.camera = Some(CameraGeometry::new(*info, self.mount));
-        }
-        let cmd = self.robot.step(msg);
-        if let (SensorMessage::Rgb(img), Some(cam)) = (msg, self.camera) {
-            let f = self.faces.faces(img, input.ground_truth, &cam);
-            for x in &f {
-                if x.is_known() {
-                    self.known_faces_seen += 1;
-                    if x.name == self.target {
-                        self.target_faces_seen += 1;
-                    }
-                }
-            }
-            self.robot.perception.on_faces(img.stamp, &f);
-        }
-        cmd.filter(|_| self.drive)
-    }
-}
-
 fn main() -> anyhow::Result<()> {
     let a: Vec<String> = std::env::args().collect();
-    let exp = a.get(1).cloned().unwrap_or("exp5".into());
-    let method = a
-        .get(2)
-        .and_then(|s| Method::from_key(s))
-        .unwrap_or(Method::Snnts);
+    let (exp, method) = exp_and_method(&a, Method::Snnts);
     let dur: Option<f64> = a.get(3).and_then(|s| s.parse().ok());
     let cam: Option<f64> = a.get(4).and_then(|s| s.parse().ok()).filter(|v| *v > 0.0);
     let seed: u64 = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(1);
@@ -68,26 +27,15 @@ fn main() -> anyhow::Result<()> {
     };
     let sc = scenario(&exp, &settings)?;
     let mode = follow_mode(&sc)?;
-    let drive = mode.is_some();
     let target = std::env::var("TRACE_TARGET")
         .ok()
         .or(sc.target.clone())
         .unwrap_or_default();
-    let mode = mode.unwrap_or(idtrack_fusion::FollowMode::FollowTarget(target.clone()));
+    let fallback = idtrack_fusion::FollowMode::FollowTarget(target.clone());
     let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
     let mut sim = Simulator::with_faces(&sc, seed, face_set)?;
-    let ctl = FollowController::new(FollowConfig::with_mode(mode))?;
     let pipeline = Pipeline::new(method, sim.laser_mount(), sim.camera_mount())?;
-    let mut rig = Rig {
-        robot: FollowingRobot::new(pipeline, ctl, sim.laser_mount()),
-        faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(&sc), seed),
-        camera: None,
-        mount: sim.camera_mount(),
-        known_faces_seen: 0,
-        target_faces_seen: 0,
-        target: target.clone(),
-        drive,
-    };
+    let mut rig = Rig::new(&sc, &sim, pipeline, mode, fallback, target.clone(), seed)?;
     let window: Option<(f64, f64)> = std::env::var("TRACE_WINDOW").ok().and_then(|w| {
         let (a, b) = w.split_once(',')?;
         Some((a.parse().ok()?, b.parse().ok()?))
@@ -96,14 +44,11 @@ fn main() -> anyhow::Result<()> {
     println!("   t | target gt r/brg  face | est(target) r/brg conf tid | others | cmd v w stop");
     while !sim.is_done() {
         let msgs = sim.step(&mut rig);
-        let Some(gt) = msgs.iter().find_map(|m| match m {
-            SensorMessage::GroundTruth(g) => Some(g),
-            _ => None,
-        }) else {
+        let Some((gt, scan)) = truth_and_scan(&msgs) else {
             continue;
         };
         let t = gt.stamp.secs_f64();
-        let scanned = msgs.iter().any(|m| matches!(m, SensorMessage::Scan(_)));
+        let scanned = scan.is_some();
         if let (Some((a, b)), true) = (window, scanned) {
             if t >= a && t <= b {
                 print_scan(t, gt, &rig.robot.perception);

@@ -31,7 +31,12 @@
 //!    threshold: it will not follow a guess, but it looks at that person first), by the tracks'
 //!    weak evidence and by where each name was last seen; a guess stays on its track while it is
 //!    still free (no hopping between tracks). SNNTS does the same by accident (the last face
-//!    near a track names it); here it is explicit and scored by its confidence.
+//!    near a track names it); here it is explicit and scored by its confidence. Elimination
+//!    assumes the person is still among the tracks, which holds only for a while: a name is
+//!    guessed onto a track only if a track held it at most `elimination_max_unheld_s` ago
+//!    (Exp 5, 6 seeds: without the limit 45 % of the guesses' scans were wrong, most of them
+//!    names last held more than 20 s before put on clutter or on another person whose name was
+//!    lost too; the wrong guesses made 80 % of that experiment's position error).
 //! 9. **Close encounters.** Where two people meet (tracks closer than `swap_radius_m`) the
 //!    anonymous tracker may swap their ids, and the names swap with them. Seen in Exp 5: three
 //!    people meet beside the robot, Obama's name moves to Kit's track with full confidence and the
@@ -113,6 +118,21 @@ pub struct ImprovedConfig {
     pub elimination_min_session_evidence: f64,
     /// Half-life of the session memory of names, seconds (people leave for good eventually).
     pub elimination_half_life_s: f64,
+    /// A name is guessed onto a new track only if some track held it by its faces' evidence (or
+    /// a face of it was assigned) at most this long ago, seconds. Elimination assumes the person
+    /// is still among the tracks; someone not held for longer may have walked out of the
+    /// sensors' reach (at 1 m/s, 30 s is several laps of the 8 m room), and the only unnamed
+    /// tracks left are then other people whose names are also lost, or clutter. Measured in Exp 5
+    /// (6 seeds, before this limit): guesses of a name held less than 5 s before were right in
+    /// 90 % of their scans, 10-20 s before 60 %, 20-40 s 44 %, more than 40 s 28 % (the rest on
+    /// another person or on a track with nobody there). 20 s cut Exp 5's incorrect frames as well
+    /// (21.6 -> 7.7 %) but dropped two right guesses of names held 25 and 28 s before (Exp 2
+    /// strict MOTA -2.3, exp5_crossing MOTA -1.3); 30 s keeps those (21.6 -> 8.1 %, nothing else
+    /// worse by more than 0.3 points; docs/experiments.md). A stale name still takes part in the
+    /// assignment of guesses, it is only not reported (so it cannot pass its track to a recent
+    /// name), and a guess already made stays on its track while the name is free, however long
+    /// ago it was held. `f64::INFINITY`: no limit.
+    pub elimination_max_unheld_s: f64,
     /// Two tracks closer than this may have swapped identities in the tracker (people meeting or
     /// crossing: the anonymous tracker's association is ambiguous there), metres. At the start of
     /// such an encounter `swap_mix` of each track's evidence moves to the other. When the two
@@ -170,6 +190,7 @@ impl Default for ImprovedConfig {
             elimination_confidence: 0.2,
             elimination_min_session_evidence: 1.5,
             elimination_half_life_s: 300.0,
+            elimination_max_unheld_s: 30.0,
             swap_radius_m: 0.8,
             swap_mix: 0.3,
             swap_confidence: 0.3,
@@ -223,6 +244,16 @@ impl ImprovedConfig {
                 src,
                 "face_size_tolerance",
                 format!("must be > 1, got {}", self.face_size_tolerance),
+            ));
+        }
+        if self.elimination_max_unheld_s.is_nan() || self.elimination_max_unheld_s <= 0.0 {
+            return Err(InputError::bad_field(
+                src,
+                "elimination_max_unheld_s",
+                format!(
+                    "must be > 0 (infinite = no limit), got {}",
+                    self.elimination_max_unheld_s
+                ),
             ));
         }
         if !(self.swap_radius_m.is_finite() && self.swap_radius_m >= 0.0) {
@@ -284,12 +315,15 @@ pub struct ImprovedStats {
 
 type Evidence = BTreeMap<String, f64>;
 
-/// What the session remembers of a name: how much evidence it gathered, where it was last seen.
+/// What the session remembers of a name: how much evidence it gathered, and where and when a
+/// track last held it by evidence (or a face of it was assigned), in the odometry frame (the
+/// base frame moves with the robot; see [`ImprovedFusion::set_odometry`]).
 #[derive(Debug, Clone)]
 struct SeenName {
     evidence: f64,
     x: f64,
     y: f64,
+    held: Stamp,
 }
 
 #[derive(Debug, Clone)]
@@ -547,8 +581,24 @@ impl ImprovedFusion {
         self.session.values_mut().for_each(|n| n.evidence *= ks);
     }
 
+    /// The names the tracks hold by evidence now (`labels`, before any guess): where and when
+    /// each was last held (the anchor of elimination).
+    fn note_held(&mut self, stamp: Stamp, tracks: &[Track]) {
+        for t in tracks {
+            let Some((n, _)) = self.labels.get(&t.id) else {
+                continue;
+            };
+            let o = self.in_odom(t);
+            if let Some(seen) = self.session.get_mut(n) {
+                seen.x = o.x;
+                seen.y = o.y;
+                seen.held = seen.held.max(stamp);
+            }
+        }
+    }
+
     /// Elimination (change 8): free names of the session onto unnamed tracks, as guesses.
-    fn guess(&mut self, tracks: &[&Track]) {
+    fn guess(&mut self, stamp: Stamp, tracks: &[&Track]) {
         let before = std::mem::take(&mut self.guesses);
         if !self.cfg.elimination {
             return;
@@ -563,6 +613,15 @@ impl ImprovedFusion {
             })
             .map(|(n, _)| n)
             .collect();
+        // New guesses only for names held recently (`elimination_max_unheld_s`); a guess
+        // already made keeps its name below while it stays free. A stale name still takes part
+        // in the assignment (it may well be the person on that track), it is only not reported:
+        // dropping it beforehand would hand its track to a recent name instead.
+        let recent = |s: &Self, n: &str| {
+            s.session
+                .get(n)
+                .is_some_and(|x| stamp.secs_since(x.held) <= s.cfg.elimination_max_unheld_s)
+        };
         let mut open: Vec<&Track> = tracks
             .iter()
             .copied()
@@ -588,15 +647,18 @@ impl ImprovedFusion {
                 for (j, n) in free.iter().enumerate() {
                     let weak = self.evidence_of(t.id, n);
                     let seen = &self.session[n.as_str()];
-                    let d = (t.x - seen.x).hypot(t.y - seen.y);
-                    // Evidence first; among equals, nearer to where the name was last seen.
+                    let o = self.in_odom(t);
+                    let d = (o.x - seen.x).hypot(o.y - seen.y);
+                    // Evidence first; among equals, nearer to where the name was last held.
                     m[i * nc + j] = 10.0 * weak + 1.0 / (1.0 + d);
                 }
             }
             if let Ok((rows, cols)) = lsap::solve(nr, nc, &m, true) {
                 for (r, c) in rows.into_iter().zip(cols) {
-                    guesses.insert(open[r].id, free[c].clone());
-                    self.stats.guesses += 1;
+                    if recent(self, free[c]) {
+                        guesses.insert(open[r].id, free[c].clone());
+                        self.stats.guesses += 1;
+                    }
                 }
             }
         }
@@ -671,7 +733,7 @@ impl ImprovedFusion {
     /// Give names to tracks by maximum total evidence, one name per track, one track per name.
     fn relabel(&mut self) {
         self.labels.clear();
-        let Some((_, tracks)) = self.history.latest() else {
+        let Some((stamp, tracks)) = self.history.latest() else {
             return;
         };
         let ids: Vec<u64> = tracks
@@ -690,7 +752,7 @@ impl ImprovedFusion {
         names.dedup();
         let usable: Vec<Track> = tracks.iter().filter(|t| self.usable(t)).cloned().collect();
         if ids.is_empty() || names.is_empty() {
-            self.guess(&usable.iter().collect::<Vec<_>>());
+            self.guess(stamp, &usable.iter().collect::<Vec<_>>());
             return;
         }
         let ev = |id: u64, n: &str| -> f64 {
@@ -746,7 +808,8 @@ impl ImprovedFusion {
             labels.insert(id, (name.to_string(), conf));
         }
         self.labels = labels;
-        self.guess(&usable.iter().collect::<Vec<_>>());
+        self.note_held(stamp, &usable);
+        self.guess(stamp, &usable.iter().collect::<Vec<_>>());
     }
 }
 
@@ -916,14 +979,17 @@ impl IdentityFusion for ImprovedFusion {
                     *v *= keep;
                 }
             }
+            let o = self.in_odom(&tracks[c]);
             let seen = self.session.entry(name.clone()).or_insert(SeenName {
                 evidence: 0.0,
                 x: 0.0,
                 y: 0.0,
+                held: stamp,
             });
             seen.evidence += w;
-            seen.x = tracks[c].x;
-            seen.y = tracks[c].y;
+            seen.x = o.x;
+            seen.y = o.y;
+            seen.held = seen.held.max(stamp);
             let e = self.evidence.entry(id).or_default();
             for (n, v) in e.iter_mut() {
                 if *n != name {

@@ -232,6 +232,70 @@ fn a_name_no_track_holds_is_guessed_onto_an_unnamed_track_with_low_confidence() 
     );
 }
 
+/// Exp 5: a bystander recognised once walks out of the sensors' reach; half a minute later the
+/// only unnamed track is clutter (or someone else). Such guesses made most of the improved
+/// fusion's 21.6 % incorrect frames there; a name is guessed only while it was held
+/// recently (`elimination_max_unheld_s`), counted from when a track last held it, not from its
+/// last face, and a guess made in time stays.
+#[test]
+fn a_name_not_held_for_long_is_not_guessed_but_a_recent_guess_stays() {
+    let cam = camera();
+    let (pa, pb) = (at(2.0, 0.0), at(3.0, -20.0));
+    let recognise = |a: &mut ImprovedFusion| {
+        for k in 0..3 {
+            let t = 0.1 * k as f64;
+            a.on_tracks(s(t), &[tr(1, t, pa), tr(2, t, pb)]);
+            a.on_faces(s(t), &[face("alice", t, pa), face("bob", t, pb)], &cam);
+        }
+    };
+    // Alice's track is lost at 0.5 s; a new unnamed track appears 40 s later.
+    let mut a = improved();
+    recognise(&mut a);
+    a.on_tracks(s(0.5), &[tr(2, 0.5, pb)]);
+    let late = 40.5;
+    a.on_tracks(s(late), &[tr(2, late, pb), tr(7, late, (pa.0 + 0.8, pa.1))]);
+    assert_eq!(name_of(&a, 2).as_deref(), Some("bob"));
+    assert_eq!(
+        name_of(&a, 7),
+        None,
+        "alice was not held for {} s",
+        late - 0.5
+    );
+    assert_eq!(a.stats.guesses, 0);
+    // Without the limit the old behaviour: the name is guessed.
+    let mut b = ImprovedFusion::new(ImprovedConfig {
+        elimination_max_unheld_s: f64::INFINITY,
+        ..ImprovedConfig::default()
+    })
+    .unwrap();
+    recognise(&mut b);
+    b.on_tracks(s(0.5), &[tr(2, 0.5, pb)]);
+    b.on_tracks(s(late), &[tr(2, late, pb), tr(7, late, (pa.0 + 0.8, pa.1))]);
+    assert_eq!(name_of(&b, 7).as_deref(), Some("alice"));
+    let max = ImprovedConfig::default().elimination_max_unheld_s;
+    assert!((10.0..40.0).contains(&max), "{max}");
+
+    // The clock runs from when a track last held the name: Alice's track lives on (no more
+    // faces) until `max` s, and a track born `max / 2` s after its loss is guessed; the guess
+    // stays on it long after the limit.
+    let mut c = improved();
+    recognise(&mut c);
+    let mut t = 0.3;
+    while t < max {
+        c.on_tracks(s(t), &[tr(1, t, pa), tr(2, t, pb)]);
+        t += 0.5;
+    }
+    assert_eq!(name_of(&c, 1).as_deref(), Some("alice"));
+    c.on_tracks(s(max), &[tr(2, max, pb)]);
+    let born = max + max / 2.0;
+    for k in 0..=(2.0 * max) as usize {
+        let t = born + k as f64;
+        c.on_tracks(s(t), &[tr(2, t, pb), tr(7, t, (pa.0 + 0.8, pa.1))]);
+        assert_eq!(name_of(&c, 7).as_deref(), Some("alice"), "at {t} s");
+    }
+    assert_eq!(c.stats.handovers, 0);
+}
+
 #[test]
 fn a_single_face_is_not_enough_to_guess_from() {
     let cam = camera();
@@ -277,6 +341,15 @@ fn bad_config_named() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("swap_mix"), "{e}");
+    for bad in [0.0, -1.0, f64::NAN] {
+        let e = ImprovedFusion::new(ImprovedConfig {
+            elimination_max_unheld_s: bad,
+            ..ImprovedConfig::default()
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("elimination_max_unheld_s"), "{e}");
+    }
 }
 
 /// Alice (track 1, right) and Bob (track 2, left) are named by many faces; then they meet in

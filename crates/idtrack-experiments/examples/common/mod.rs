@@ -1,0 +1,100 @@
+//! What the closed-loop diagnostics (`trace_follow`, `misnames`) share: one method's perception
+//! driving the follower, faces from the measured face model, and the scan/ground-truth pairs of a
+//! simulator step. Not an example itself (Cargo builds only `examples/*.rs` and `*/main.rs`).
+#![allow(dead_code)]
+
+use idtrack_core::{ControlInput, Controller, GroundTruthFrame, SensorMessage, Stamp, Twist};
+use idtrack_experiments::face_model::FaceModelParams;
+use idtrack_experiments::pipeline::Pipeline;
+use idtrack_experiments::runner::{gallery_names, FaceSource, ModelFaces};
+use idtrack_fusion::{CameraGeometry, FollowConfig, FollowController, FollowMode, FollowingRobot};
+use idtrack_sim::{Scenario, Simulator};
+
+/// The robot of one run: perception, follower, faces from the model.
+pub struct Rig {
+    pub robot: FollowingRobot<Pipeline>,
+    pub faces: ModelFaces,
+    pub camera: Option<CameraGeometry>,
+    pub mount: idtrack_core::SensorMount,
+    pub known_faces_seen: usize,
+    pub target_faces_seen: usize,
+    pub target: String,
+    /// Stationary experiments: perceive only, never move.
+    pub drive: bool,
+}
+
+impl Rig {
+    /// `mode`: the scenario's follow mode, or `None` for a stationary experiment (the follower
+    /// then runs with `fallback` and its commands are dropped).
+    pub fn new(
+        sc: &Scenario,
+        sim: &Simulator,
+        pipeline: Pipeline,
+        mode: Option<FollowMode>,
+        fallback: FollowMode,
+        target: String,
+        seed: u64,
+    ) -> anyhow::Result<Self> {
+        let drive = mode.is_some();
+        let ctl = FollowController::new(FollowConfig::with_mode(mode.unwrap_or(fallback)))?;
+        Ok(Rig {
+            robot: FollowingRobot::new(pipeline, ctl, sim.laser_mount()),
+            faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(sc), seed),
+            camera: None,
+            mount: sim.camera_mount(),
+            known_faces_seen: 0,
+            target_faces_seen: 0,
+            target,
+            drive,
+        })
+    }
+}
+
+impl Controller for Rig {
+    fn on_message(&mut self, input: &ControlInput<'_>) -> Option<Twist> {
+        let msg = input.message;
+        if let SensorMessage::CameraInfo { info, .. } = msg {
+            self.camera = Some(CameraGeometry::new(*info, self.mount));
+        }
+        let cmd = self.robot.step(msg);
+        if let (SensorMessage::Rgb(img), Some(cam)) = (msg, self.camera) {
+            let f = self.faces.faces(img, input.ground_truth, &cam);
+            for x in &f {
+                if x.is_known() {
+                    self.known_faces_seen += 1;
+                    if x.name == self.target {
+                        self.target_faces_seen += 1;
+                    }
+                }
+            }
+            self.robot.perception.on_faces(img.stamp, &f);
+        }
+        cmd.filter(|_| self.drive)
+    }
+}
+
+/// The first two arguments of a diagnostic: the experiment (default exp5) and the method.
+pub fn exp_and_method(
+    a: &[String],
+    default: idtrack_experiments::Method,
+) -> (String, idtrack_experiments::Method) {
+    let exp = a.get(1).cloned().unwrap_or("exp5".into());
+    let method = a
+        .get(2)
+        .and_then(|s| idtrack_experiments::Method::from_key(s))
+        .unwrap_or(default);
+    (exp, method)
+}
+
+/// The ground truth of a simulator step, and the stamp of its scan if it had one.
+pub fn truth_and_scan(msgs: &[SensorMessage]) -> Option<(&GroundTruthFrame, Option<Stamp>)> {
+    let gt = msgs.iter().find_map(|m| match m {
+        SensorMessage::GroundTruth(g) => Some(g),
+        _ => None,
+    })?;
+    let scan = msgs.iter().find_map(|m| match m {
+        SensorMessage::Scan(s) => Some(s.stamp),
+        _ => None,
+    });
+    Some((gt, scan))
+}
