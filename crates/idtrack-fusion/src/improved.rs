@@ -644,10 +644,10 @@ impl ImprovedFusion {
             let (nr, nc) = (open.len(), free.len());
             let mut m = vec![0.0; nr * nc];
             for (i, t) in open.iter().enumerate() {
+                let o = self.in_odom(t);
                 for (j, n) in free.iter().enumerate() {
                     let weak = self.evidence_of(t.id, n);
                     let seen = &self.session[n.as_str()];
-                    let o = self.in_odom(t);
                     let d = (o.x - seen.x).hypot(o.y - seen.y);
                     // Evidence first; among equals, nearer to where the name was last held.
                     m[i * nc + j] = 10.0 * weak + 1.0 / (1.0 + d);
