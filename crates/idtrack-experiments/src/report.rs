@@ -228,22 +228,22 @@ impl Results {
         for (exp, methods) in &self.runs {
             let mut em = Map::new();
             for (mkey, seeds) in methods {
-                let mut keys: Vec<String> =
-                    seeds.iter().flat_map(|s| s.flat().into_keys()).collect();
+                let flats: Vec<BTreeMap<String, f64>> = seeds.iter().map(|s| s.flat()).collect();
+                let mut keys: Vec<&String> = flats.iter().flat_map(|f| f.keys()).collect();
                 keys.sort();
                 keys.dedup();
                 let mut means = Map::new();
                 let mut stds = Map::new();
                 let mut per_seed = Map::new();
                 for k in keys {
-                    let v: Vec<f64> = seeds
+                    let v: Vec<f64> = flats
                         .iter()
-                        .map(|s| s.flat().get(&k).copied().unwrap_or(f64::NAN))
+                        .map(|f| f.get(k).copied().unwrap_or(f64::NAN))
                         .collect();
                     let (m, s) = mean_std(&v);
                     means.insert(k.clone(), num(m));
                     stds.insert(k.clone(), num(s));
-                    per_seed.insert(k, Value::Array(v.into_iter().map(num).collect()));
+                    per_seed.insert(k.clone(), Value::Array(v.into_iter().map(num).collect()));
                 }
                 means.insert("std".into(), Value::Object(stds));
                 // The values behind each mean, in the order of `seeds` (one bad seed is easy to
