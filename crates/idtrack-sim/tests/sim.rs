@@ -245,11 +245,33 @@ fn every_scenario_runs_to_the_end() {
         let mut faces_seen = vec![0usize; sc.people.len()];
         let mut target_bearing = vec![];
         let mut target_dist = vec![];
+        let n_people = sc.people.len();
+        // Per person: since when hidden from the laser, the longest hidden stretch that ended
+        // with the person seen again, and (last place, since when there, longest time there).
+        let mut hidden_since: Vec<Option<f64>> = vec![None; n_people];
+        let mut left_and_came_back = vec![0.0f64; n_people];
+        let mut still: Vec<((f64, f64), f64, f64)> =
+            vec![((f64::NAN, f64::NAN), 0.0, 0.0); n_people];
         sim.run_to_end(&mut ctrl, |m| {
             if let SensorMessage::GroundTruth(g) = m {
                 gts += 1;
+                let t = g.stamp.secs_f64();
                 for (i, p) in g.people.iter().enumerate() {
                     faces_seen[i] += p.face_visible as usize;
+                    match (p.visible_to_laser, hidden_since[i]) {
+                        (false, None) => hidden_since[i] = Some(t),
+                        (true, Some(t0)) => {
+                            left_and_came_back[i] = left_and_came_back[i].max(t - t0);
+                            hidden_since[i] = None;
+                        }
+                        _ => {}
+                    }
+                    let (at, since, longest) = &mut still[i];
+                    if (p.x - at.0).hypot(p.y - at.1) > 0.02 || at.0.is_nan() {
+                        *at = (p.x, p.y);
+                        *since = t;
+                    }
+                    *longest = longest.max(t - *since);
                     // Nobody walks through walls.
                     assert!(
                         p.x.abs() < 4.0 && p.y.abs() < 4.0,
@@ -283,6 +305,34 @@ fn every_scenario_runs_to_the_end() {
         assert!(showing >= 2, "{name}: faces seen per person {faces_seen:?}");
         if let Some(t) = sc.target_index() {
             assert!(faces_seen[t] > 0, "{name}: the target never shows a face");
+        }
+        // Nobody is jammed (behind furniture, in the screen's doorway): nobody stands still much
+        // longer than their plan says (waypoint waits, start delay).
+        for (i, p) in sc.people.iter().enumerate() {
+            if p.waypoints.is_empty() || !p.looped {
+                continue; // Standing people (Exp 1) and plans that end.
+            }
+            let planned = p
+                .waypoints
+                .iter()
+                .map(|w| w.wait)
+                .fold(p.start_delay, f64::max);
+            assert!(
+                still[i].2 < planned + 3.0,
+                "{name}: {} stood still {:.1} s at {:?} (plan: at most {planned} s)",
+                p.name,
+                still[i].2,
+                still[i].0
+            );
+        }
+        // Exp 2-5: people leave the robot's view (behind the screen) and come back, as the
+        // paper's do; at least two of the three, for more than 6 s at a time.
+        if ["exp2", "exp3", "exp4", "exp5"].contains(&name) {
+            let leavers = left_and_came_back.iter().filter(|&&s| s > 6.0).count();
+            assert!(
+                leavers >= 2,
+                "{name}: longest hidden-then-seen stretch per person {left_and_came_back:?}"
+            );
         }
         let n = target_bearing.len().max(1) as f64;
         match name {

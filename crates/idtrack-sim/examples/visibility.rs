@@ -1,0 +1,103 @@
+//! Who leaves the robot's view, and for how long: a scenario run with the ground-truth controller,
+//! per person, the share of frames the laser hits their legs, the hidden stretches (no leg hit)
+//! longer than 2 s, the share of frames their face is in the image, and the longest stretch standing
+//! still (to spot people jammed in a doorway rather than waiting as planned).
+//!
+//! `cargo run --release -p idtrack-sim --example visibility -- exp3 [seeds]` (default seeds 1..=3).
+use idtrack_core::SensorMessage;
+use idtrack_sim::{GroundTruthController, Scenario, Simulator};
+
+/// Hidden stretches shorter than this are occlusions by passers-by, not leaving the view.
+const LONG_HIDDEN_S: f64 = 2.0;
+
+#[derive(Default)]
+struct PersonStats {
+    frames: usize,
+    laser: usize,
+    face: usize,
+    hidden_since: Option<f64>,
+    long_hidden: Vec<(f64, f64)>,
+    still_since: Option<f64>,
+    longest_still: f64,
+    /// Where and from when the longest still stretch was.
+    still_at: (f64, f64, f64),
+    last: Option<(f64, f64)>,
+}
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let name = a.get(1).map(String::as_str).unwrap_or("exp3");
+    let seeds: u64 = a
+        .get(2)
+        .map(|s| s.parse().expect("seeds: a number"))
+        .unwrap_or(3);
+    let sc = Scenario::load(name).unwrap_or_else(|e| panic!("scenario {name}: {e}"));
+    println!(
+        "{name}: person, seed, laser-visible %, face-visible %, hidden > {LONG_HIDDEN_S} s (start-end), longest still (s, from when, where)"
+    );
+    for seed in 1..=seeds {
+        let mut sim = Simulator::new(&sc, seed).expect("simulator");
+        let mut ctrl = GroundTruthController::for_scenario(&sc);
+        let mut st: Vec<PersonStats> = sc.people.iter().map(|_| Default::default()).collect();
+        let mut t_end = 0.0;
+        while !sim.is_done() {
+            for m in sim.step(&mut ctrl) {
+                let SensorMessage::GroundTruth(g) = m else {
+                    continue;
+                };
+                let t = g.stamp.secs_f64();
+                t_end = t;
+                for (s, p) in st.iter_mut().zip(&g.people) {
+                    s.frames += 1;
+                    s.laser += p.visible_to_laser as usize;
+                    s.face += p.face_visible as usize;
+                    match (p.visible_to_laser, s.hidden_since) {
+                        (false, None) => s.hidden_since = Some(t),
+                        (true, Some(t0)) => {
+                            if t - t0 > LONG_HIDDEN_S {
+                                s.long_hidden.push((t0, t));
+                            }
+                            s.hidden_since = None;
+                        }
+                        _ => {}
+                    }
+                    let moved = s.last.is_none_or(|(x, y)| (p.x - x).hypot(p.y - y) > 0.02);
+                    if moved {
+                        s.last = Some((p.x, p.y));
+                        s.still_since = None;
+                    } else {
+                        let t0 = *s.still_since.get_or_insert(t);
+                        if t - t0 > s.longest_still {
+                            s.longest_still = t - t0;
+                            s.still_at = (t0, p.x, p.y);
+                        }
+                    }
+                }
+            }
+        }
+        for (s, p) in st.iter_mut().zip(&sc.people) {
+            if let Some(t0) = s.hidden_since.take() {
+                if t_end - t0 > LONG_HIDDEN_S {
+                    s.long_hidden.push((t0, t_end));
+                }
+            }
+            let pct = |n: usize| 100.0 * n as f64 / s.frames.max(1) as f64;
+            let hidden: Vec<String> = s
+                .long_hidden
+                .iter()
+                .map(|(a, b)| format!("{a:.0}-{b:.0}"))
+                .collect();
+            println!(
+                "  {:<15} {seed}  {:5.1}  {:5.1}  [{}]  {:.1} (from {:.0} s at {:.1}, {:.1})",
+                p.name,
+                pct(s.laser),
+                pct(s.face),
+                hidden.join(" "),
+                s.longest_still,
+                s.still_at.0,
+                s.still_at.1,
+                s.still_at.2
+            );
+        }
+    }
+}
