@@ -8,12 +8,11 @@
 //! `cargo run --release -p idtrack-experiments --example misnames -- exp5 improved 1,2,3 [seconds]`
 //! (`MISNAMES_VERBOSE=1` prints every incorrect scan and guess; owned by the fusion engineer, a diagnostic).
 mod common;
-use common::{exp_and_method, truth_and_scan, Rig};
+use common::{exp_and_method, seed_list, start_run, truth_and_scan};
 use idtrack_experiments::pipeline::Pipeline;
-use idtrack_experiments::runner::{follow_mode, scenario, RunSettings};
 use idtrack_experiments::Method;
 use idtrack_fusion::Perception;
-use idtrack_sim::{FaceSet, Simulator};
+use idtrack_sim::FaceSet;
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 
@@ -68,45 +67,34 @@ fn bucket(s: f64) -> &'static str {
 fn main() -> anyhow::Result<()> {
     let a: Vec<String> = std::env::args().collect();
     let (exp, method) = exp_and_method(&a, Method::Improved);
-    let seeds: Vec<u64> = a
-        .get(3)
-        .map_or("1,2,3,4,5,6", |s| s.as_str())
-        .split(',')
-        .filter_map(|s| s.parse().ok())
-        .collect();
+    let seeds = seed_list(a.get(3));
     let dur: Option<f64> = a.get(4).and_then(|s| s.parse().ok());
     let verbose = std::env::var("MISNAMES_VERBOSE").is_ok();
     let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
     let mut all = Tally::default();
     let mut all_episodes: Vec<Episode> = Vec::new();
     for seed in seeds {
-        let settings = RunSettings {
-            duration_s: dur,
-            camera_rate_hz: None,
-            methods: vec![method],
-        };
-        let sc = scenario(&exp, &settings)?;
-        let mode = follow_mode(&sc)?;
-        let mut sim = Simulator::with_faces(&sc, seed, face_set.clone())?;
         // `MISNAMES_MAX_UNHELD=S` runs the improved fusion with that `elimination_max_unheld_s`.
-        let pipeline = match std::env::var("MISNAMES_MAX_UNHELD")
+        let max_unheld: Option<f64> = std::env::var("MISNAMES_MAX_UNHELD")
             .ok()
-            .and_then(|v| v.parse().ok())
-        {
-            Some(v) if method == Method::Improved => Pipeline::improved_with(
-                idtrack_fusion::ImprovedConfig {
-                    elimination_max_unheld_s: v,
-                    ..Default::default()
-                },
-                sim.laser_mount(),
-                sim.camera_mount(),
-            )?,
-            _ => Pipeline::new(method, sim.laser_mount(), sim.camera_mount())?,
-        };
-        let target = sc.target.clone().unwrap_or_default();
-        // Stationary experiments: the follower runs but its commands are dropped.
-        let fallback = idtrack_fusion::FollowMode::FollowClosest;
-        let mut rig = Rig::new(&sc, &sim, pipeline, mode, fallback, target, seed)?;
+            .and_then(|v| v.parse().ok());
+        // Stationary experiments: the follower runs (following the closest) but its commands
+        // are dropped.
+        let fallback = |_: &str| idtrack_fusion::FollowMode::FollowClosest;
+        let (_, mut sim, mut rig) =
+            start_run(&exp, seed, dur, method, &face_set, fallback, |sim| {
+                Ok(match max_unheld {
+                    Some(v) if method == Method::Improved => Pipeline::improved_with(
+                        idtrack_fusion::ImprovedConfig {
+                            elimination_max_unheld_s: v,
+                            ..Default::default()
+                        },
+                        sim.laser_mount(),
+                        sim.camera_mount(),
+                    )?,
+                    _ => Pipeline::new(method, sim.laser_mount(), sim.camera_mount())?,
+                })
+            })?;
         let mut t = Tally::default();
         // Per track: stamp of its last scan within the gate of a true person.
         let mut last_near: HashMap<u64, f64> = HashMap::new();

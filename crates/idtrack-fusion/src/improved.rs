@@ -52,6 +52,11 @@
 //!    96.5/96.4/93.5 %, MOTA 90.4/87.5/89.4 -> 91.8/89.5/90.4, following at the end unchanged
 //!    (seeds 1 and 3); putting the names in doubt for the whole encounter instead cost 5-10 MOTA
 //!    points in closed loop (the robot stopped at every meeting).
+//! 10. **Faces before their track.** The tracker confirms a track only after several
+//!     detections, so the first face of someone who has just come into view (of everyone, at
+//!     start-up) was recognised before there was a track to name, and was lost. Such a face now
+//!     waits `pending_face_s` and is assigned to a track confirmed meanwhile, at its state at
+//!     the face's stamp (Exp 2, seeds 1 and 5: Biden named at 0.2 s instead of 8 s).
 
 use crate::geometry::{head_height, CameraGeometry};
 use crate::history::TrackHistory;
@@ -156,6 +161,15 @@ pub struct ImprovedConfig {
     pub swap_motion_margin_m: f64,
     /// Encounters longer than this are left to faces (constant velocity says little), seconds.
     pub swap_motion_max_s: f64,
+    /// A recognised face that no confirmed track takes is kept this long, seconds, and assigned
+    /// to a track confirmed later, at that track's state at the face's stamp. The tracker confirms
+    /// a track only after several detections, so the first face of someone who has just appeared
+    /// (everyone, at start-up) came before there was a track to name, and was lost: in Exp 2
+    /// (seeds 1 and 5) Biden's face was recognised at t = 0 and he stayed unnamed until his next
+    /// recognised face, 8 s later. Evidence still goes to confirmed tracks only (a tentative track
+    /// may be clutter); a face waits for its track instead. At most `history_s` (the track
+    /// states at the face's stamp must still be known). 0 = off.
+    pub pending_face_s: f64,
     pub history_s: f64,
     pub max_extrapolation_s: f64,
     pub require_confirmed: bool,
@@ -196,6 +210,7 @@ impl Default for ImprovedConfig {
             swap_confidence: 0.3,
             swap_motion_margin_m: 0.3,
             swap_motion_max_s: 3.0,
+            pending_face_s: 2.0,
             history_s: 2.0,
             max_extrapolation_s: 0.3,
             require_confirmed: true,
@@ -256,6 +271,18 @@ impl ImprovedConfig {
                 ),
             ));
         }
+        if !(self.pending_face_s.is_finite()
+            && (0.0..=self.history_s).contains(&self.pending_face_s))
+        {
+            return Err(InputError::bad_field(
+                src,
+                "pending_face_s",
+                format!(
+                    "must be in [0, history_s = {}] (0 = off), got {}",
+                    self.history_s, self.pending_face_s
+                ),
+            ));
+        }
         if !(self.swap_radius_m.is_finite() && self.swap_radius_m >= 0.0) {
             return Err(InputError::bad_field(
                 src,
@@ -297,6 +324,8 @@ pub struct ImprovedStats {
     pub assigned_faces: usize,
     /// Faces with no track inside their gate.
     pub unassigned_faces: usize,
+    /// Of those, faces assigned later to a track confirmed after them (`pending_face_s`).
+    pub late_assigned_faces: usize,
     /// Pairs inside the heading gate rejected by the face-size check.
     pub rejected_by_size: usize,
     /// Pairs rejected because the track's head was hidden behind a nearer track.
@@ -326,6 +355,14 @@ struct SeenName {
     held: Stamp,
 }
 
+/// Recognised faces of one image that no confirmed track took (see `pending_face_s`).
+#[derive(Debug, Clone)]
+struct PendingFaces {
+    stamp: Stamp,
+    faces: Vec<FaceObservation>,
+    camera: CameraGeometry,
+}
+
 #[derive(Debug, Clone)]
 struct Lost {
     evidence: Evidence,
@@ -353,6 +390,8 @@ pub struct ImprovedFusion {
     /// Tracks whose identity may have swapped with their partner's (an encounter that motion did
     /// not settle), until a face settles it.
     doubt: HashMap<u64, u64>,
+    /// Faces waiting for a track to be confirmed.
+    pending: Vec<PendingFaces>,
     last_decay: Option<Stamp>,
     /// The robot's odometry pose (see [`ImprovedFusion::set_odometry`]).
     odom: Pose2D,
@@ -374,6 +413,7 @@ impl ImprovedFusion {
             close: Vec::new(),
             encounter_start: HashMap::new(),
             doubt: HashMap::new(),
+            pending: Vec::new(),
             last_decay: None,
             odom: Pose2D::default(),
             stats: ImprovedStats::default(),
@@ -419,6 +459,12 @@ impl ImprovedFusion {
             .and_then(|e| e.get(name))
             .copied()
             .unwrap_or(0.0)
+    }
+
+    /// What the session remembers of a name (elimination): its session evidence and when a track
+    /// last held it. For diagnostics.
+    pub fn session_name(&self, name: &str) -> Option<(f64, Stamp)> {
+        self.session.get(name).map(|s| (s.evidence, s.held))
     }
 
     /// Whether a track's name is in doubt after a close encounter (see `swap_radius_m`).
@@ -669,6 +715,170 @@ impl ImprovedFusion {
         self.guesses = guesses;
     }
 
+    /// Assign recognised faces seen at `stamp` to `tracks` (their states at that stamp) and add
+    /// their evidence (changes 1-5). Returns which faces were assigned.
+    fn assign_faces(
+        &mut self,
+        stamp: Stamp,
+        known: &[&FaceObservation],
+        camera: &CameraGeometry,
+        tracks: &[Track],
+    ) -> Vec<bool> {
+        if tracks.is_empty() {
+            return vec![false; known.len()];
+        }
+        let geo: Vec<(f64, f64)> = tracks
+            .iter()
+            .map(|t| {
+                (
+                    camera.point_heading(t.x, t.y, head_height(t.z)),
+                    camera.range(t.x, t.y),
+                )
+            })
+            .collect();
+        // Tracks whose head is hidden behind a nearer one.
+        let hidden: Vec<bool> = (0..tracks.len())
+            .map(|i| {
+                self.cfg.occlusion_check
+                    && (0..tracks.len()).any(|j| {
+                        j != i && geo[j].1 + 0.3 < geo[i].1 && {
+                            let half = (self.cfg.head_half_width_m / geo[j].1).atan()
+                                + (self.cfg.head_half_width_m / geo[i].1).atan();
+                            wrap_angle(geo[i].0 - geo[j].0).abs() < half * 0.8
+                        }
+                    })
+            })
+            .collect();
+        const FORBIDDEN: f64 = 1e6;
+        let (nr, nc) = (known.len(), tracks.len());
+        let mut cost = vec![FORBIDDEN; nr * nc];
+        let ln_tol = self.cfg.face_size_tolerance.ln();
+        for (i, f) in known.iter().enumerate() {
+            let theta_f = camera.column_heading(f.u);
+            for (j, &(theta_p, range)) in geo.iter().enumerate() {
+                let gate = self.gate_rad(range);
+                let d = wrap_angle(theta_p - theta_f).abs();
+                if d > gate {
+                    continue;
+                }
+                let mut c = (d / gate).powi(2);
+                if self.cfg.use_face_size && f.bbox.h.is_finite() && f.bbox.h > 1.0 {
+                    let face_range = camera.info.fy * self.cfg.face_size_m / f.bbox.h;
+                    let lr = (face_range / range.max(0.1)).ln();
+                    if lr.abs() > ln_tol {
+                        self.stats.rejected_by_size += 1;
+                        continue;
+                    }
+                    c += self.cfg.face_size_weight * (lr / ln_tol).powi(2);
+                }
+                if hidden[j] {
+                    self.stats.rejected_by_occlusion += 1;
+                    continue;
+                }
+                cost[i * nc + j] = c;
+            }
+        }
+        let (rows, cols) = if self.cfg.assignment {
+            match lsap::solve(nr, nc, &cost, false) {
+                Ok(rc) => rc,
+                Err(_) => return vec![false; nr],
+            }
+        } else {
+            // Ablation: each track takes its nearest gated face, as SNNTS does.
+            (0..nc)
+                .filter_map(|c| {
+                    (0..nr)
+                        .min_by(|&a, &b| cost[a * nc + c].total_cmp(&cost[b * nc + c]))
+                        .map(|r| (r, c))
+                })
+                .unzip()
+        };
+        let mut taken = vec![false; nr];
+        for (r, c) in rows.into_iter().zip(cols) {
+            let k = cost[r * nc + c];
+            if k >= FORBIDDEN {
+                continue;
+            }
+            taken[r] = true;
+            let name = known[r].name.clone();
+            let id = tracks[c].id;
+            // Closer matches count more (1 at the centre of the gate, 0.5 at its edge).
+            let w = self.cfg.evidence_per_face * (1.0 - 0.5 * k.min(1.0));
+            let keep = 1.0 - self.cfg.exclusion;
+            for (&other, e) in self.evidence.iter_mut() {
+                if other != id {
+                    if let Some(v) = e.get_mut(&name) {
+                        *v *= keep;
+                    }
+                }
+            }
+            for l in &mut self.lost {
+                if let Some(v) = l.evidence.get_mut(&name) {
+                    *v *= keep;
+                }
+            }
+            let o = self.in_odom(&tracks[c]);
+            let seen = self.session.entry(name.clone()).or_insert(SeenName {
+                evidence: 0.0,
+                x: 0.0,
+                y: 0.0,
+                held: stamp,
+            });
+            seen.evidence += w;
+            seen.x = o.x;
+            seen.y = o.y;
+            seen.held = seen.held.max(stamp);
+            let e = self.evidence.entry(id).or_default();
+            for (n, v) in e.iter_mut() {
+                if *n != name {
+                    *v *= keep;
+                }
+            }
+            let v = e.entry(name).or_default();
+            *v = (*v + w).min(self.cfg.max_evidence);
+            self.settle(id);
+        }
+        taken
+    }
+
+    /// Faces that no confirmed track took (`pending_face_s`), offered to the tracks confirmed in
+    /// this tracker output, at their states at each face's stamp.
+    fn late_faces(&mut self, stamp: Stamp, before: &[Track], latest: &[Track]) {
+        let keep = self.cfg.pending_face_s.min(self.cfg.history_s);
+        self.pending.retain(|p| stamp.secs_since(p.stamp) <= keep);
+        let new: Vec<u64> = latest
+            .iter()
+            .filter(|t| self.usable(t))
+            .filter(|t| !before.iter().any(|b| b.id == t.id && self.usable(b)))
+            .map(|t| t.id)
+            .collect();
+        if new.is_empty() || self.pending.is_empty() {
+            return;
+        }
+        let mut pending = std::mem::take(&mut self.pending);
+        for p in &mut pending {
+            let tracks: Vec<Track> = self
+                .history
+                .tracks_at(p.stamp)
+                .into_iter()
+                .filter(|t| new.contains(&t.id))
+                .collect();
+            if tracks.is_empty() {
+                continue;
+            }
+            let faces: Vec<&FaceObservation> = p.faces.iter().collect();
+            let taken = self.assign_faces(p.stamp, &faces, &p.camera, &tracks);
+            self.stats.late_assigned_faces += taken.iter().filter(|a| **a).count();
+            let mut i = 0;
+            p.faces.retain(|_| {
+                i += 1;
+                !taken[i - 1]
+            });
+        }
+        pending.retain(|p| !p.faces.is_empty());
+        self.pending = pending;
+    }
+
     fn usable(&self, t: &Track) -> bool {
         !self.cfg.require_confirmed || t.confirmed
     }
@@ -832,6 +1042,7 @@ impl IdentityFusion for ImprovedFusion {
             self.close.clear();
             self.encounter_start.clear();
             self.doubt.clear();
+            self.pending.clear();
             self.last_decay = None;
         }
         self.decay_to(stamp);
@@ -865,6 +1076,7 @@ impl IdentityFusion for ImprovedFusion {
             .map(|(_, t)| t.to_vec())
             .unwrap_or_default();
         self.handover(stamp, &latest);
+        self.late_faces(stamp, &before, &latest);
         self.encounters(stamp, &latest);
         self.relabel();
     }
@@ -885,123 +1097,25 @@ impl IdentityFusion for ImprovedFusion {
             .into_iter()
             .filter(|t| self.usable(t))
             .collect();
-        if tracks.is_empty() {
-            self.stats.unassigned_faces += known.len();
-            return;
-        }
-        let geo: Vec<(f64, f64)> = tracks
-            .iter()
-            .map(|t| {
-                (
-                    camera.point_heading(t.x, t.y, head_height(t.z)),
-                    camera.range(t.x, t.y),
-                )
-            })
-            .collect();
-        // Tracks whose head is hidden behind a nearer one.
-        let hidden: Vec<bool> = (0..tracks.len())
-            .map(|i| {
-                self.cfg.occlusion_check
-                    && (0..tracks.len()).any(|j| {
-                        j != i && geo[j].1 + 0.3 < geo[i].1 && {
-                            let half = (self.cfg.head_half_width_m / geo[j].1).atan()
-                                + (self.cfg.head_half_width_m / geo[i].1).atan();
-                            wrap_angle(geo[i].0 - geo[j].0).abs() < half * 0.8
-                        }
-                    })
-            })
-            .collect();
-        const FORBIDDEN: f64 = 1e6;
-        let (nr, nc) = (known.len(), tracks.len());
-        let mut cost = vec![FORBIDDEN; nr * nc];
-        let ln_tol = self.cfg.face_size_tolerance.ln();
-        for (i, f) in known.iter().enumerate() {
-            let theta_f = camera.column_heading(f.u);
-            for (j, &(theta_p, range)) in geo.iter().enumerate() {
-                let gate = self.gate_rad(range);
-                let d = wrap_angle(theta_p - theta_f).abs();
-                if d > gate {
-                    continue;
-                }
-                let mut c = (d / gate).powi(2);
-                if self.cfg.use_face_size && f.bbox.h.is_finite() && f.bbox.h > 1.0 {
-                    let face_range = camera.info.fy * self.cfg.face_size_m / f.bbox.h;
-                    let lr = (face_range / range.max(0.1)).ln();
-                    if lr.abs() > ln_tol {
-                        self.stats.rejected_by_size += 1;
-                        continue;
-                    }
-                    c += self.cfg.face_size_weight * (lr / ln_tol).powi(2);
-                }
-                if hidden[j] {
-                    self.stats.rejected_by_occlusion += 1;
-                    continue;
-                }
-                cost[i * nc + j] = c;
-            }
-        }
-        let (rows, cols) = if self.cfg.assignment {
-            match lsap::solve(nr, nc, &cost, false) {
-                Ok(rc) => rc,
-                Err(_) => return,
-            }
-        } else {
-            // Ablation: each track takes its nearest gated face, as SNNTS does.
-            (0..nc)
-                .filter_map(|c| {
-                    (0..nr)
-                        .min_by(|&a, &b| cost[a * nc + c].total_cmp(&cost[b * nc + c]))
-                        .map(|r| (r, c))
-                })
-                .unzip()
-        };
-        let mut assigned = 0;
-        for (r, c) in rows.into_iter().zip(cols) {
-            let k = cost[r * nc + c];
-            if k >= FORBIDDEN {
-                continue;
-            }
-            assigned += 1;
-            let name = known[r].name.clone();
-            let id = tracks[c].id;
-            // Closer matches count more (1 at the centre of the gate, 0.5 at its edge).
-            let w = self.cfg.evidence_per_face * (1.0 - 0.5 * k.min(1.0));
-            let keep = 1.0 - self.cfg.exclusion;
-            for (&other, e) in self.evidence.iter_mut() {
-                if other != id {
-                    if let Some(v) = e.get_mut(&name) {
-                        *v *= keep;
-                    }
-                }
-            }
-            for l in &mut self.lost {
-                if let Some(v) = l.evidence.get_mut(&name) {
-                    *v *= keep;
-                }
-            }
-            let o = self.in_odom(&tracks[c]);
-            let seen = self.session.entry(name.clone()).or_insert(SeenName {
-                evidence: 0.0,
-                x: 0.0,
-                y: 0.0,
-                held: stamp,
-            });
-            seen.evidence += w;
-            seen.x = o.x;
-            seen.y = o.y;
-            seen.held = seen.held.max(stamp);
-            let e = self.evidence.entry(id).or_default();
-            for (n, v) in e.iter_mut() {
-                if *n != name {
-                    *v *= keep;
-                }
-            }
-            let v = e.entry(name).or_default();
-            *v = (*v + w).min(self.cfg.max_evidence);
-            self.settle(id);
-        }
+        let taken = self.assign_faces(stamp, &known, camera, &tracks);
+        let assigned = taken.iter().filter(|a| **a).count();
         self.stats.assigned_faces += assigned;
         self.stats.unassigned_faces += known.len() - assigned;
+        // Faces no confirmed track took wait for a tentative track to be confirmed (see
+        // `pending_face_s`).
+        if self.cfg.require_confirmed && self.cfg.pending_face_s > 0.0 && assigned < known.len() {
+            let left: Vec<FaceObservation> = known
+                .iter()
+                .zip(&taken)
+                .filter(|(_, a)| !**a)
+                .map(|(f, _)| (*f).clone())
+                .collect();
+            self.pending.push(PendingFaces {
+                stamp,
+                faces: left,
+                camera: *camera,
+            });
+        }
         self.relabel();
     }
 

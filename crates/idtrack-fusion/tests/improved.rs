@@ -325,6 +325,52 @@ fn confidence_grows_with_consistent_faces() {
     assert!(c1 > 0.5 && c5 > c1 && c5 < 1.0, "{c1} {c5}");
 }
 
+/// A face recognised while its person's track is still tentative (the tracker needs several
+/// detections to confirm one) names the track once it is confirmed; without `pending_face_s`
+/// the face is lost and the person stays unnamed until the next one.
+fn face_before_confirmation(cfg: ImprovedConfig, confirm_at: f64) -> ImprovedFusion {
+    let cam = camera();
+    let mut a = ImprovedFusion::new(cfg).unwrap();
+    let p = at(2.5, 5.0);
+    let clutter = at(3.0, -25.0);
+    let tentative = |id: u64, t: f64, q: (f64, f64)| idtrack_core::Track {
+        confirmed: t >= confirm_at,
+        ..tr(id, t, q)
+    };
+    for k in 0..=10 {
+        let t = 0.1 * k as f64;
+        a.on_tracks(s(t), &[tentative(1, t, p), tentative(2, t, clutter)]);
+        if k == 1 {
+            a.on_faces(s(t + 0.03), &[face("alice", t + 0.03, p)], &cam);
+        }
+    }
+    for k in 11..=((confirm_at + 0.5) * 10.0).round() as usize {
+        let t = 0.1 * k as f64;
+        a.on_tracks(s(t), &[tentative(1, t, p), tentative(2, t, clutter)]);
+    }
+    a
+}
+
+#[test]
+fn a_face_seen_before_its_track_is_confirmed_names_it_once_confirmed() {
+    let a = face_before_confirmation(ImprovedConfig::default(), 0.6);
+    assert_eq!(name_of(&a, 1).as_deref(), Some("alice"));
+    assert_eq!(name_of(&a, 2), None, "the face is not at the other track");
+    assert_eq!(a.stats.late_assigned_faces, 1);
+    let off = face_before_confirmation(
+        ImprovedConfig {
+            pending_face_s: 0.0,
+            ..ImprovedConfig::default()
+        },
+        0.6,
+    );
+    assert_eq!(name_of(&off, 1), None, "without it the face is lost");
+    // A face older than `pending_face_s` when the track is confirmed is not used.
+    let late = face_before_confirmation(ImprovedConfig::default(), 2.5);
+    assert_eq!(name_of(&late, 1), None);
+    assert_eq!(late.stats.late_assigned_faces, 0);
+}
+
 #[test]
 fn bad_config_named() {
     let e = ImprovedFusion::new(ImprovedConfig {
@@ -349,6 +395,15 @@ fn bad_config_named() {
         .unwrap_err()
         .to_string();
         assert!(e.contains("elimination_max_unheld_s"), "{e}");
+    }
+    for bad in [-0.1, 2.5, f64::NAN] {
+        let e = ImprovedFusion::new(ImprovedConfig {
+            pending_face_s: bad,
+            ..ImprovedConfig::default()
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("pending_face_s"), "{e}");
     }
 }
 

@@ -18,6 +18,8 @@ pub struct Rig {
     pub mount: idtrack_core::SensorMount,
     pub known_faces_seen: usize,
     pub target_faces_seen: usize,
+    /// Per name: the stamp of the last image in which a face was recognised as it, seconds.
+    pub last_face: std::collections::HashMap<String, f64>,
     pub target: String,
     /// Stationary experiments: perceive only, never move.
     pub drive: bool,
@@ -44,6 +46,7 @@ impl Rig {
             mount: sim.camera_mount(),
             known_faces_seen: 0,
             target_faces_seen: 0,
+            last_face: Default::default(),
             target,
             drive,
         })
@@ -62,6 +65,7 @@ impl Controller for Rig {
             for x in &f {
                 if x.is_known() {
                     self.known_faces_seen += 1;
+                    self.last_face.insert(x.name.clone(), img.stamp.secs_f64());
                     if x.name == self.target {
                         self.target_faces_seen += 1;
                     }
@@ -97,4 +101,39 @@ pub fn truth_and_scan(msgs: &[SensorMessage]) -> Option<(&GroundTruthFrame, Opti
         _ => None,
     });
     Some((gt, scan))
+}
+
+/// A comma-separated seed list (default the experiments' six seeds).
+pub fn seed_list(arg: Option<&String>) -> Vec<u64> {
+    arg.map_or("1,2,3,4,5,6", |s| s.as_str())
+        .split(',')
+        .filter_map(|s| s.parse().ok())
+        .collect()
+}
+
+/// One seed of a diagnostic run: the simulator of `exp` (cut to `duration_s`) and the rig
+/// driving it with the pipeline `make` builds for it. Stationary experiments run the follower
+/// in `fallback` mode and drop its commands.
+pub fn start_run(
+    exp: &str,
+    seed: u64,
+    duration_s: Option<f64>,
+    method: idtrack_experiments::Method,
+    face_set: &std::sync::Arc<idtrack_sim::FaceSet>,
+    fallback: impl FnOnce(&str) -> FollowMode,
+    make: impl FnOnce(&Simulator) -> anyhow::Result<Pipeline>,
+) -> anyhow::Result<(Scenario, Simulator, Rig)> {
+    use idtrack_experiments::runner::{follow_mode, scenario, RunSettings};
+    let settings = RunSettings {
+        duration_s,
+        camera_rate_hz: None,
+        methods: vec![method],
+    };
+    let sc = scenario(exp, &settings)?;
+    let mode = follow_mode(&sc)?;
+    let sim = Simulator::with_faces(&sc, seed, face_set.clone())?;
+    let pipeline = make(&sim)?;
+    let target = sc.target.clone().unwrap_or_default();
+    let rig = Rig::new(&sc, &sim, pipeline, mode, fallback(&target), target, seed)?;
+    Ok((sc, sim, rig))
 }
