@@ -81,8 +81,8 @@ pub struct RunArgs {
     /// Parameter file of the face model (default: the measured file shipped with idtrack).
     #[arg(long)]
     pub face_params: Option<PathBuf>,
-    /// Experiments to run, comma-separated (default exp1,...,exp5 and the stress test
-    /// exp5_crossing).
+    /// Experiments to run, comma-separated (default exp1,...,exp5 and the two variants
+    /// exp5_crossing and exp5_target_leaves).
     #[arg(long, value_delimiter = ',')]
     pub exp: Vec<String>,
     /// Methods to run, comma-separated (facenet_depth, tracker_first_frame_ids, snnts, improved).

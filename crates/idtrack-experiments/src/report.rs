@@ -149,8 +149,9 @@ pub mod paper {
 pub const EXPS: [&str; 5] = ["exp1", "exp2", "exp3", "exp4", "exp5"];
 /// Run by default beside the paper's five and reported with them, but not averaged into Table I
 /// and II: `exp5_crossing`, Exp 5 with the others crossing between robot and target about every
-/// 3 s (a stress test; the paper's people cross "on occasions").
-pub const EXTRA_EXPS: [&str; 1] = ["exp5_crossing"];
+/// 3 s (a stress test; the paper's people cross "on occasions"), and `exp5_target_leaves`, Exp 5
+/// with the target itself stepping out of view and back once per loop (re-identifying the target).
+pub const EXTRA_EXPS: [&str; 2] = ["exp5_crossing", "exp5_target_leaves"];
 
 impl Results {
     fn seeds(&self, exp: &str, m: Method) -> &[SeedResult] {
@@ -457,7 +458,8 @@ by hand at the first frame), `snnts` (the paper's method), `improved` (ours, not
             s.push_str(
                 "Rows other than exp1..exp5 are not the paper's experiments and are not in the \
 averages of Table I and II (`exp5_crossing`: Exp 5 with the two others crossing between robot and \
-target about every 3 s, a stress test).\n\n",
+target about every 3 s, a stress test; `exp5_target_leaves`: Exp 5 with the target stepping out \
+of view behind the screen and back once per loop).\n\n",
             );
         }
         s.push_str(&self.table_extra());

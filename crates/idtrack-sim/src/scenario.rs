@@ -521,6 +521,7 @@ pub struct PersonConfig {
     /// `[beyond_m, within_m]`: a person who leads the robot stops walking and turns to face it
     /// when the robot is more than `beyond_m` away, and walks on once it is within `within_m`
     /// (a user who is being followed looks back and waits for a robot that has fallen behind).
+    /// Only while no wall or screen stands between them: one who cannot see the robot walks on.
     /// Absent: the person ignores the robot.
     pub wait_for_robot: Option<[f64; 2]>,
     pub shirt: [u8; 3],
@@ -551,7 +552,7 @@ impl Default for PersonConfig {
     }
 }
 
-const BUILTIN: [(&str, &str); 6] = [
+const BUILTIN: [(&str, &str); 7] = [
     ("exp1", include_str!("../scenarios/exp1.toml")),
     ("exp2", include_str!("../scenarios/exp2.toml")),
     ("exp3", include_str!("../scenarios/exp3.toml")),
@@ -560,6 +561,10 @@ const BUILTIN: [(&str, &str); 6] = [
     (
         "exp5_crossing",
         include_str!("../scenarios/exp5_crossing.toml"),
+    ),
+    (
+        "exp5_target_leaves",
+        include_str!("../scenarios/exp5_target_leaves.toml"),
     ),
 ];
 

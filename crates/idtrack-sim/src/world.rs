@@ -240,6 +240,16 @@ impl Person {
     pub fn head_z(&self) -> f64 {
         self.cfg.height - HEAD_HEIGHT / 2.0
     }
+    /// Whether no wall or screen stands between this person and the robot.
+    fn sees(&self, robot: Pose2D, statics: &[Prim]) -> bool {
+        let d = [robot.x - self.x, robot.y - self.y];
+        !statics.iter().any(|s| {
+            s.owner == Owner::Wall
+                && s.shape
+                    .intersect([self.x, self.y], d)
+                    .is_some_and(|h| h.t_in > 0.0 && h.t_in < 1.0)
+        })
+    }
     fn turning_away(&self, t: f64) -> bool {
         self.cfg.turn_away.iter().any(|w| t >= w[0] && t < w[1])
     }
@@ -289,9 +299,12 @@ impl Person {
         }
         if let Some([beyond, within]) = self.cfg.wait_for_robot {
             let d = (robot.x - self.x).hypot(robot.y - self.y);
-            if d > beyond {
+            // Someone who looks back and cannot see the robot (a wall or screen between them)
+            // walks on to where they can, rather than waiting where it cannot find them.
+            let sees = self.sees(robot, statics);
+            if d > beyond && sees {
                 self.waiting_for_robot = true;
-            } else if d < within {
+            } else if d < within || !sees {
                 self.waiting_for_robot = false;
             }
         }
@@ -695,8 +708,8 @@ mod tests {
         assert!((sep - 2.0 * HIP_HALF_WIDTH).abs() < 0.02, "{sep}");
     }
 
-    #[test]
-    fn leader_waits_facing_a_robot_that_fell_behind_and_walks_on_when_it_comes() {
+    /// A person at the origin who waits for a robot more than 2.5 m away, on the way to (3.5, 0).
+    fn leader_walking_to_x_3_5() -> PersonConfig {
         let mut cfg = PersonConfig {
             name: "a".into(),
             start: [0.0, 0.0],
@@ -711,6 +724,12 @@ mod tests {
             face: Facing::Keep,
             yaw_deg: 0.0,
         });
+        cfg
+    }
+
+    #[test]
+    fn leader_waits_facing_a_robot_that_fell_behind_and_walks_on_when_it_comes() {
+        let cfg = leader_walking_to_x_3_5();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut robot = Pose2D::new(-1.0, 0.0, 0.0);
         let mut p = Person::new(0, &cfg, 0.0, robot, &mut rng);
@@ -742,5 +761,36 @@ mod tests {
         robot = Pose2D::new(p.x - 1.2, 0.0, 0.0);
         run(&mut p, robot, 8.0, &mut rng);
         assert!((p.x - 3.5).abs() < 0.35, "reached the waypoint: {:.2}", p.x);
+    }
+
+    #[test]
+    fn leader_who_cannot_see_the_robot_walks_on_instead_of_waiting() {
+        let cfg = leader_walking_to_x_3_5();
+        let robot = Pose2D::new(-1.0, 0.0, 0.0);
+        // A screen across the line of sight, between the robot and the person's whole walk.
+        let screen = |owner| Prim {
+            shape: Shape::Segment {
+                a: [-0.5, -1.0],
+                b: [-0.5, 1.0],
+            },
+            z0: 0.0,
+            z1: 2.0,
+            colour: [0, 0, 0],
+            owner,
+        };
+        let walk = |statics: &[Prim]| {
+            let mut rng = ChaCha8Rng::seed_from_u64(1);
+            let mut p = Person::new(0, &cfg, 0.0, robot, &mut rng);
+            for k in 0..1000 {
+                p.update(k as f64 * 0.01, 0.01, robot, 0.26, &[], statics, &mut rng);
+            }
+            p.x
+        };
+        // Behind the screen it walks on to the waypoint, 4.5 m from the robot...
+        let x = walk(&[screen(Owner::Wall)]);
+        assert!((x - 3.5).abs() < 0.35, "walked on to {x:.2}");
+        // ... where furniture (seen over) does not hide the robot: it waits at about 2.5 m.
+        let x = walk(&[screen(Owner::Clutter)]);
+        assert!(x < 2.2, "waited at {x:.2}");
     }
 }

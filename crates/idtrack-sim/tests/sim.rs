@@ -326,11 +326,21 @@ fn every_scenario_runs_to_the_end() {
             );
         }
         // Exp 2-5: people leave the robot's view (behind the screen) and come back, as the
-        // paper's do; at least two of the three, for more than 6 s at a time.
+        // paper's do; at least two of the three, for more than 6 s at a time. In
+        // exp5_target_leaves the target does.
+        let leavers: Vec<usize> = (0..n_people)
+            .filter(|&i| left_and_came_back[i] > 6.0)
+            .collect();
         if ["exp2", "exp3", "exp4", "exp5"].contains(&name) {
-            let leavers = left_and_came_back.iter().filter(|&&s| s > 6.0).count();
             assert!(
-                leavers >= 2,
+                leavers.len() >= 2,
+                "{name}: longest hidden-then-seen stretch per person {left_and_came_back:?}"
+            );
+        }
+        if name == "exp5_target_leaves" {
+            assert_eq!(
+                leavers,
+                vec![sc.target_index().unwrap()],
                 "{name}: longest hidden-then-seen stretch per person {left_and_came_back:?}"
             );
         }
