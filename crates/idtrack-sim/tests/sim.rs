@@ -817,3 +817,41 @@ fn depth_upper_body_detector_finds_the_person_with_a_pitched_camera() {
         );
     }
 }
+
+#[test]
+fn depth_upper_body_detector_ignores_a_pillar_cut_off_by_the_image_top() {
+    // A pillar 0.8 m in front of the camera leaves the image at about 1.5 m: a "top" in the head
+    // corridor that is only the image's edge. In exp4 a robot following people to the screened
+    // corner stood in front of the pillar there, following this ghost, for the last 20 s. The
+    // person 3 m away is still found.
+    let det = idtrack_track::UpperBodyDetector::new(Default::default());
+    let mut sc = one_person(2.0, 0.6, 200.0);
+    let yaw = sc.robot.yaw_deg.to_radians();
+    let (px, py) = (
+        sc.robot.x + 0.8 * yaw.cos() - 0.45 * yaw.sin(),
+        sc.robot.y + 0.8 * yaw.sin() + 0.45 * yaw.cos(),
+    );
+    sc.pillars.push(idtrack_sim::scenario::CylinderConfig {
+        x: px,
+        y: py,
+        radius: 0.15,
+        height: 2.7,
+        colour: [170, 170, 170],
+    });
+    let mut sim = Simulator::with_faces(&sc, 3, faces()).unwrap();
+    let msgs = collect(&mut sim, &mut Stationary);
+    let depth = last_depth(&msgs);
+    let gt = sim.ground_truth();
+    let found = det
+        .detect(&depth, &sim.camera_info(), &sim.camera_mount(), "sim")
+        .unwrap();
+    let near = |x: f64, y: f64, r: f64| {
+        let b = base_point(&gt, x, y);
+        found.iter().any(|d| (d.x - b.x).hypot(d.y - b.y) < r)
+    };
+    assert!(!near(px, py, 0.4), "pillar taken for a person: {found:?}");
+    assert!(
+        near(gt.people[0].x, gt.people[0].y, 0.25),
+        "person missed: {found:?}"
+    );
+}

@@ -138,6 +138,8 @@ struct Pt {
     base: Point3<f64>,
     depth: f64,
     area: f64,
+    /// Image row: a group with a point in the first row goes on above the image.
+    v: u32,
 }
 
 impl UpperBodyDetector {
@@ -193,6 +195,7 @@ impl UpperBodyDetector {
                     base: p,
                     depth: d,
                     area: px * px,
+                    v,
                 });
             }
         }
@@ -284,6 +287,7 @@ impl UpperBodyDetector {
         if top < cfg.min_height || top > cfg.max_height {
             return None;
         }
+
         // Head: points within 0.2 m of the top.
         let head: Vec<&Pt> = g
             .iter()
@@ -312,6 +316,15 @@ impl UpperBodyDetector {
         }
         let width = hi - lo;
         if width < cfg.min_width || width > cfg.max_width {
+            return None;
+        }
+        // A group that reaches the image's top row goes on above it: its "top" is the image edge,
+        // not a head, so the template cannot tell a person from a pillar or a door frame (in exp4
+        // a robot following people to the screened corner stood for 20 s in front of the pillar
+        // there, following it as the closest person; it was 0.3 m wide alone, wider with the
+        // screen's end). People that close (within about 1 m of a level D435 at 1.2 m) are left
+        // to the laser, which sees legs at that range best.
+        if g.iter().any(|&i| pts[i].v == 0) {
             return None;
         }
         // Template: sample the depth image at metric cell centres on a plane through the head,
