@@ -6,9 +6,10 @@
 //! ghost), or another name sits on the person (`foreign name`). Names with less than the improved
 //! fusion's `min_evidence` on their track are guesses by elimination.
 //! `cargo run --release -p idtrack-experiments --example misnames -- exp5 improved 1,2,3 [seconds]`
-//! (`MISNAMES_VERBOSE=1` prints every incorrect scan and guess; owned by the fusion engineer, a diagnostic).
+//! (`MISNAMES_VERBOSE=1` prints every incorrect scan and guess; `IMPROVED_OFF=pending,apart`
+//! switches those changes off; owned by the fusion engineer, a diagnostic).
 mod common;
-use common::{exp_and_method, seed_list, start_run, truth_and_scan};
+use common::{exp_and_method, improved_config_from_env, seed_list, start_run, truth_and_scan};
 use idtrack_experiments::pipeline::Pipeline;
 use idtrack_experiments::Method;
 use idtrack_fusion::Perception;
@@ -83,11 +84,12 @@ fn main() -> anyhow::Result<()> {
         let fallback = |_: &str| idtrack_fusion::FollowMode::FollowClosest;
         let (_, mut sim, mut rig) =
             start_run(&exp, seed, dur, method, &face_set, fallback, |sim| {
-                Ok(match max_unheld {
-                    Some(v) if method == Method::Improved => Pipeline::improved_with(
+                Ok(match method {
+                    Method::Improved => Pipeline::improved_with(
                         idtrack_fusion::ImprovedConfig {
-                            elimination_max_unheld_s: v,
-                            ..Default::default()
+                            elimination_max_unheld_s: max_unheld
+                                .unwrap_or(improved_config_from_env().elimination_max_unheld_s),
+                            ..improved_config_from_env()
                         },
                         sim.laser_mount(),
                         sim.camera_mount(),

@@ -20,9 +20,10 @@
 //! more than `elimination_max_unheld_s`), or `recent` (it could have been guessed). Also printed:
 //! how long the track had been unnamed, and how many other unnamed tracks and free names there were.
 //! `cargo run --release -p idtrack-experiments --example unnamed -- exp4 improved 1,2,3 [seconds]`
+//! (`IMPROVED_OFF=pending,apart` switches those changes off)
 //! (owned by the fusion engineer; a diagnostic).
 mod common;
-use common::{exp_and_method, seed_list, start_run, truth_and_scan};
+use common::{exp_and_method, improved_config_from_env, seed_list, start_run, truth_and_scan};
 use idtrack_experiments::pipeline::Pipeline;
 use idtrack_experiments::Method;
 use idtrack_fusion::Perception;
@@ -97,10 +98,22 @@ fn main() -> anyhow::Result<()> {
     let mut all = Tally::default();
     for seed in seeds {
         let fallback = |_: &str| idtrack_fusion::FollowMode::FollowClosest;
-        let (_, mut sim, mut rig) =
-            start_run(&exp, seed, dur, method, &face_set, fallback, |sim| {
-                Pipeline::new(method, sim.laser_mount(), sim.camera_mount())
-            })?;
+        let (_, mut sim, mut rig) = start_run(
+            &exp,
+            seed,
+            dur,
+            method,
+            &face_set,
+            fallback,
+            |sim| match method {
+                Method::Improved => Pipeline::improved_with(
+                    improved_config_from_env(),
+                    sim.laser_mount(),
+                    sim.camera_mount(),
+                ),
+                _ => Pipeline::new(method, sim.laser_mount(), sim.camera_mount()),
+            },
+        )?;
         let mut t = Tally::default();
         // Per track: first scan it was output; last scan it carried a name.
         let mut born: HashMap<u64, f64> = HashMap::new();

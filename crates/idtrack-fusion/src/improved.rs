@@ -36,7 +36,10 @@
 //!    guessed onto a track only if a track held it at most `elimination_max_unheld_s` ago
 //!    (Exp 5, 6 seeds: without the limit 45 % of the guesses' scans were wrong, most of them
 //!    names last held more than 20 s before put on clutter or on another person whose name was
-//!    lost too; the wrong guesses made 80 % of that experiment's position error).
+//!    lost too; the wrong guesses made 80 % of that experiment's position error). Nor is a
+//!    name guessed onto a track that was seen, detected, farther than `swap_radius_m` from a
+//!    track holding that name by evidence (`elimination_apart`): one person is on one track at
+//!    a time, so a bystander the tracker followed all along is not the person who just left.
 //! 9. **Close encounters.** Where two people meet (tracks closer than `swap_radius_m`) the
 //!    anonymous tracker may swap their ids, and the names swap with them. Seen in Exp 5: three
 //!    people meet beside the robot, Obama's name moves to Kit's track with full confidence and the
@@ -138,6 +141,17 @@ pub struct ImprovedConfig {
     /// name), and a guess already made stays on its track while the name is free, however long
     /// ago it was held. `f64::INFINITY`: no limit.
     pub elimination_max_unheld_s: f64,
+    /// A track that was seen apart from the holder of a name cannot be that person: one person
+    /// is on one track at a time. When a detected track holds a name by evidence, every other
+    /// track farther than `swap_radius_m` from it (too far for the anonymous tracker to have
+    /// swapped the two) is marked as not that person, and that name is never guessed onto it; a
+    /// track that comes within `swap_radius_m` of the holder loses the mark (it may have taken
+    /// over the person in a swap). Without it, when a named person walked out of the tracker's
+    /// reach their name was guessed onto a bystander the tracker had followed all along (Exp 3
+    /// with the screens, seed 4 at 29-38 s: the target's name on Biden's track, whose face was
+    /// never recognised; the robot held its search on him for 8 s while the target stood
+    /// behind it).
+    pub elimination_apart: bool,
     /// Two tracks closer than this may have swapped identities in the tracker (people meeting or
     /// crossing: the anonymous tracker's association is ambiguous there), metres. At the start of
     /// such an encounter `swap_mix` of each track's evidence moves to the other. When the two
@@ -205,6 +219,7 @@ impl Default for ImprovedConfig {
             elimination_min_session_evidence: 1.5,
             elimination_half_life_s: 300.0,
             elimination_max_unheld_s: 30.0,
+            elimination_apart: true,
             swap_radius_m: 0.8,
             swap_mix: 0.3,
             swap_confidence: 0.3,
@@ -383,6 +398,9 @@ pub struct ImprovedFusion {
     session: BTreeMap<String, SeenName>,
     /// The guess each track holds (kept while it stays free).
     guesses: HashMap<u64, String>,
+    /// Per track: names it cannot carry, having been seen apart from their holder
+    /// (`elimination_apart`).
+    apart: HashMap<u64, std::collections::BTreeSet<String>>,
     /// Pairs of tracks (smaller id first) in a close encounter now.
     close: Vec<(u64, u64)>,
     /// Where an encounter started: both tracks (smaller id first) and the stamp.
@@ -410,6 +428,7 @@ impl ImprovedFusion {
             labels: HashMap::new(),
             session: BTreeMap::new(),
             guesses: HashMap::new(),
+            apart: HashMap::new(),
             close: Vec::new(),
             encounter_start: HashMap::new(),
             doubt: HashMap::new(),
@@ -643,6 +662,29 @@ impl ImprovedFusion {
         }
     }
 
+    /// Which tracks were seen apart from the holder of a name (`elimination_apart`): after
+    /// `labels` by evidence, before the guesses.
+    fn note_apart(&mut self, tracks: &[Track]) {
+        let alive: Vec<u64> = tracks.iter().map(|t| t.id).collect();
+        self.apart.retain(|id, _| alive.contains(id));
+        if !self.cfg.elimination_apart {
+            return;
+        }
+        let r = self.cfg.swap_radius_m;
+        for h in tracks.iter().filter(|h| h.misses == 0) {
+            let Some((n, _)) = self.labels.get(&h.id) else {
+                continue;
+            };
+            for t in tracks.iter().filter(|t| t.id != h.id) {
+                if (t.x - h.x).hypot(t.y - h.y) > r {
+                    self.apart.entry(t.id).or_default().insert(n.clone());
+                } else if let Some(a) = self.apart.get_mut(&t.id) {
+                    a.remove(n);
+                }
+            }
+        }
+    }
+
     /// Elimination (change 8): free names of the session onto unnamed tracks, as guesses.
     fn guess(&mut self, stamp: Stamp, tracks: &[&Track]) {
         let before = std::mem::take(&mut self.guesses);
@@ -689,9 +731,15 @@ impl ImprovedFusion {
         if !free.is_empty() && !open.is_empty() {
             let (nr, nc) = (open.len(), free.len());
             let mut m = vec![0.0; nr * nc];
+            const APART: f64 = -1e6;
             for (i, t) in open.iter().enumerate() {
                 let o = self.in_odom(t);
+                let apart = self.apart.get(&t.id);
                 for (j, n) in free.iter().enumerate() {
+                    if apart.is_some_and(|a| a.contains(n.as_str())) {
+                        m[i * nc + j] = APART;
+                        continue;
+                    }
                     let weak = self.evidence_of(t.id, n);
                     let seen = &self.session[n.as_str()];
                     let d = (o.x - seen.x).hypot(o.y - seen.y);
@@ -701,7 +749,7 @@ impl ImprovedFusion {
             }
             if let Ok((rows, cols)) = lsap::solve(nr, nc, &m, true) {
                 for (r, c) in rows.into_iter().zip(cols) {
-                    if recent(self, free[c]) {
+                    if m[r * nc + c] > APART && recent(self, free[c]) {
                         guesses.insert(open[r].id, free[c].clone());
                         self.stats.guesses += 1;
                     }
@@ -1019,6 +1067,7 @@ impl ImprovedFusion {
         }
         self.labels = labels;
         self.note_held(stamp, &usable);
+        self.note_apart(&usable);
         self.guess(stamp, &usable.iter().collect::<Vec<_>>());
     }
 }
@@ -1039,6 +1088,7 @@ impl IdentityFusion for ImprovedFusion {
             self.lost.clear();
             self.session.clear();
             self.guesses.clear();
+            self.apart.clear();
             self.close.clear();
             self.encounter_start.clear();
             self.doubt.clear();

@@ -537,3 +537,48 @@ fn a_tracker_swap_against_the_motion_swaps_the_names_back() {
     assert_eq!(name_of(&f, 2).as_deref(), Some("alice"));
     assert!(f.in_doubt(1) && f.in_doubt(2));
 }
+
+/// Alice (track 1) is recognised; Bob walks on track 2 at the same time, 2 m away, and his
+/// face is never seen. Alice walks out of the tracker's reach. Returns the fusion then, with a
+/// new track (7) born 2 s later where Alice left.
+fn seen_apart(apart: bool) -> (ImprovedFusion, f64) {
+    let cam = camera();
+    let mut a = ImprovedFusion::new(ImprovedConfig {
+        elimination_apart: apart,
+        ..ImprovedConfig::default()
+    })
+    .unwrap();
+    let (pa, pb) = (at(3.0, -15.0), at(2.0, 40.0));
+    for k in 0..20 {
+        let t = 0.1 * k as f64;
+        a.on_tracks(s(t), &[tr(1, t, pa), tr(2, t, pb)]);
+        if k < 3 {
+            a.on_faces(s(t), &[face("alice", t, pa)], &cam);
+        }
+    }
+    // Alice gone, past the handover: only Bob's track is left.
+    let mut t = 2.0;
+    while t < 8.0 {
+        a.on_tracks(s(t), &[tr(2, t, pb)]);
+        t += 0.5;
+    }
+    let bob_named = name_of(&a, 2).is_some() as u8 as f64;
+    a.on_tracks(s(8.0), &[tr(2, 8.0, pb), tr(7, 8.0, pa)]);
+    (a, bob_named)
+}
+
+#[test]
+fn a_name_is_not_guessed_onto_a_track_seen_apart_from_its_holder() {
+    let (a, bob_named) = seen_apart(true);
+    assert_eq!(
+        bob_named, 0.0,
+        "Bob's track was seen beside Alice's: not her"
+    );
+    assert_eq!(name_of(&a, 2), None);
+    // A track born after she left may be her.
+    assert_eq!(name_of(&a, 7).as_deref(), Some("alice"));
+    // Without the rule her name went to Bob's track, the only unnamed one, as soon as she left.
+    let (b, bob_named) = seen_apart(false);
+    assert_eq!(bob_named, 1.0);
+    assert_eq!(name_of(&b, 2).as_deref(), Some("alice"));
+}

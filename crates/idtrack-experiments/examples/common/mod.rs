@@ -137,3 +137,19 @@ pub fn start_run(
     let rig = Rig::new(&sc, &sim, pipeline, mode, fallback(&target), target, seed)?;
     Ok((sc, sim, rig))
 }
+
+/// The improved fusion's configuration with the changes named in `IMPROVED_OFF` switched off
+/// (comma-separated: `pending` = `pending_face_s`, `apart` = `elimination_apart`), for an A/B
+/// within one build.
+pub fn improved_config_from_env() -> idtrack_fusion::ImprovedConfig {
+    let off = std::env::var("IMPROVED_OFF").unwrap_or_default();
+    let mut cfg = idtrack_fusion::ImprovedConfig::default();
+    for k in off.split(',').map(str::trim).filter(|k| !k.is_empty()) {
+        match k {
+            "pending" => cfg.pending_face_s = 0.0,
+            "apart" => cfg.elimination_apart = false,
+            _ => eprintln!("IMPROVED_OFF: unknown change `{k}` (pending, apart)"),
+        }
+    }
+    cfg
+}

@@ -1,0 +1,102 @@
+//! What the follower does while the target's name is in doubt, in closed loop with the improved
+//! fusion: every scan is put down to the follower's state (driving, stopped because the identity
+//! is uncertain, stopped because the target is lost) and to where the target's name is (on a
+//! track within 0.75 m of the true target, on a track elsewhere, on no track). A stop on a name
+//! that sits elsewhere is the robot looking at the wrong person (the search's hold on the
+//! target's doubtful track, `search_hold_last_track_s`); the longest such stretch is printed.
+//! `cargo run --release -p idtrack-experiments --example doubt_holds -- exp5 1,2,3,4,5,6 [seconds]`
+//! `IMPROVED_OFF=pending,apart` switches those improved-fusion changes off for an A/B in one
+//! build (see `common::improved_config_from_env`). (Owned by the fusion engineer; a diagnostic.)
+mod common;
+use common::{improved_config_from_env, seed_list, start_run, truth_and_scan};
+use idtrack_experiments::pipeline::Pipeline;
+use idtrack_experiments::Method;
+use idtrack_fusion::Perception;
+use idtrack_sim::FaceSet;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+const GATE: f64 = 0.75;
+
+fn main() -> anyhow::Result<()> {
+    let a: Vec<String> = std::env::args().collect();
+    let exp = a.get(1).cloned().unwrap_or("exp5".into());
+    let seeds = seed_list(a.get(2));
+    let dur: Option<f64> = a.get(3).and_then(|s| s.parse().ok());
+    let cfg = improved_config_from_env();
+    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let mut all: BTreeMap<String, u64> = BTreeMap::new();
+    let mut total = 0u64;
+    for seed in seeds {
+        let fallback = |t: &str| idtrack_fusion::FollowMode::FollowTarget(t.to_string());
+        let (sc, mut sim, mut rig) = start_run(
+            &exp,
+            seed,
+            dur,
+            Method::Improved,
+            &face_set,
+            fallback,
+            |sim| Pipeline::improved_with(cfg.clone(), sim.laser_mount(), sim.camera_mount()),
+        )?;
+        let target = sc.target.clone().unwrap_or_default();
+        let mut tally: BTreeMap<String, u64> = BTreeMap::new();
+        let mut scans = 0u64;
+        // The longest stretch of scans stopped with the target's name elsewhere: (start, length s).
+        let (mut run_start, mut longest) = (None::<f64>, (0.0, 0.0));
+        while !sim.is_done() {
+            let msgs = sim.step(&mut rig);
+            let Some((gt, Some(stamp))) = truth_and_scan(&msgs) else {
+                continue;
+            };
+            let now = stamp.secs_f64();
+            scans += 1;
+            let gtb = gt.people_in_base();
+            let truth = gtb.iter().find(|g| g.1 == target);
+            let people = rig.robot.perception.people(stamp);
+            let est = people
+                .iter()
+                .find(|p| p.name.as_deref() == Some(target.as_str()));
+            let place = match (est, truth) {
+                (None, _) => "name on no track",
+                (Some(p), Some(g)) if (p.x - g.2).hypot(p.y - g.3) <= GATE => "name on the target",
+                (Some(_), _) => "name elsewhere",
+            };
+            let state = match rig.robot.commands.last().and_then(|c| c.stop) {
+                None => "driving".to_string(),
+                Some(r) => format!("stopped: {r:?}"),
+            };
+            let wrong_stop = state != "driving" && place == "name elsewhere";
+            match (wrong_stop, run_start) {
+                (true, None) => run_start = Some(now),
+                (false, Some(s0)) => {
+                    if now - s0 > longest.1 {
+                        longest = (s0, now - s0);
+                    }
+                    run_start = None;
+                }
+                _ => {}
+            }
+            *tally.entry(format!("{state:34} {place}")).or_default() += 1;
+        }
+        if let Some(s0) = run_start {
+            let end = sim.time();
+            if end - s0 > longest.1 {
+                longest = (s0, end - s0);
+            }
+        }
+        println!(
+            "seed {seed}: {scans} scans; longest stop with the name elsewhere {:.1} s from {:.1} s",
+            longest.1, longest.0
+        );
+        for (k, n) in &tally {
+            println!("    {k:60} {:5.1} %", 100.0 * *n as f64 / scans as f64);
+            *all.entry(k.clone()).or_default() += n;
+        }
+        total += scans;
+    }
+    println!("all seeds ({total} scans):");
+    for (k, n) in &all {
+        println!("    {k:60} {:5.1} %", 100.0 * *n as f64 / total as f64);
+    }
+    Ok(())
+}
