@@ -46,6 +46,59 @@ pub struct UpperBodyConfig {
     pub min_score: f64,
 }
 
+impl UpperBodyConfig {
+    /// Checks the parameters; an error names the field (`upper_body.<field>`).
+    pub fn validate(&self, source: &str) -> Result<(), InputError> {
+        let bad = |field: &str, msg: String| {
+            Err(InputError::bad_field(
+                source,
+                format!("upper_body.{field}"),
+                msg,
+            ))
+        };
+        let finite = [
+            ("min_height", self.min_height),
+            ("max_height", self.max_height),
+            ("roi_min_z", self.roi_min_z),
+            ("max_range", self.max_range),
+            ("min_range", self.min_range),
+            ("cell_size", self.cell_size),
+            ("min_width", self.min_width),
+            ("max_width", self.max_width),
+            ("min_score", self.min_score),
+        ];
+        for (field, v) in finite {
+            if !v.is_finite() || v < 0.0 {
+                return bad(field, format!("must be a number >= 0, got {v}"));
+            }
+        }
+        let ordered = [
+            ("min_height", self.min_height, "max_height", self.max_height),
+            ("roi_min_z", self.roi_min_z, "max_height", self.max_height),
+            ("min_range", self.min_range, "max_range", self.max_range),
+            ("min_width", self.min_width, "max_width", self.max_width),
+        ];
+        for (field, lo, above, hi) in ordered {
+            if lo >= hi {
+                return bad(field, format!("must be below {above} ({hi}), got {lo}"));
+            }
+        }
+        if self.cell_size == 0.0 {
+            return bad("cell_size", "must be > 0".into());
+        }
+        if self.target_columns == 0 {
+            return bad("target_columns", "must be >= 1".into());
+        }
+        if self.min_score > 1.0 {
+            return bad(
+                "min_score",
+                format!("must be in [0, 1], got {}", self.min_score),
+            );
+        }
+        Ok(())
+    }
+}
+
 impl Default for UpperBodyConfig {
     fn default() -> Self {
         UpperBodyConfig {

@@ -189,6 +189,7 @@ impl TrackerConfig {
     }
     pub fn validate(&self, source: &str) -> Result<(), InputError> {
         self.legs.segment.validate(source)?;
+        self.upper_body.validate(source)?;
         let pos = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())

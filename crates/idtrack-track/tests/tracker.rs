@@ -275,7 +275,7 @@ type BadConfig = (fn(&mut TrackerConfig), &'static str);
 
 #[test]
 fn bad_config_is_an_error_naming_the_field() {
-    let cases: [BadConfig; 4] = [
+    let cases: [BadConfig; 7] = [
         (|c| c.kalman.accel_std = -1.0, "kalman.accel_std"),
         (|c| c.lifecycle.confirm_hits = 9, "confirm_window"),
         (
@@ -285,6 +285,15 @@ fn bad_config_is_an_error_naming_the_field() {
         (
             |c| c.lifecycle.weak_max_distance = 0.0,
             "lifecycle.weak_max_distance",
+        ),
+        (
+            |c| c.upper_body.max_height = f64::NAN,
+            "upper_body.max_height",
+        ),
+        (|c| c.upper_body.min_range = 9.0, "upper_body.min_range"),
+        (
+            |c| c.upper_body.target_columns = 0,
+            "upper_body.target_columns",
         ),
     ];
     for (break_it, field) in cases {
