@@ -299,13 +299,13 @@ impl Person {
         }
         if let Some([beyond, within]) = self.cfg.wait_for_robot {
             let d = (robot.x - self.x).hypot(robot.y - self.y);
-            // Someone who looks back and cannot see the robot (a wall or screen between them)
-            // walks on to where they can, rather than waiting where it cannot find them.
-            let sees = self.sees(robot, statics);
-            if d > beyond && sees {
-                self.waiting_for_robot = true;
-            } else if d < within || !sees {
+            if d < within {
                 self.waiting_for_robot = false;
+            } else if d > beyond || self.waiting_for_robot {
+                // Someone who looks back and cannot see the robot (a wall or screen between
+                // them) walks on to where they can, rather than waiting where it cannot find
+                // them. Only here can the line of sight change anything, so only here is it cast.
+                self.waiting_for_robot = self.sees(robot, statics);
             }
         }
         let mut des = [0.0, 0.0];
