@@ -371,38 +371,35 @@ fn a_face_seen_before_its_track_is_confirmed_names_it_once_confirmed() {
     assert_eq!(late.stats.late_assigned_faces, 0);
 }
 
+/// The error `ImprovedFusion::new` gives for `cfg`.
+fn config_error(cfg: ImprovedConfig) -> String {
+    ImprovedFusion::new(cfg).unwrap_err().to_string()
+}
+
 #[test]
 fn bad_config_named() {
-    let e = ImprovedFusion::new(ImprovedConfig {
+    let e = config_error(ImprovedConfig {
         exclusion: 1.5,
         ..ImprovedConfig::default()
-    })
-    .unwrap_err()
-    .to_string();
+    });
     assert!(e.contains("exclusion"), "{e}");
-    let e = ImprovedFusion::new(ImprovedConfig {
+    let e = config_error(ImprovedConfig {
         swap_mix: 0.7,
         ..ImprovedConfig::default()
-    })
-    .unwrap_err()
-    .to_string();
+    });
     assert!(e.contains("swap_mix"), "{e}");
     for bad in [0.0, -1.0, f64::NAN] {
-        let e = ImprovedFusion::new(ImprovedConfig {
+        let e = config_error(ImprovedConfig {
             elimination_max_unheld_s: bad,
             ..ImprovedConfig::default()
-        })
-        .unwrap_err()
-        .to_string();
+        });
         assert!(e.contains("elimination_max_unheld_s"), "{e}");
     }
     for bad in [-0.1, 2.5, f64::NAN] {
-        let e = ImprovedFusion::new(ImprovedConfig {
+        let e = config_error(ImprovedConfig {
             pending_face_s: bad,
             ..ImprovedConfig::default()
-        })
-        .unwrap_err()
-        .to_string();
+        });
         assert!(e.contains("pending_face_s"), "{e}");
     }
 }
