@@ -7,6 +7,8 @@
 //! * [`Snnts`]: the paper's Sequential Nearest Neighbour with Thresholding Selection, faithfully.
 //! * [`ImprovedFusion`]: assignment, distance gate, face-size range cue, occlusion, evidence with
 //!   decay, unique names and re-identification after track loss (each documented in its module).
+//! * [`appearance`]: clothing colour of tracks from the RGB-D camera (the improved fusion's cue
+//!   for naming a track whose face is not visible).
 //! * Baselines from the paper: [`FaceDepth`] (faces placed by depth, no tracker) and
 //!   [`FirstFrameIds`] (tracker named by hand once).
 //! * [`FollowController`] (pure) and [`FollowingRobot`] (the [`idtrack_core::Controller`] adapter).
@@ -14,6 +16,7 @@
 //! Faces are matched to the tracks *at the face's stamp* ([`TrackHistory`]), in the camera's frame
 //! ([`CameraGeometry`]).
 
+pub mod appearance;
 pub mod baselines;
 pub mod follow;
 pub mod geometry;
@@ -22,6 +25,9 @@ pub mod improved;
 pub mod robot;
 pub mod snnts;
 
+pub use appearance::{
+    AppearanceConfig, AppearanceDescriptor, AppearanceMean, NoDescriptor, RegionColour,
+};
 pub use baselines::{FaceDepth, FaceDepthConfig, FaceDepthStats, FirstFrameConfig, FirstFrameIds};
 pub use follow::{FollowConfig, FollowController, FollowMode, Obstacles, SearchPhase};
 pub use geometry::CameraGeometry;
