@@ -7,8 +7,8 @@
 
 use crate::Method;
 use idtrack_core::{
-    CameraInfo, DepthImage, FaceObservation, IdentifiedPerson, Pose2D, SensorMessage, SensorMount,
-    Stamp,
+    CameraInfo, DepthImage, FaceObservation, IdentifiedPerson, Pose2D, RgbImage, SensorMessage,
+    SensorMount, Stamp,
 };
 use idtrack_fusion::{
     CameraGeometry, FaceDepth, FaceDepthConfig, FirstFrameConfig, FirstFrameIds, IdentityFusion,
@@ -29,6 +29,9 @@ pub struct PipelineErrors {
     pub bad_scans: u64,
     pub bad_depth: u64,
     pub faces_before_camera_info: u64,
+    /// Colour or depth images the appearance cue dropped because the other image of their stamp
+    /// never came (improved fusion with `appearance` only).
+    pub unpaired_images: u64,
     pub last_error: Option<String>,
 }
 
@@ -55,6 +58,10 @@ pub struct Pipeline {
     last_depth: Option<DepthImage>,
     /// Faces waiting for the depth image of their stamp (face + depth baseline).
     pending_faces: Option<(Stamp, Vec<FaceObservation>)>,
+    /// The improved fusion's appearance cue: the colour or depth image that came first, waiting
+    /// for the other one of its stamp.
+    pending_rgb: Option<RgbImage>,
+    pending_depth: Option<DepthImage>,
     pub errors: PipelineErrors,
 }
 
@@ -88,6 +95,8 @@ impl Pipeline {
             odom: None,
             last_depth: None,
             pending_faces: None,
+            pending_rgb: None,
+            pending_depth: None,
             errors: PipelineErrors::default(),
         })
     }
@@ -151,6 +160,9 @@ impl Pipeline {
         }
         out.insert("bad_scans".into(), self.errors.bad_scans as f64);
         out.insert("bad_depth".into(), self.errors.bad_depth as f64);
+        if self.wants_images() {
+            out.insert("unpaired_images".into(), self.errors.unpaired_images as f64);
+        }
         out
     }
 
@@ -176,6 +188,45 @@ impl Pipeline {
             Fusion::FirstFrame(f) => f.on_faces(stamp, faces, &camera),
             Fusion::Snnts(f) => f.on_faces(stamp, faces, &camera),
             Fusion::Improved(f) => f.on_faces(stamp, faces, &camera),
+        }
+    }
+
+    /// Whether this pipeline's fusion uses the colour images (the improved fusion's appearance
+    /// cue); the other methods never look at them.
+    fn wants_images(&self) -> bool {
+        matches!(&self.fusion, Fusion::Improved(f) if f.config().appearance)
+    }
+
+    /// A colour or depth image for the appearance cue: paired with the other image of its stamp
+    /// (whichever came first waits; a newer stamp replaces it) and handed to the improved fusion.
+    /// Pairs the fusion cannot use are counted by it (`appearance_bad_images`).
+    fn appearance_image(&mut self, rgb: Option<&RgbImage>, depth: Option<&DepthImage>) {
+        let (Some(camera), Fusion::Improved(f)) = (self.camera, &mut self.fusion) else {
+            return;
+        };
+        let pair = match (rgb, depth) {
+            (Some(c), None) => match self.pending_depth.take() {
+                Some(d) if d.stamp == c.stamp => Some((c.clone(), d)),
+                other => {
+                    self.errors.unpaired_images += other.is_some() as u64;
+                    self.pending_rgb = Some(c.clone());
+                    None
+                }
+            },
+            (None, Some(d)) => match self.pending_rgb.take() {
+                Some(c) if c.stamp == d.stamp => Some((c, d.clone())),
+                other => {
+                    self.errors.unpaired_images += other.is_some() as u64;
+                    self.pending_depth = Some(d.clone());
+                    None
+                }
+            },
+            _ => None,
+        };
+        if let Some((c, d)) = pair {
+            if let Err(e) = f.on_images(&c, &d, &camera) {
+                self.errors.last_error = Some(e.to_string());
+            }
         }
     }
 
@@ -235,10 +286,16 @@ impl Perception for Pipeline {
                     self.last_depth = Some(d.clone());
                     self.flush_pending(false);
                 }
+                if self.wants_images() {
+                    self.appearance_image(None, Some(d));
+                }
             }
-            SensorMessage::Rgb(_)
-            | SensorMessage::GroundTruth(_)
-            | SensorMessage::Command { .. } => {}
+            SensorMessage::Rgb(img) => {
+                if self.wants_images() {
+                    self.appearance_image(Some(img), None);
+                }
+            }
+            SensorMessage::GroundTruth(_) | SensorMessage::Command { .. } => {}
         }
     }
 

@@ -50,6 +50,12 @@ pub struct AppearanceConfig {
     pub surface_offset_m: f64,
     /// Fewest kept pixels for a region to count (after `stride`).
     pub min_pixels: usize,
+    /// The legs count only with at least this share of the torso's kept pixels (legs cut off by
+    /// the image's bottom edge, close to the robot, or mostly hidden, give the colour of a few
+    /// pixels at their rim). Measured on the simulator (Exp 2 and 4, seeds 1-2, people at their
+    /// true positions): without it 5 % of the distances between images of one person were above
+    /// 2.9, with 0.5 the largest was 2.0.
+    pub legs_min_fraction: f64,
     /// Tracks farther than this from the camera get no descriptor, metres (few pixels, and the
     /// depth camera's noise grows with the square of the range).
     pub max_range_m: f64,
@@ -68,6 +74,7 @@ impl Default for AppearanceConfig {
             depth_keep_m: 0.15,
             surface_offset_m: 0.1,
             min_pixels: 30,
+            legs_min_fraction: 0.5,
             max_range_m: 6.0,
             stride: 2,
         }
@@ -104,6 +111,13 @@ impl AppearanceConfig {
                 src,
                 "surface_offset_m",
                 format!("must be >= 0, got {}", self.surface_offset_m),
+            ));
+        }
+        if !(0.0..=10.0).contains(&self.legs_min_fraction) {
+            return Err(InputError::bad_field(
+                src,
+                "legs_min_fraction",
+                format!("must be in [0, 10], got {}", self.legs_min_fraction),
             ));
         }
         if self.min_pixels == 0 {
@@ -329,7 +343,8 @@ fn track_appearance(
     };
     let torso = region(rgb, depth, camera, t, height, cfg.torso_band, cfg)
         .ok_or(NoDescriptor::TooFewPixels)?;
-    let legs = region(rgb, depth, camera, t, height, cfg.legs_band, cfg);
+    let legs = region(rgb, depth, camera, t, height, cfg.legs_band, cfg)
+        .filter(|l| l.pixels as f64 >= cfg.legs_min_fraction * torso.pixels as f64);
     Ok(AppearanceDescriptor { torso, legs })
 }
 

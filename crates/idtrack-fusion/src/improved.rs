@@ -60,13 +60,27 @@
 //!     start-up) was recognised before there was a track to name, and was lost. Such a face now
 //!     waits `pending_face_s` and is assigned to a track confirmed meanwhile, at its state at
 //!     the face's stamp (Exp 2, seeds 1 and 5: Biden named at 0.2 s instead of 8 s).
+//! 12. **Appearance** (`appearance`, the paper's own suggestion: clothing colour). The colour of
+//!     each track's shirt and trousers is measured in every colour image, at the track's depth
+//!     ([`crate::appearance`]). While a face confidently names a track (a face was assigned to
+//!     that track, its name's confidence is at least `appearance_learn_min_confidence`, it is not
+//!     in doubt and no other track is within `swap_radius_m`), the name's appearance is learnt
+//!     from it. A track that holds no name by evidence (someone who comes back from behind the
+//!     screens, or whose track was lost) is compared with every learnt name: if its recent
+//!     appearance is within `appearance_max_distance` of one name and at least
+//!     `appearance_margin` nearer to it than to any other, and that name is free (no track holds
+//!     it by evidence, and this track was not seen apart from its holder), each such image adds
+//!     `appearance_evidence` for it, up to `appearance_max_evidence` (one face is worth more, so
+//!     a face always overrides the colour).
 
+use crate::appearance::{extract, AppearanceConfig, AppearanceDescriptor, AppearanceMean};
 use crate::geometry::{head_height, CameraGeometry};
 use crate::history::TrackHistory;
 use crate::snnts::positive;
 use crate::IdentityFusion;
 use idtrack_core::{
-    wrap_angle, FaceObservation, IdentifiedPerson, InputError, Pose2D, Stamp, Track,
+    wrap_angle, DepthImage, FaceObservation, IdentifiedPerson, InputError, Pose2D, RgbImage, Stamp,
+    Track,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
@@ -184,6 +198,37 @@ pub struct ImprovedConfig {
     /// may be clutter); a face waits for its track instead. At most `history_s` (the track
     /// states at the face's stamp must still be known). 0 = off.
     pub pending_face_s: f64,
+    /// Clothing colour as a cue where no face is (change 12; [`crate::appearance`]). Needs the
+    /// colour and depth images ([`ImprovedFusion::on_images`]). Measured in docs/experiments.md
+    /// ("Appearance cue"), where the choice of default is justified.
+    pub appearance: bool,
+    /// How the colour regions are cut out of the images.
+    pub appearance_regions: AppearanceConfig,
+    /// A name's appearance is learnt from a track only while the name's confidence is at least
+    /// this (well above the follower's 0.4: a doubtful name would teach the wrong colours).
+    pub appearance_learn_min_confidence: f64,
+    /// Images a name's appearance must be learnt from before it is used (30: one second of
+    /// views at the camera's 30 Hz, several body poses).
+    pub appearance_min_name_images: usize,
+    /// Images of a track its recent appearance is taken from, and the fewest before it is
+    /// compared (10: a third of a second; the mean of 10 images of one person varies as little
+    /// as single images, docs/experiments.md).
+    pub appearance_track_images: usize,
+    /// A name's appearance is an exponential mean over this many images once it has them (a
+    /// long session follows slow changes).
+    pub appearance_name_images: usize,
+    /// Largest distance ([`AppearanceDescriptor::distance`], in units of one person's spread)
+    /// from a track's appearance to a name's for the track to be that person. Chosen from the
+    /// measured distances (docs/experiments.md, "Appearance cue"): 99 % of same-person
+    /// distances are below it, and almost no different-people distances.
+    pub appearance_max_distance: f64,
+    /// The nearest name must be at least this much nearer than the second nearest (people
+    /// dressed alike are told apart by faces only).
+    pub appearance_margin: f64,
+    /// Evidence one matching image adds (a face adds `evidence_per_face`, 1).
+    pub appearance_evidence: f64,
+    /// Appearance adds evidence only up to this (below one face's worth).
+    pub appearance_max_evidence: f64,
     pub history_s: f64,
     pub max_extrapolation_s: f64,
     pub require_confirmed: bool,
@@ -226,6 +271,16 @@ impl Default for ImprovedConfig {
             swap_motion_margin_m: 0.3,
             swap_motion_max_s: 3.0,
             pending_face_s: 2.0,
+            appearance: false,
+            appearance_regions: AppearanceConfig::default(),
+            appearance_learn_min_confidence: 0.6,
+            appearance_min_name_images: 30,
+            appearance_track_images: 10,
+            appearance_name_images: 300,
+            appearance_max_distance: 3.0,
+            appearance_margin: 2.0,
+            appearance_evidence: 0.05,
+            appearance_max_evidence: 0.8,
             history_s: 2.0,
             max_extrapolation_s: 0.3,
             require_confirmed: true,
@@ -312,7 +367,40 @@ impl ImprovedConfig {
                 format!("must be in [0, 0.5], got {}", self.swap_mix),
             ));
         }
+        self.appearance_regions
+            .validate()
+            .map_err(|e| InputError::bad_field(src, "appearance_regions", e.to_string()))?;
         for (f, v) in [
+            ("appearance_max_distance", self.appearance_max_distance),
+            ("appearance_evidence", self.appearance_evidence),
+            ("appearance_max_evidence", self.appearance_max_evidence),
+        ] {
+            positive(src, f, v)?;
+        }
+        if !(self.appearance_margin.is_finite() && self.appearance_margin >= 0.0) {
+            return Err(InputError::bad_field(
+                src,
+                "appearance_margin",
+                format!("must be >= 0, got {}", self.appearance_margin),
+            ));
+        }
+        for (f, v) in [
+            (
+                "appearance_min_name_images",
+                self.appearance_min_name_images,
+            ),
+            ("appearance_track_images", self.appearance_track_images),
+            ("appearance_name_images", self.appearance_name_images),
+        ] {
+            if v == 0 {
+                return Err(InputError::bad_field(src, f, "must be >= 1"));
+            }
+        }
+        for (f, v) in [
+            (
+                "appearance_learn_min_confidence",
+                self.appearance_learn_min_confidence,
+            ),
             ("exclusion", self.exclusion),
             ("handover_keep", self.handover_keep),
             ("elimination_confidence", self.elimination_confidence),
@@ -355,6 +443,20 @@ pub struct ImprovedStats {
     pub encounters_kept_by_motion: usize,
     /// Encounters whose motion showed the ids swapped (evidence exchanged).
     pub encounters_swapped_by_motion: usize,
+    /// Colour + depth image pairs used for appearance (change 12).
+    pub appearance_images: usize,
+    /// Image pairs that could not be used (sizes, stamps, no camera info), skipped.
+    pub appearance_bad_images: usize,
+    /// Track appearances measured.
+    pub appearance_descriptors: usize,
+    /// Tracks in view without one (too few pixels at the track's depth: hidden, or not a person).
+    pub appearance_no_descriptor: usize,
+    /// Images a name's appearance was learnt from.
+    pub appearance_learnt: usize,
+    /// Images in which a track's appearance matched a free name (evidence added).
+    pub appearance_matches: usize,
+    /// Tracks that became named by appearance (their evidence for a name reached `min_evidence`).
+    pub appearance_namings: usize,
 }
 
 type Evidence = BTreeMap<String, f64>;
@@ -410,6 +512,12 @@ pub struct ImprovedFusion {
     doubt: HashMap<u64, u64>,
     /// Faces waiting for a track to be confirmed.
     pending: Vec<PendingFaces>,
+    /// Per name: its learnt appearance (change 12).
+    name_looks: BTreeMap<String, AppearanceMean>,
+    /// Per track: its recent appearance.
+    track_looks: HashMap<u64, AppearanceMean>,
+    /// Tracks a face was assigned to (the only ones a name's appearance is learnt from).
+    face_named: std::collections::HashSet<u64>,
     last_decay: Option<Stamp>,
     /// The robot's odometry pose (see [`ImprovedFusion::set_odometry`]).
     odom: Pose2D,
@@ -433,6 +541,9 @@ impl ImprovedFusion {
             encounter_start: HashMap::new(),
             doubt: HashMap::new(),
             pending: Vec::new(),
+            name_looks: BTreeMap::new(),
+            track_looks: HashMap::new(),
+            face_named: Default::default(),
             last_decay: None,
             odom: Pose2D::default(),
             stats: ImprovedStats::default(),
@@ -489,6 +600,147 @@ impl ImprovedFusion {
     /// Whether a track's name is in doubt after a close encounter (see `swap_radius_m`).
     pub fn in_doubt(&self, track_id: u64) -> bool {
         self.doubt.contains_key(&track_id)
+    }
+
+    /// The colour image and the depth image of one stamp (change 12, `appearance`): each
+    /// track's appearance at that stamp, learnt for its name or matched against the names'.
+    /// Images that cannot be used (different sizes or stamps, a size other than the camera's)
+    /// are skipped and counted (`appearance_bad_images`); the error says why. Does nothing
+    /// when `appearance` is off.
+    pub fn on_images(
+        &mut self,
+        rgb: &RgbImage,
+        depth: &DepthImage,
+        camera: &CameraGeometry,
+    ) -> Result<(), InputError> {
+        if !self.cfg.appearance {
+            return Ok(());
+        }
+        let tracks = self.usable_tracks_at(rgb.stamp);
+        let looks = match extract(rgb, depth, camera, &tracks, &self.cfg.appearance_regions) {
+            Ok(l) => l,
+            Err(e) => {
+                self.stats.appearance_bad_images += 1;
+                return Err(e);
+            }
+        };
+        self.stats.appearance_images += 1;
+        let mut found = Vec::new();
+        for (id, l) in looks {
+            match l {
+                Ok(d) => found.push((id, d)),
+                Err(crate::appearance::NoDescriptor::TooFewPixels) => {
+                    self.stats.appearance_no_descriptor += 1
+                }
+                Err(_) => {}
+            }
+        }
+        self.on_appearance(rgb.stamp, &found);
+        Ok(())
+    }
+
+    /// Tracks' appearances measured in an image taken at `stamp` (see [`Self::on_images`]).
+    pub fn on_appearance(&mut self, stamp: Stamp, looks: &[(u64, AppearanceDescriptor)]) {
+        if !self.cfg.appearance || looks.is_empty() {
+            return;
+        }
+        let tracks = self.usable_tracks_at(stamp);
+        // By evidence (not guesses): who holds which name now.
+        let held: HashMap<&str, u64> = self
+            .labels
+            .iter()
+            .filter(|(id, _)| !self.guesses.contains_key(id))
+            .map(|(id, (n, _))| (n.as_str(), *id))
+            .collect();
+        let mut add: Vec<(u64, String)> = Vec::new();
+        for (id, d) in looks {
+            let Some(t) = tracks.iter().find(|t| t.id == *id) else {
+                continue;
+            };
+            // Beside someone else the regions may mix, and the tracker may swap the two.
+            let crowded = tracks
+                .iter()
+                .any(|o| o.id != t.id && (o.x - t.x).hypot(o.y - t.y) < self.cfg.swap_radius_m);
+            if crowded || !d.torso.chroma.iter().all(|c| c.is_finite()) {
+                continue;
+            }
+            self.stats.appearance_descriptors += 1;
+            let n = self.cfg.appearance_track_images;
+            let look = self
+                .track_looks
+                .entry(t.id)
+                .or_insert_with(|| AppearanceMean::new(n));
+            look.add(d);
+            let look = *look;
+            let own = held
+                .iter()
+                .find(|(_, h)| **h == t.id)
+                .map(|(n, _)| *n)
+                .and_then(|n| self.labels.get(&t.id).map(|(_, c)| (n, *c)));
+            if let Some((name, conf)) = own {
+                let learn = conf >= self.cfg.appearance_learn_min_confidence
+                    && self.face_named.contains(&t.id)
+                    && !self.in_doubt(t.id)
+                    && t.misses == 0;
+                if learn {
+                    let m = self.cfg.appearance_name_images;
+                    self.name_looks
+                        .entry(name.to_string())
+                        .or_insert_with(|| AppearanceMean::new(m))
+                        .add(d);
+                    self.stats.appearance_learnt += 1;
+                }
+                continue;
+            }
+            if look.samples < n {
+                continue;
+            }
+            let Some(mine) = look.descriptor() else {
+                continue;
+            };
+            let mut ds: Vec<(f64, &String)> = self
+                .name_looks
+                .iter()
+                .filter(|(_, m)| m.samples >= self.cfg.appearance_min_name_images)
+                .filter_map(|(nm, m)| Some((mine.distance(&m.descriptor()?), nm)))
+                .collect();
+            ds.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let Some(&(d1, best)) = ds.first() else {
+                continue;
+            };
+            let d2 = ds.get(1).map_or(f64::INFINITY, |x| x.0);
+            let apart = self.apart.get(&t.id).is_some_and(|a| a.contains(best));
+            if d1 <= self.cfg.appearance_max_distance
+                && d2 - d1 >= self.cfg.appearance_margin
+                && !held.contains_key(best.as_str())
+                && !apart
+            {
+                add.push((t.id, best.clone()));
+            }
+        }
+        for (id, name) in add {
+            let e = self
+                .evidence
+                .entry(id)
+                .or_default()
+                .entry(name)
+                .or_default();
+            if *e < self.cfg.appearance_max_evidence {
+                let was = *e;
+                *e = (*e + self.cfg.appearance_evidence).min(self.cfg.appearance_max_evidence);
+                self.stats.appearance_matches += 1;
+                if was < self.cfg.min_evidence && *e >= self.cfg.min_evidence {
+                    self.stats.appearance_namings += 1;
+                }
+            }
+        }
+        self.relabel();
+    }
+
+    /// The learnt appearance of a name and how many images it was learnt from (change 12).
+    pub fn name_appearance(&self, name: &str) -> Option<(AppearanceDescriptor, usize)> {
+        let m = self.name_looks.get(name)?;
+        Some((m.descriptor()?, m.samples))
     }
 
     /// Close encounters (see `swap_radius_m`): mix the evidence of a pair when it comes close;
@@ -575,6 +827,9 @@ impl ImprovedFusion {
         let doubt = |s: &mut Self| {
             s.doubt.insert(a, b);
             s.doubt.insert(b, a);
+            // Their names are learnt from again only after a new face (change 12).
+            s.face_named.remove(&a);
+            s.face_named.remove(&b);
         };
         if !(0.0..=self.cfg.swap_motion_max_s).contains(&dt) {
             doubt(self);
@@ -884,6 +1139,7 @@ impl ImprovedFusion {
             }
             let v = e.entry(name).or_default();
             *v = (*v + w).min(self.cfg.max_evidence);
+            self.face_named.insert(id);
             self.settle(id);
         }
         taken
@@ -929,6 +1185,13 @@ impl ImprovedFusion {
 
     fn usable(&self, t: &Track) -> bool {
         !self.cfg.require_confirmed || t.confirmed
+    }
+
+    /// The usable tracks' states at a stamp (see [`TrackHistory::tracks_at`]).
+    fn usable_tracks_at(&self, stamp: Stamp) -> Vec<Track> {
+        let mut t = self.history.tracks_at(stamp);
+        t.retain(|t| self.usable(t));
+        t
     }
 
     /// Angular gate at a range from the camera.
@@ -1093,6 +1356,9 @@ impl IdentityFusion for ImprovedFusion {
             self.encounter_start.clear();
             self.doubt.clear();
             self.pending.clear();
+            self.name_looks.clear();
+            self.track_looks.clear();
+            self.face_named.clear();
             self.last_decay = None;
         }
         self.decay_to(stamp);
@@ -1104,6 +1370,8 @@ impl IdentityFusion for ImprovedFusion {
         for t in &before {
             if !now.contains(&t.id) {
                 self.first_seen.remove(&t.id);
+                self.track_looks.remove(&t.id);
+                self.face_named.remove(&t.id);
                 if let Some(e) = self.evidence.remove(&t.id) {
                     if e.values().any(|v| *v >= self.cfg.min_evidence) {
                         self.lost.push(Lost {
@@ -1141,12 +1409,7 @@ impl IdentityFusion for ImprovedFusion {
         if known.is_empty() {
             return;
         }
-        let tracks: Vec<Track> = self
-            .history
-            .tracks_at(stamp)
-            .into_iter()
-            .filter(|t| self.usable(t))
-            .collect();
+        let tracks = self.usable_tracks_at(stamp);
         let taken = self.assign_faces(stamp, &known, camera, &tracks);
         let assigned = taken.iter().filter(|a| **a).count();
         self.stats.assigned_faces += assigned;
