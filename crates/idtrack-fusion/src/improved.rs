@@ -40,6 +40,8 @@
 //!    name guessed onto a track that was seen, detected, farther than `swap_radius_m` from a
 //!    track holding that name by evidence (`elimination_apart`): one person is on one track at
 //!    a time, so a bystander the tracker followed all along is not the person who just left.
+//!    A holder later renamed by faces was not that person, and its marks are withdrawn
+//!    (`elimination_apart_revoke`).
 //! 9. **Close encounters.** Where two people meet (tracks closer than `swap_radius_m`) the
 //!    anonymous tracker may swap their ids, and the names swap with them. Seen in Exp 5: three
 //!    people meet beside the robot, Obama's name moves to Kit's track with full confidence and the
@@ -83,7 +85,7 @@ use idtrack_core::{
     Track,
 };
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 /// Parameters of [`ImprovedFusion`]. The paper has none of these; defaults are ours, chosen from
 /// body sizes and the simulator experiments (see docs/experiments.md).
@@ -166,6 +168,16 @@ pub struct ImprovedConfig {
     /// never recognised; the robot held its search on him for 8 s while the target stood
     /// behind it).
     pub elimination_apart: bool,
+    /// A mark of `elimination_apart` is only as good as its holder: when a track that held a
+    /// name is still tracked but is now named otherwise by evidence (faces showed it was someone
+    /// else), the marks it made for that name are withdrawn. Without it, a holder carrying the
+    /// name wrongly after a swap marks the real person's track, and when a face later corrects
+    /// the holder the name cannot be guessed back where it belongs (`exp5_crossing` seed 1,
+    /// 26-31 s: Obama's name on Biden's track marked Obama's own track; Obama walked unnamed
+    /// from 31 s to 87 s while the robot searched; target-correct 47.6 % -> 92.8 % with this).
+    /// A holder whose track ends, or whose name merely fades, keeps its marks: that person may
+    /// well have left.
+    pub elimination_apart_revoke: bool,
     /// Two tracks closer than this may have swapped identities in the tracker (people meeting or
     /// crossing: the anonymous tracker's association is ambiguous there), metres. At the start of
     /// such an encounter `swap_mix` of each track's evidence moves to the other. When the two
@@ -265,6 +277,7 @@ impl Default for ImprovedConfig {
             elimination_half_life_s: 300.0,
             elimination_max_unheld_s: 30.0,
             elimination_apart: true,
+            elimination_apart_revoke: true,
             swap_radius_m: 0.8,
             swap_mix: 0.3,
             swap_confidence: 0.3,
@@ -457,6 +470,9 @@ pub struct ImprovedStats {
     pub appearance_matches: usize,
     /// Tracks that became named by appearance (their evidence for a name reached `min_evidence`).
     pub appearance_namings: usize,
+    /// Holders renamed by evidence whose "seen apart" marks were withdrawn
+    /// (`elimination_apart_revoke`).
+    pub apart_revoked: usize,
 }
 
 type Evidence = BTreeMap<String, f64>;
@@ -501,8 +517,11 @@ pub struct ImprovedFusion {
     /// The guess each track holds (kept while it stays free).
     guesses: HashMap<u64, String>,
     /// Per track: names it cannot carry, having been seen apart from their holder
-    /// (`elimination_apart`).
-    apart: HashMap<u64, std::collections::BTreeSet<String>>,
+    /// (`elimination_apart`), each with the holder tracks that saw it apart.
+    apart: HashMap<u64, BTreeMap<String, BTreeSet<u64>>>,
+    /// The names held by evidence at the last `note_apart` (holder track -> name), to notice a
+    /// holder renamed (`elimination_apart_revoke`).
+    apart_holders: HashMap<u64, String>,
     /// Pairs of tracks (smaller id first) in a close encounter now.
     close: Vec<(u64, u64)>,
     /// Where an encounter started: both tracks (smaller id first) and the stamp.
@@ -537,6 +556,7 @@ impl ImprovedFusion {
             session: BTreeMap::new(),
             guesses: HashMap::new(),
             apart: HashMap::new(),
+            apart_holders: HashMap::new(),
             close: Vec::new(),
             encounter_start: HashMap::new(),
             doubt: HashMap::new(),
@@ -709,7 +729,7 @@ impl ImprovedFusion {
                 continue;
             };
             let d2 = ds.get(1).map_or(f64::INFINITY, |x| x.0);
-            let apart = self.apart.get(&t.id).is_some_and(|a| a.contains(best));
+            let apart = self.apart.get(&t.id).is_some_and(|a| a.contains_key(best));
             if d1 <= self.cfg.appearance_max_distance
                 && d2 - d1 >= self.cfg.appearance_margin
                 && !held.contains_key(best.as_str())
@@ -925,6 +945,19 @@ impl ImprovedFusion {
         if !self.cfg.elimination_apart {
             return;
         }
+        let before = std::mem::take(&mut self.apart_holders);
+        for (id, (n, _)) in &self.labels {
+            self.apart_holders.insert(*id, n.clone());
+        }
+        if self.cfg.elimination_apart_revoke {
+            for (h, n) in before {
+                let renamed =
+                    alive.contains(&h) && self.labels.get(&h).is_some_and(|(now, _)| *now != n);
+                if renamed {
+                    self.revoke_marks(h, &n);
+                }
+            }
+        }
         let r = self.cfg.swap_radius_m;
         for h in tracks.iter().filter(|h| h.misses == 0) {
             let Some((n, _)) = self.labels.get(&h.id) else {
@@ -932,12 +965,27 @@ impl ImprovedFusion {
             };
             for t in tracks.iter().filter(|t| t.id != h.id) {
                 if (t.x - h.x).hypot(t.y - h.y) > r {
-                    self.apart.entry(t.id).or_default().insert(n.clone());
+                    let marks = self.apart.entry(t.id).or_default();
+                    marks.entry(n.clone()).or_default().insert(h.id);
                 } else if let Some(a) = self.apart.get_mut(&t.id) {
                     a.remove(n);
                 }
             }
         }
+    }
+
+    /// Withdraw the marks "not `name`" that `holder` made (`elimination_apart_revoke`); a mark
+    /// that another holder made too stays.
+    fn revoke_marks(&mut self, holder: u64, name: &str) {
+        for marks in self.apart.values_mut() {
+            if let Some(by) = marks.get_mut(name) {
+                by.remove(&holder);
+                if by.is_empty() {
+                    marks.remove(name);
+                }
+            }
+        }
+        self.stats.apart_revoked += 1;
     }
 
     /// Elimination (change 8): free names of the session onto unnamed tracks, as guesses.
@@ -991,7 +1039,7 @@ impl ImprovedFusion {
                 let o = self.in_odom(t);
                 let apart = self.apart.get(&t.id);
                 for (j, n) in free.iter().enumerate() {
-                    if apart.is_some_and(|a| a.contains(n.as_str())) {
+                    if apart.is_some_and(|a| a.contains_key(n.as_str())) {
                         m[i * nc + j] = APART;
                         continue;
                     }
@@ -1352,6 +1400,7 @@ impl IdentityFusion for ImprovedFusion {
             self.session.clear();
             self.guesses.clear();
             self.apart.clear();
+            self.apart_holders.clear();
             self.close.clear();
             self.encounter_start.clear();
             self.doubt.clear();

@@ -579,3 +579,41 @@ fn a_name_is_not_guessed_onto_a_track_seen_apart_from_its_holder() {
     assert_eq!(bob_named, 1.0);
     assert_eq!(name_of(&b, 2).as_deref(), Some("alice"));
 }
+
+/// Track 1 is named Alice by her faces while track 2 walks 2.5 m away, unnamed: track 2 is
+/// marked "not Alice". Then faces show track 1 is Carol (the tracker had swapped). Returns the
+/// fusion after a few more scans of both.
+fn holder_renamed(revoke: bool) -> ImprovedFusion {
+    let cam = camera();
+    let mut a = ImprovedFusion::new(ImprovedConfig {
+        elimination_apart_revoke: revoke,
+        ..ImprovedConfig::default()
+    })
+    .unwrap();
+    let (p1, p2) = (at(2.0, -10.0), at(3.0, 40.0));
+    let mut t = 0.0;
+    for k in 0..40 {
+        a.on_tracks(s(t), &[tr(1, t, p1), tr(2, t, p2)]);
+        if k < 4 {
+            a.on_faces(s(t), &[face("alice", t, p1)], &cam);
+        } else if (10..20).contains(&k) {
+            a.on_faces(s(t), &[face("carol", t, p1)], &cam);
+        }
+        t += 0.1;
+    }
+    a
+}
+
+#[test]
+fn a_holder_renamed_by_its_faces_withdraws_its_seen_apart_marks() {
+    let a = holder_renamed(true);
+    assert_eq!(name_of(&a, 1).as_deref(), Some("carol"));
+    assert!(a.stats.apart_revoked >= 1);
+    // Alice is free and her wrong holder's mark is gone: the only unnamed track may be her.
+    assert_eq!(name_of(&a, 2).as_deref(), Some("alice"));
+    // Without the withdrawal the wrong holder's mark keeps her name off that track.
+    let b = holder_renamed(false);
+    assert_eq!(name_of(&b, 1).as_deref(), Some("carol"));
+    assert_eq!(b.stats.apart_revoked, 0);
+    assert_eq!(name_of(&b, 2), None);
+}

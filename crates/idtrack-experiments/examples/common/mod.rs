@@ -139,7 +139,8 @@ pub fn start_run(
 }
 
 /// The improved fusion's configuration with the changes named in `IMPROVED_OFF` switched off
-/// (comma-separated: `pending` = `pending_face_s`, `apart` = `elimination_apart`), for an A/B
+/// (comma-separated: `pending` = `pending_face_s`, `apart` = `elimination_apart`, `revoke` =
+/// `elimination_apart_revoke`), for an A/B
 /// within one build.
 pub fn improved_config_from_env() -> idtrack_fusion::ImprovedConfig {
     let off = std::env::var("IMPROVED_OFF").unwrap_or_default();
@@ -148,7 +149,8 @@ pub fn improved_config_from_env() -> idtrack_fusion::ImprovedConfig {
         match k {
             "pending" => cfg.pending_face_s = 0.0,
             "apart" => cfg.elimination_apart = false,
-            _ => eprintln!("IMPROVED_OFF: unknown change `{k}` (pending, apart)"),
+            "revoke" => cfg.elimination_apart_revoke = false,
+            _ => eprintln!("IMPROVED_OFF: unknown change `{k}` (pending, apart, revoke)"),
         }
     }
     cfg
