@@ -340,6 +340,13 @@ fn main() -> anyhow::Result<()> {
     let vs = if std::env::var("ABLATION_SET").as_deref() == Ok("appearance") {
         let mut v = variants();
         v.truncate(2);
+        v.push((
+            "+ appearance, doubt left to faces",
+            Some(ImprovedConfig {
+                appearance_settles_doubt: false,
+                ..appearance_on()
+            }),
+        ));
         v.push(("+ appearance (12)", Some(appearance_on())));
         v
     } else {

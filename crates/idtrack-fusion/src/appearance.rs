@@ -259,7 +259,7 @@ impl AppearanceMean {
 /// Why a track got no descriptor from an image (counted by the caller).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum NoDescriptor {
-    /// Behind the camera, outside the image, or beyond `max_range_m`.
+    /// Behind the camera, the torso's centre outside the image, or beyond `max_range_m`.
     NotInView,
     /// Too few torso pixels at the track's depth (occluded, or the track is not on a person).
     TooFewPixels,
@@ -341,6 +341,10 @@ fn track_appearance(
     } else {
         cfg.default_height_m
     };
+    let mid = 0.5 * (cfg.torso_band[0] + cfg.torso_band[1]) * height;
+    if camera.project(t.x, t.y, mid).is_none() {
+        return Err(NoDescriptor::NotInView);
+    }
     let torso = region(rgb, depth, camera, t, height, cfg.torso_band, cfg)
         .ok_or(NoDescriptor::TooFewPixels)?;
     let legs = region(rgb, depth, camera, t, height, cfg.legs_band, cfg)

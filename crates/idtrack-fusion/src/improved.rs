@@ -73,7 +73,9 @@
 //!     `appearance_margin` nearer to it than to any other, and that name is free (no track holds
 //!     it by evidence, and this track was not seen apart from its holder), each such image adds
 //!     `appearance_evidence` for it, up to `appearance_max_evidence` (one face is worth more, so
-//!     a face always overrides the colour).
+//!     a face always overrides the colour). And (`appearance_settles_doubt`) a pair in doubt
+//!     after a close encounter is settled by the two tracks' appearances once they are apart,
+//!     when both names' appearances are learnt: names kept, or exchanged.
 
 use crate::appearance::{extract, AppearanceConfig, AppearanceDescriptor, AppearanceMean};
 use crate::geometry::{head_height, CameraGeometry};
@@ -241,6 +243,10 @@ pub struct ImprovedConfig {
     pub appearance_evidence: f64,
     /// Appearance adds evidence only up to this (below one face's worth).
     pub appearance_max_evidence: f64,
+    /// With `appearance`: a pair of tracks in doubt after an encounter is settled by their
+    /// appearances once apart, when both names' appearances are learnt and the two tracks match
+    /// them (as they are, or exchanged) by `appearance_margin`. Without it only a face does.
+    pub appearance_settles_doubt: bool,
     pub history_s: f64,
     pub max_extrapolation_s: f64,
     pub require_confirmed: bool,
@@ -294,6 +300,7 @@ impl Default for ImprovedConfig {
             appearance_margin: 2.0,
             appearance_evidence: 0.05,
             appearance_max_evidence: 0.8,
+            appearance_settles_doubt: true,
             history_s: 2.0,
             max_extrapolation_s: 0.3,
             require_confirmed: true,
@@ -470,6 +477,9 @@ pub struct ImprovedStats {
     pub appearance_matches: usize,
     /// Tracks that became named by appearance (their evidence for a name reached `min_evidence`).
     pub appearance_namings: usize,
+    /// Encounter doubts ended by appearance: names as they were, names exchanged.
+    pub appearance_doubt_kept: usize,
+    pub appearance_doubt_swapped: usize,
     /// Holders renamed by evidence whose "seen apart" marks were withdrawn
     /// (`elimination_apart_revoke`).
     pub apart_revoked: usize,
@@ -754,7 +764,72 @@ impl ImprovedFusion {
                 }
             }
         }
+        if self.cfg.appearance_settles_doubt {
+            self.settle_by_appearance();
+        }
         self.relabel();
+    }
+
+    /// A pair in doubt after an encounter (see `swap_radius_m`), apart again, whose two names
+    /// both have a learnt appearance: if the tracks' appearances since they parted match the
+    /// names as they are by `appearance_margin` (summed over both), the doubt ends; if they
+    /// match the names exchanged, the evidence is exchanged and the doubt ends. Otherwise a face
+    /// settles it, as without the cue.
+    fn settle_by_appearance(&mut self) {
+        let pairs: Vec<(u64, u64)> = self
+            .doubt
+            .iter()
+            .filter(|(a, b)| a < b && !self.close.contains(&(**a, **b)))
+            .map(|(a, b)| (*a, *b))
+            .collect();
+        for (a, b) in pairs {
+            let look = |s: &Self, id: u64| {
+                s.track_looks
+                    .get(&id)
+                    .filter(|m| m.samples >= s.cfg.appearance_track_images)
+                    .and_then(|m| m.descriptor())
+            };
+            let name = |s: &Self, id: u64| {
+                s.evidence.get(&id).and_then(|e| {
+                    e.iter()
+                        .filter(|(_, v)| **v >= s.cfg.min_evidence)
+                        .max_by(|x, y| x.1.total_cmp(y.1))
+                        .map(|(n, _)| n.clone())
+                })
+            };
+            let model = |s: &Self, n: &str| {
+                s.name_looks
+                    .get(n)
+                    .filter(|m| m.samples >= s.cfg.appearance_min_name_images)
+                    .and_then(|m| m.descriptor())
+            };
+            let (Some(la), Some(lb), Some(na), Some(nb)) =
+                (look(self, a), look(self, b), name(self, a), name(self, b))
+            else {
+                continue;
+            };
+            let (Some(ma), Some(mb)) = (model(self, &na), model(self, &nb)) else {
+                continue;
+            };
+            if na == nb {
+                continue;
+            }
+            let kept = [la.distance(&ma), lb.distance(&mb)];
+            let swapped = [la.distance(&mb), lb.distance(&ma)];
+            let max = self.cfg.appearance_max_distance;
+            let m = self.cfg.appearance_margin;
+            let fits = |d: [f64; 2]| d[0] <= max && d[1] <= max;
+            if fits(kept) && kept[0] + kept[1] + m <= swapped[0] + swapped[1] {
+                self.stats.appearance_doubt_kept += 1;
+            } else if fits(swapped) && swapped[0] + swapped[1] + m <= kept[0] + kept[1] {
+                self.stats.appearance_doubt_swapped += 1;
+                self.exchange_evidence(a, b);
+            } else {
+                continue;
+            }
+            self.doubt.remove(&a);
+            self.doubt.remove(&b);
+        }
     }
 
     /// The learnt appearance of a name and how many images it was learnt from (change 12).
@@ -847,9 +922,12 @@ impl ImprovedFusion {
         let doubt = |s: &mut Self| {
             s.doubt.insert(a, b);
             s.doubt.insert(b, a);
-            // Their names are learnt from again only after a new face (change 12).
+            // Their names are learnt from again only after a new face, and their appearance
+            // is measured afresh from here (change 12).
             s.face_named.remove(&a);
             s.face_named.remove(&b);
+            s.track_looks.remove(&a);
+            s.track_looks.remove(&b);
         };
         if !(0.0..=self.cfg.swap_motion_max_s).contains(&dt) {
             doubt(self);
@@ -871,16 +949,21 @@ impl ImprovedFusion {
         } else if swapped + m < kept {
             doubt(self);
             self.stats.encounters_swapped_by_motion += 1;
-            let ea = self.evidence.remove(&a);
-            let eb = self.evidence.remove(&b);
-            if let Some(e) = ea {
-                self.evidence.insert(b, e);
-            }
-            if let Some(e) = eb {
-                self.evidence.insert(a, e);
-            }
+            self.exchange_evidence(a, b);
         } else {
             doubt(self);
+        }
+    }
+
+    /// Two tracks' identities were swapped (by the tracker): exchange their evidence.
+    fn exchange_evidence(&mut self, a: u64, b: u64) {
+        let ea = self.evidence.remove(&a);
+        let eb = self.evidence.remove(&b);
+        if let Some(e) = ea {
+            self.evidence.insert(b, e);
+        }
+        if let Some(e) = eb {
+            self.evidence.insert(a, e);
         }
     }
 

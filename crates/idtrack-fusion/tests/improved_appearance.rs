@@ -31,17 +31,11 @@ fn carol(w: f64) -> AppearanceDescriptor {
     look([0.25, 0.50], [0.33, 0.33], 1.2, w)
 }
 
-/// Alice (track 1) and Bob (track 2) are recognised for 2 s at 30 Hz while their colours are
-/// measured; Alice then walks out of the sensors' reach (track 1 ends at 2.5 s). At 10 s (past
-/// any handover) track 7 appears elsewhere, its face not seen, wearing `returning`; its colours
-/// are measured for 1 s. Returns the fusion at 11 s.
-fn leave_and_return(
-    cfg: ImprovedConfig,
-    returning: fn(f64) -> AppearanceDescriptor,
-) -> ImprovedFusion {
+/// Alice (track 1, at `pa`) and Bob (track 2, at `pb`) for 2 s at 30 Hz: their colours in every
+/// image, their faces in every sixth.
+fn learn_alice_and_bob(cfg: ImprovedConfig, pa: (f64, f64), pb: (f64, f64)) -> ImprovedFusion {
     let cam = camera();
     let mut f = ImprovedFusion::new(cfg).unwrap();
-    let (pa, pb) = (at(2.0, 0.0), at(3.0, -20.0));
     for k in 0..60 {
         let t = k as f64 / 30.0;
         let w = 0.005 * ((k % 5) as f64 - 2.0);
@@ -51,6 +45,19 @@ fn leave_and_return(
         }
         f.on_appearance(s(t), &[(1, alice(w)), (2, bob(w))]);
     }
+    f
+}
+
+/// Alice (track 1) and Bob (track 2) are recognised for 2 s at 30 Hz while their colours are
+/// measured; Alice then walks out of the sensors' reach (track 1 ends at 2.5 s). At 10 s (past
+/// any handover) track 7 appears elsewhere, its face not seen, wearing `returning`; its colours
+/// are measured for 1 s. Returns the fusion at 11 s.
+fn leave_and_return(
+    cfg: ImprovedConfig,
+    returning: fn(f64) -> AppearanceDescriptor,
+) -> ImprovedFusion {
+    let (pa, pb) = (at(2.0, 0.0), at(3.0, -20.0));
+    let mut f = learn_alice_and_bob(cfg, pa, pb);
     f.on_tracks(s(2.5), &[tr(2, 2.5, pb)]);
     let pr = at(2.5, 25.0);
     for k in 0..30 {
@@ -173,4 +180,63 @@ fn bad_appearance_config_is_named() {
         let e = ImprovedFusion::new(cfg).unwrap_err().to_string();
         assert!(e.contains(field), "{e}");
     }
+}
+
+/// Alice (track 1) and Bob (track 2) are learnt for 2 s, then stand together (0.3 m apart) for
+/// 4 s, longer than motion can tell (`swap_motion_max_s`), and part: both names in doubt. Then
+/// for 1 s track 1 wears `one` and track 2 wears `two`, no face.
+fn meet_and_part(
+    cfg: ImprovedConfig,
+    one: fn(f64) -> AppearanceDescriptor,
+    two: fn(f64) -> AppearanceDescriptor,
+) -> (ImprovedFusion, bool) {
+    let (pa, pb) = (at(2.0, 15.0), at(2.0, -15.0));
+    let mut f = learn_alice_and_bob(cfg, pa, pb);
+    let m = at(2.0, 0.0);
+    for k in 0..40 {
+        let t = 2.0 + 0.1 * k as f64;
+        f.on_tracks(
+            s(t),
+            &[tr(1, t, (m.0, m.1 + 0.15)), tr(2, t, (m.0, m.1 - 0.15))],
+        );
+    }
+    let mut doubt = false;
+    for k in 0..30 {
+        let t = 6.0 + k as f64 / 30.0;
+        let w = 0.005 * ((k % 5) as f64 - 2.0);
+        f.on_tracks(s(t), &[tr(1, t, pa), tr(2, t, pb)]);
+        doubt |= f.in_doubt(1) && f.in_doubt(2);
+        f.on_appearance(s(t), &[(1, one(w)), (2, two(w))]);
+    }
+    (f, doubt)
+}
+
+#[test]
+fn a_doubt_after_an_encounter_is_settled_by_the_clothes() {
+    // The ids kept: the doubt ends, names as they were.
+    let (f, doubted) = meet_and_part(on(), alice, bob);
+    assert!(doubted, "the encounter put both names in doubt");
+    assert!(!f.in_doubt(1) && !f.in_doubt(2));
+    assert_eq!(f.label_of(1).map(|l| l.0), Some("alice"));
+    assert_eq!(f.label_of(2).map(|l| l.0), Some("bob"));
+    assert_eq!(f.stats.appearance_doubt_kept, 1);
+    // The tracker swapped them: track 1 now wears Bob's clothes; the names are exchanged.
+    let (f, _) = meet_and_part(on(), bob, alice);
+    assert!(!f.in_doubt(1) && !f.in_doubt(2));
+    assert_eq!(f.label_of(1).map(|l| l.0), Some("bob"));
+    assert_eq!(f.label_of(2).map(|l| l.0), Some("alice"));
+    assert_eq!(f.stats.appearance_doubt_swapped, 1);
+    // Without it a face is needed: the doubt stays.
+    let (f, _) = meet_and_part(
+        ImprovedConfig {
+            appearance_settles_doubt: false,
+            ..on()
+        },
+        bob,
+        alice,
+    );
+    assert!(f.in_doubt(1) && f.in_doubt(2));
+    // Clothes that match neither name settle nothing.
+    let (f, _) = meet_and_part(on(), carol, carol);
+    assert!(f.in_doubt(1) && f.in_doubt(2));
 }
