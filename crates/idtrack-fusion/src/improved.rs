@@ -62,7 +62,8 @@
 //!     start-up) was recognised before there was a track to name, and was lost. Such a face now
 //!     waits `pending_face_s` and is assigned to a track confirmed meanwhile, at its state at
 //!     the face's stamp (Exp 2, seeds 1 and 5: Biden named at 0.2 s instead of 8 s).
-//! 12. **Appearance** (`appearance`, the paper's own suggestion: clothing colour). The colour of
+//! 12. **Appearance** (`appearance`, off by default; the paper's own suggestion: clothing
+//!     colour; measured in docs/experiments.md, "Appearance cue (change 12)"). The colour of
 //!     each track's shirt and trousers is measured in every colour image, at the track's depth
 //!     ([`crate::appearance`]). While a face confidently names a track (a face was assigned to
 //!     that track, its name's confidence is at least `appearance_learn_min_confidence`, it is not
@@ -233,8 +234,10 @@ pub struct ImprovedConfig {
     pub appearance_name_images: usize,
     /// Largest distance ([`AppearanceDescriptor::distance`], in units of one person's spread)
     /// from a track's appearance to a name's for the track to be that person. Chosen from the
-    /// measured distances (docs/experiments.md, "Appearance cue"): 99 % of same-person
-    /// distances are below it, and almost no different-people distances.
+    /// measured distances (docs/experiments.md, "Appearance cue"; means of 10 images, people at
+    /// their true positions, 6 scenarios x 6 seeds): one person 99 % below 0.54, largest 3.8;
+    /// the only different people below 2.6 are Exp 4's grey and black shirts (0.9), whom
+    /// `appearance_margin` keeps from deciding between each other.
     pub appearance_max_distance: f64,
     /// The nearest name must be at least this much nearer than the second nearest (people
     /// dressed alike are told apart by faces only).
