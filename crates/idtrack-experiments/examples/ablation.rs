@@ -11,7 +11,7 @@ use idtrack_core::{ControlInput, Controller, SensorMessage, Twist};
 use idtrack_experiments::face_model::FaceModelParams;
 use idtrack_experiments::pipeline::Pipeline;
 use idtrack_experiments::runner::{
-    follow_mode, gallery_names, scenario, FaceSource, ModelFaces, RunSettings,
+    follow_mode, gallery_names, scenario, EndWatch, FaceSource, ModelFaces, RunSettings,
 };
 use idtrack_experiments::scoring::RunScorer;
 use idtrack_experiments::Method;
@@ -281,26 +281,6 @@ fn distances(exps: &[String], seeds: &[u64]) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Whether the robot is where its mode wants it at the end (the experiments' `following_at_end`:
-/// in at least 80 % of the last 5 s the target within 1.5 m and 45 deg for following, within
-/// 20 deg for facing, anyone within 2 m for follow-closest).
-fn on_target(mode: &FollowMode, gt: &idtrack_core::GroundTruthFrame) -> bool {
-    let people = gt.people_in_base();
-    let find = |n: &str| {
-        people
-            .iter()
-            .find(|p| p.1 == n)
-            .map(|p| (p.2.hypot(p.3), p.3.atan2(p.2).abs()))
-    };
-    match mode {
-        FollowMode::FaceTarget(n) => find(n).is_some_and(|(_, b)| b < 20f64.to_radians()),
-        FollowMode::FollowTarget(n) => {
-            find(n).is_some_and(|(d, b)| d < 1.5 && b < 45f64.to_radians())
-        }
-        FollowMode::FollowClosest => people.iter().any(|p| p.2.hypot(p.3) < 2.0),
-    }
-}
-
 fn main() -> anyhow::Result<()> {
     let a: Vec<String> = std::env::args().collect();
     if a.get(1).map(String::as_str) == Some("distances") {
@@ -403,7 +383,8 @@ fn main() -> anyhow::Result<()> {
                 .iter()
                 .map(|_| RunScorer::new(sc.target.clone()))
                 .collect::<anyhow::Result<Vec<_>>>()?;
-            let mut ends: Vec<(f64, bool)> = Vec::new();
+            // The experiments' criterion, fed every ground-truth frame.
+            let mut watch = mode.clone().map(EndWatch::new);
             let t0 = std::time::Instant::now();
             while !sim.is_done() {
                 let msgs = sim.step(&mut rig);
@@ -415,8 +396,8 @@ fn main() -> anyhow::Result<()> {
                     SensorMessage::GroundTruth(g) => Some(g),
                     _ => None,
                 });
-                if let (Some(m), Some(gt)) = (&mode, gt) {
-                    ends.push((gt.stamp.secs_f64(), on_target(m, gt)));
+                if let (Some(w), Some(gt)) = (watch.as_mut(), gt) {
+                    w.update(gt);
                 }
                 if let (Some(stamp), Some(gt)) = (scan, gt) {
                     for (p, s) in rig.passive.iter().zip(scorers.iter_mut()) {
@@ -424,15 +405,8 @@ fn main() -> anyhow::Result<()> {
                     }
                 }
             }
-            if mode.is_some() {
-                let end = ends.last().map_or(0.0, |e| e.0);
-                let tail: Vec<bool> = ends
-                    .iter()
-                    .filter(|e| e.0 >= end - 5.0)
-                    .map(|e| e.1)
-                    .collect();
-                let ok = tail.iter().filter(|x| **x).count() as f64 / tail.len().max(1) as f64;
-                following[ei].push(ok >= 0.8);
+            if let Some(w) = &watch {
+                following[ei].push(w.following_at_end());
             }
             eprintln!(
                 "{exp} seed {seed}: {:.0} s simulated in {:.1} s",

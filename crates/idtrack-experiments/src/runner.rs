@@ -209,8 +209,9 @@ impl Controller for Rig<'_> {
     }
 }
 
-/// Tracks how the robot is doing at the end of a closed-loop run.
-struct EndWatch {
+/// Tracks how the robot is doing at the end of a closed-loop run: the experiments'
+/// `following_at_end` criterion (also used by the diagnostics, so they score it the same way).
+pub struct EndWatch {
     mode: FollowMode,
     window_s: f64,
     /// (time, ok, distance)
@@ -218,7 +219,18 @@ struct EndWatch {
 }
 
 impl EndWatch {
-    fn update(&mut self, gt: &GroundTruthFrame) {
+    /// A watch over the last 5 s of the run.
+    pub fn new(mode: FollowMode) -> Self {
+        EndWatch {
+            mode,
+            window_s: 5.0,
+            samples: vec![],
+        }
+    }
+
+    /// One ground-truth frame: is the robot where its mode wants it (target within 1.5 m and
+    /// 45 deg when following, within 20 deg when facing, anyone within 2 m for follow-closest)?
+    pub fn update(&mut self, gt: &GroundTruthFrame) {
         let people = gt.people_in_base();
         let t = gt.stamp.secs_f64();
         let (ok, d) = match &self.mode {
@@ -244,7 +256,9 @@ impl EndWatch {
         self.samples.push((t, ok, d));
     }
 
-    fn outcome(&self, robot: &FollowingRobot<Pipeline>) -> FollowOutcome {
+    /// Whether the robot was where its mode wants it in at least 80 % of the frames of the last
+    /// `window_s` seconds.
+    pub fn following_at_end(&self) -> bool {
         let end = self.samples.last().map(|s| s.0).unwrap_or(0.0);
         let tail: Vec<_> = self
             .samples
@@ -252,12 +266,16 @@ impl EndWatch {
             .filter(|s| s.0 >= end - self.window_s)
             .collect();
         let ok = tail.iter().filter(|s| s.1).count() as f64 / tail.len().max(1) as f64;
+        ok >= 0.8
+    }
+
+    fn outcome(&self, robot: &FollowingRobot<Pipeline>) -> FollowOutcome {
         let n = robot.commands.len().max(1) as f64;
         let share =
             |r: StopReason| robot.commands.iter().filter(|c| c.stop == Some(r)).count() as f64 / n;
         FollowOutcome {
             final_target_distance_m: self.samples.last().map(|s| s.2).unwrap_or(f64::NAN),
-            following_at_end: ok >= 0.8,
+            following_at_end: self.following_at_end(),
             min_clearance_m: robot.closest_return_seen_m,
             stopped_target_lost: share(StopReason::TargetLost),
             stopped_identity_uncertain: share(StopReason::IdentityUncertain),
@@ -324,11 +342,7 @@ pub fn run_seed(
                 let driver = FollowingRobot::new(pipeline, ctl, sim.laser_mount());
                 let mut rig = Rig::new(source.as_mut(), vec![], Some(driver), sim.camera_mount());
                 let mut scorers = vec![RunScorer::new(sc.target.clone())?];
-                let mut watch = EndWatch {
-                    mode: mode.clone(),
-                    window_s: 5.0,
-                    samples: vec![],
-                };
+                let mut watch = EndWatch::new(mode.clone());
                 drive(&mut sim, &mut rig, &mut scorers, Some(&mut watch))?;
                 let wall = t0.elapsed().as_secs_f64();
                 let robot = rig.driver.as_ref().expect("driver");

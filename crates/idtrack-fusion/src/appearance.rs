@@ -20,7 +20,7 @@
 //! Pure functions of the images, the camera geometry and the tracks: no ground truth.
 
 use crate::geometry::CameraGeometry;
-use crate::snnts::positive;
+use crate::snnts::{non_negative, positive};
 use idtrack_core::{DepthImage, InputError, RgbImage, Track};
 use serde::{Deserialize, Serialize};
 
@@ -106,13 +106,7 @@ impl AppearanceConfig {
         ] {
             positive(src, f, v)?;
         }
-        if !(self.surface_offset_m.is_finite() && self.surface_offset_m >= 0.0) {
-            return Err(InputError::bad_field(
-                src,
-                "surface_offset_m",
-                format!("must be >= 0, got {}", self.surface_offset_m),
-            ));
-        }
+        non_negative(src, "surface_offset_m", self.surface_offset_m)?;
         if !(0.0..=10.0).contains(&self.legs_min_fraction) {
             return Err(InputError::bad_field(
                 src,

@@ -81,7 +81,7 @@
 use crate::appearance::{extract, AppearanceConfig, AppearanceDescriptor, AppearanceMean};
 use crate::geometry::{head_height, CameraGeometry};
 use crate::history::TrackHistory;
-use crate::snnts::positive;
+use crate::snnts::{non_negative, positive};
 use crate::IdentityFusion;
 use idtrack_core::{
     wrap_angle, DepthImage, FaceObservation, IdentifiedPerson, InputError, Pose2D, RgbImage, Stamp,
@@ -400,13 +400,7 @@ impl ImprovedConfig {
         ] {
             positive(src, f, v)?;
         }
-        if !(self.appearance_margin.is_finite() && self.appearance_margin >= 0.0) {
-            return Err(InputError::bad_field(
-                src,
-                "appearance_margin",
-                format!("must be >= 0, got {}", self.appearance_margin),
-            ));
-        }
+        non_negative(src, "appearance_margin", self.appearance_margin)?;
         for (f, v) in [
             (
                 "appearance_min_name_images",

@@ -53,13 +53,7 @@ impl SnntsConfig {
         let src = "snnts config";
         positive(src, "theta_thres_deg", self.theta_thres_deg)?;
         positive(src, "history_s", self.history_s)?;
-        if !(self.max_extrapolation_s.is_finite() && self.max_extrapolation_s >= 0.0) {
-            return Err(InputError::bad_field(
-                src,
-                "max_extrapolation_s",
-                format!("must be >= 0, got {}", self.max_extrapolation_s),
-            ));
-        }
+        non_negative(src, "max_extrapolation_s", self.max_extrapolation_s)?;
         Ok(())
     }
 }
@@ -72,6 +66,19 @@ pub(crate) fn positive(src: &str, field: &str, v: f64) -> Result<(), InputError>
             src,
             field,
             format!("must be a finite number > 0, got {v}"),
+        ))
+    }
+}
+
+/// A config value that must be a finite number >= 0 (0 allowed, unlike [`positive`]).
+pub(crate) fn non_negative(src: &str, field: &str, v: f64) -> Result<(), InputError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(InputError::bad_field(
+            src,
+            field,
+            format!("must be >= 0, got {v}"),
         ))
     }
 }
