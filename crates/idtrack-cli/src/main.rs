@@ -5,6 +5,8 @@
 mod eval;
 mod experiments;
 mod face;
+#[cfg(feature = "face")]
+mod identify;
 mod sim;
 mod track;
 
@@ -44,6 +46,9 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Reproduce the paper's five experiments with every method.
     Experiments(experiments::ExperimentsArgs),
+    /// Who is where: tracker, face networks and identity fusion over a recording (MCAP or ROS1 bag).
+    #[cfg(feature = "face")]
+    Identify(identify::IdentifyArgs),
 }
 
 fn main() {
@@ -58,6 +63,8 @@ fn main() {
         Command::Face(c) => face::face(c),
         Command::Eval(a) => eval::run(a),
         Command::Experiments(a) => experiments::run(a),
+        #[cfg(feature = "face")]
+        Command::Identify(a) => identify::identify(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -928,7 +928,7 @@ fn inspect(a: InspectArgs) -> Result<()> {
     Ok(())
 }
 
-fn mount_from(v: &[f64], what: &str) -> Result<SensorMount> {
+pub(crate) fn mount_from(v: &[f64], what: &str) -> Result<SensorMount> {
     if v.len() != 5 || v.iter().any(|x| !x.is_finite()) {
         bail!("{what}: expected 5 finite numbers x,y,z,yaw,pitch, got {v:?}");
     }

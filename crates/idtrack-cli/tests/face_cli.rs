@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod common;
-use common::{failed, idtrack, succeeded};
+use common::{face_models_or_skip, failed, idtrack, succeeded};
 
 /// `idtrack face SUB --gallery GALLERY`, for the test to add the rest.
 fn face(sub: &str, gallery: impl AsRef<std::ffi::OsStr>) -> Command {
@@ -22,29 +22,11 @@ fn face(sub: &str, gallery: impl AsRef<std::ffi::OsStr>) -> Command {
     c
 }
 
-fn in_ci() -> bool {
-    std::env::var("CI").map(|v| v == "true").unwrap_or(false)
-}
-
 /// The shared photos and the installed models (MTCNN, MobileFaceNet, RetinaFace), or None (skip).
 fn setup() -> Option<PathBuf> {
     shared_file("data/faces/knn_examples/train/obama/obama.jpg")?;
-    let store = idtrack_face::ModelStore::new(None);
-    for m in [
-        idtrack_face::models::PNET,
-        idtrack_face::models::RNET,
-        idtrack_face::models::ONET,
-        idtrack_face::models::MOBILEFACENET,
-        idtrack_face::models::RETINAFACE,
-    ] {
-        if let Err(e) = store.require(&m) {
-            if in_ci() {
-                panic!("face models missing in CI: {e:#}");
-            }
-            eprintln!("skipping: {e:#}");
-            return None;
-        }
-    }
+    use idtrack_face::models::{MOBILEFACENET, ONET, PNET, RETINAFACE, RNET};
+    face_models_or_skip(&[PNET, RNET, ONET, MOBILEFACENET, RETINAFACE])?;
     shared_file("data/faces")
 }
 

@@ -26,3 +26,20 @@ pub fn failed(out: Output) -> String {
     assert!(!out.status.success(), "expected a failure, it succeeded");
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
+
+/// The installed face `models` (`idtrack models install`, as scripts/test.sh does), or None after
+/// a message, so the test skips; with `CI=true` a missing model fails instead.
+#[cfg(feature = "face")]
+pub fn face_models_or_skip(models: &[idtrack_face::models::ModelFile]) -> Option<()> {
+    let store = idtrack_face::ModelStore::new(None);
+    for m in models {
+        if let Err(e) = store.require(m) {
+            if std::env::var("CI").is_ok_and(|v| v == "true") {
+                panic!("face models missing in CI: {e:#}");
+            }
+            eprintln!("skipping: {e:#}");
+            return None;
+        }
+    }
+    Some(())
+}
