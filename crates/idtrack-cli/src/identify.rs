@@ -55,6 +55,10 @@ pub struct IdentifyArgs {
     /// Camera info topic of the colour camera (ROS1 bags).
     #[arg(long, default_value = "/camera/color/camera_info")]
     pub camera_info_topic: String,
+    /// Odometry topic, `nav_msgs/Odometry` (ROS1 bags; optional: without it the tracker assumes
+    /// the robot stands still). Non-finite poses are skipped and counted.
+    #[arg(long, default_value = "/odom")]
+    pub odom_topic: String,
     /// Laser mount in the base frame: x,y,z,yaw,pitch (metres, radians). Default: the
     /// simulator's robot.
     #[arg(long, value_delimiter = ',')]
@@ -86,6 +90,8 @@ struct Counts {
     images: u64,
     images_recognised: u64,
     recognition_failures: u64,
+    /// Odometry messages with a non-finite pose or twist (skipped).
+    bad_odometry: u64,
     faces: u64,
     named_faces: u64,
     rows: u64,
@@ -159,6 +165,29 @@ fn for_each_message(
                     },
                 )?,
             ];
+            if has(&a.odom_topic) {
+                streams.push(stream(
+                    bag.odometry(&a.odom_topic),
+                    &src,
+                    &a.odom_topic,
+                    move |m| {
+                        let (odom, twist) = m.value;
+                        // A bag has no true pose: the odometry stands in (perception reads only
+                        // the odometry).
+                        SensorMessage::Robot(idtrack_core::RobotState {
+                            stamp: fix(m.header.stamp, m.record_time),
+                            pose: odom,
+                            odom,
+                            twist,
+                        })
+                    },
+                )?);
+            } else {
+                eprintln!(
+                    "{src}: no odometry topic {}: tracks assume the robot stands still",
+                    a.odom_topic
+                );
+            }
             if has(&a.depth_topic) {
                 streams.push(stream(
                     bag.depth_images(&a.depth_topic),
@@ -316,6 +345,9 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
                 n.scans += 1;
                 pending = Some(s.stamp);
             }
+            SensorMessage::Robot(r) if !r.values().iter().all(|v| v.is_finite()) => {
+                n.bad_odometry += 1;
+            }
             _ => pipeline.on_message(&msg),
         }
         Ok(())
@@ -327,8 +359,8 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
     let e = &pipeline.errors;
     eprintln!(
         "{}: {} scans ({} unusable), {} images ({} through the face networks, {} failed, {:.3} s \
-         each), {} faces ({} named), {} depth frames unusable, {} faces before camera info; \
-         {:.1} s",
+         each), {} faces ({} named), {} depth frames unusable, {} odometry messages unusable, \
+         {} faces before camera info; {:.1} s",
         a.input.display(),
         n.scans,
         e.bad_scans,
@@ -339,6 +371,7 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
         n.faces,
         n.named_faces,
         e.bad_depth,
+        n.bad_odometry,
         e.faces_before_camera_info,
         t0.elapsed().as_secs_f64()
     );

@@ -8,7 +8,7 @@
 
 use crate::error::{DecodeError, IoError};
 use crate::ros1::{self, Positions, Ros1Header};
-use idtrack_core::{CameraInfo, DepthImage, LaserScan, RgbImage, Stamp};
+use idtrack_core::{CameraInfo, DepthImage, LaserScan, Pose2D, RgbImage, Stamp, Twist};
 use rosbag::{ChunkRecord, ChunkRecordsIterator, IndexRecord, MessageRecord, RosBag};
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::path::{Path, PathBuf};
@@ -18,6 +18,7 @@ pub const LASER_SCAN: &str = "sensor_msgs/LaserScan";
 pub const POSE_ARRAY: &str = "geometry_msgs/PoseArray";
 pub const IMAGE: &str = "sensor_msgs/Image";
 pub const CAMERA_INFO: &str = "sensor_msgs/CameraInfo";
+pub const ODOMETRY: &str = "nav_msgs/Odometry";
 
 /// A topic of a bag (or MCAP file): its name, message type and number of messages.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -296,6 +297,16 @@ impl Bag {
         self.messages(topic, IMAGE, |b| {
             let img = ros1::decode_image(b)?;
             Ok((img.header.clone(), img.to_depth()?))
+        })
+    }
+
+    /// Streams `nav_msgs/Odometry` of `topic` as (planar pose, twist).
+    pub fn odometry(
+        &self,
+        topic: &str,
+    ) -> Result<impl Iterator<Item = BagItem<(Pose2D, Twist)>> + '_, IoError> {
+        self.messages(topic, ODOMETRY, |b| {
+            ros1::decode_odometry(b).map(|(h, p, t)| (h, (p, t)))
         })
     }
 
@@ -623,6 +634,34 @@ mod tests {
             indexed,
         );
         (bag, rgb, [d16, d32], info)
+    }
+
+    #[test]
+    fn odometry_from_a_bag() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("odom.bag");
+        let poses = [Pose2D::new(0.0, 0.0, 0.0), Pose2D::new(0.5, -0.1, 2.0)];
+        let msgs: Vec<(u32, u64, Vec<u8>)> = poses
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                let ns = 1_000_000_000 + 100_000_000 * i as u64;
+                let t = ros1::ros_time(Stamp::from_nanos(ns as i64)).unwrap();
+                let twist = Twist::new(0.3, 0.1 * i as f64);
+                (0, ns, ros1::encode_odometry(q, &twist, i as u32, t))
+            })
+            .collect();
+        std::fs::write(&p, write_bag(&[("/odom", ODOMETRY)], &msgs, true)).unwrap();
+        let bag = Bag::open(&p).unwrap();
+        let got: Vec<_> = bag.odometry("/odom").unwrap().map(|m| m.unwrap()).collect();
+        assert_eq!(got.len(), 2);
+        assert_eq!(got[1].header.stamp, Stamp::from_nanos(1_100_000_000));
+        let (pose, twist) = got[1].value;
+        assert_eq!((pose.x, pose.y), (0.5, -0.1));
+        assert!((pose.theta - 2.0).abs() < 1e-12);
+        assert_eq!((twist.linear, twist.angular), (0.3, 0.1));
+        // A topic the bag does not have is an error.
+        assert!(bag.odometry("/nothing").is_err());
     }
 
     #[test]

@@ -669,6 +669,32 @@ pub(crate) fn encode_odometry(
     w.buf
 }
 
+/// Decodes `nav_msgs/Odometry` into its header, the planar pose (x, y and the yaw of the
+/// orientation, whatever its roll and pitch) and the forward and yaw rates. Values are returned
+/// as they are, non-finite ones included: the caller decides to skip them.
+pub fn decode_odometry(
+    data: &[u8],
+) -> Result<(Ros1Header, idtrack_core::Pose2D, Twist), DecodeError> {
+    let mut c = Cursor::new(data);
+    let header = c.header()?;
+    c.string("child_frame_id")?;
+    let x = c.f64("pose.pose.position.x")?;
+    let y = c.f64("pose.pose.position.y")?;
+    c.f64("pose.pose.position.z")?;
+    let [qx, qy, qz, qw] = c.f64_fixed::<4>("pose.pose.orientation")?;
+    c.f64_fixed::<36>("pose.covariance")?;
+    let lx = c.f64("twist.twist.linear.x")?;
+    c.f64_fixed::<4>("twist.twist.linear.y")?;
+    let az = c.f64("twist.twist.angular.z")?;
+    c.f64_fixed::<36>("twist.covariance")?;
+    let theta = (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz));
+    Ok((
+        header,
+        idtrack_core::Pose2D::new(x, y, theta),
+        Twist::new(lx, az),
+    ))
+}
+
 /// One transform of a `tf2_msgs/TFMessage`: the pose of `child` in `parent`.
 pub(crate) struct Transform<'a> {
     pub parent: &'a str,
@@ -724,6 +750,23 @@ mod tests {
             range_max: 25.0,
             ranges: vec![1.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 0.0, 3.5],
             intensities: vec![],
+        }
+    }
+
+    #[test]
+    fn odometry_round_trip_keeps_the_planar_pose_and_twist() {
+        for theta in [0.0, 1.0, -2.5, 3.1] {
+            let pose = idtrack_core::Pose2D::new(1.5, -0.25, theta);
+            let twist = Twist::new(0.4, -0.3);
+            let bytes = encode_odometry(&pose, &twist, 3, (10, 5));
+            let (h, p, t) = decode_odometry(&bytes).unwrap();
+            assert_eq!((h.seq, h.frame_id.as_str()), (3, "odom"));
+            assert_eq!((p.x, p.y), (pose.x, pose.y));
+            assert!((p.theta - theta).abs() < 1e-12, "{theta}: {}", p.theta);
+            assert_eq!((t.linear, t.angular), (0.4, -0.3));
+            // Cut anywhere, it names a field.
+            let e = decode_odometry(&bytes[..bytes.len() - 9]).unwrap_err();
+            assert!(e.to_string().contains("twist.covariance"), "{e}");
         }
     }
 
