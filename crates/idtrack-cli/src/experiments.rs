@@ -116,8 +116,18 @@ pub struct CalibrateArgs {
     /// Experiments to measure on.
     #[arg(long, value_delimiter = ',', default_value = "exp1,exp2,exp3,exp5")]
     pub exp: Vec<String>,
+    /// Number of seeds measured.
     #[arg(long, default_value_t = 1)]
     pub seeds: u64,
+    /// The first seed (seeds first-seed .. first-seed + seeds - 1): measure on seeds the
+    /// real-against-model comparison does not use.
+    #[arg(long, default_value_t = 1)]
+    pub first_seed: u64,
+    /// Drive the following experiments in closed loop with these methods' followers on the real
+    /// faces (the views `--faces real` gives), one run per method; default: the simulator's
+    /// ground-truth controller.
+    #[arg(long, value_delimiter = ',')]
+    pub drive: Vec<String>,
     #[arg(long)]
     pub gallery: Option<PathBuf>,
     #[arg(long)]
@@ -306,12 +316,18 @@ fn real_faces(
 fn calibrate(a: CalibrateArgs) -> anyhow::Result<()> {
     let rec =
         idtrack_experiments::real_faces::recogniser(a.gallery.as_deref(), a.models_dir.as_deref())?;
+    let drive = a
+        .drive
+        .iter()
+        .map(|k| Method::from_key(k).with_context(|| format!("--drive: unknown method `{k}`")))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let t0 = Instant::now();
     let (mut params, report) = idtrack_experiments::calibrate::calibrate(
         &a.exp,
-        (1..=a.seeds).collect(),
+        (a.first_seed..a.first_seed + a.seeds).collect(),
         a.seconds,
         a.camera_rate,
+        &drive,
         rec,
         &mut |line| eprintln!("[{:>5.0} s] {line}", t0.elapsed().as_secs_f64()),
     )?;

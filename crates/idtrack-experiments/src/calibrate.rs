@@ -9,14 +9,19 @@
 //! nearer and one step more frontal ([`FaceModelParams::bound_unmeasured`]), and the report says
 //! how many did.
 
-use crate::face_model::{forget_hidden, BinnedView, FaceModelParams, FaceOutcome};
+use crate::face_model::{forget_hidden, BinnedView, FaceModelParams, FaceOutcome, EPISODE_LAG_S};
+use crate::runner::{run_seed, FaceSource, RunSettings};
+use crate::Method;
 use idtrack_core::{
-    CameraInfo, ControlInput, Controller, FaceObservation, RgbImage, SensorMessage, Twist,
+    CameraInfo, ControlInput, Controller, FaceObservation, GroundTruthFrame, RgbImage,
+    SensorMessage, Twist,
 };
 use idtrack_fusion::CameraGeometry;
 use idtrack_sim::{GroundTruthController, Scenario, Simulator};
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::fmt::Write;
+use std::rc::Rc;
 
 /// Bins with fewer trials borrow from neighbours.
 pub const MIN_SAMPLES: u64 = 8;
@@ -39,16 +44,74 @@ struct Bin {
     wrong: u64,
 }
 
+/// Which recognised face (index into `faces`) belongs to each visible face in `views`, in order:
+/// the unused face whose box contains the projected head centre, or whose centre lies within
+/// 0.7 face heights (+ 4 px) of it, nearest first. The rest of `faces` matched nobody (the
+/// calibration's false detections).
+pub fn match_faces(views: &[BinnedView], faces: &[FaceObservation]) -> Vec<Option<usize>> {
+    let mut used = vec![false; faces.len()];
+    views
+        .iter()
+        .map(|BinnedView { view, .. }| {
+            let best = faces
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| !used[*i])
+                .map(|(i, f)| {
+                    let d = (f.u - view.u).hypot(f.v - view.v);
+                    let inside = view.u >= f.bbox.x
+                        && view.u <= f.bbox.x + f.bbox.w
+                        && view.v >= f.bbox.y
+                        && view.v <= f.bbox.y + f.bbox.h;
+                    (i, d, inside)
+                })
+                .filter(|(_, d, inside)| *inside || *d < 0.7 * view.face_px + 4.0)
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(i, _, _)| i);
+            if let Some(i) = best {
+                used[i] = true;
+            }
+            best
+        })
+        .collect()
+}
+
+/// One detected face: for the box centre's column model.
+#[derive(Clone, Copy)]
+struct Det {
+    dbin: usize,
+    /// Box centre column minus the projected head centre's, pixels.
+    u_err: f64,
+    surface_shift_px: f64,
+}
+
+/// One trial kept for the episode estimate.
+#[derive(Clone, Copy)]
+struct Trial {
+    t: f64,
+    bin: (usize, usize),
+    outcome: FaceOutcome,
+}
+
+/// A person's last trial: bin, outcome, index of its detection in `Tally::dets`.
+type LastTrial = ((usize, usize), FaceOutcome, Option<usize>);
+
 /// Counts gathered from images; turned into parameters by [`Tally::params`].
 pub struct Tally {
     template: FaceModelParams,
     bins: Vec<Vec<Bin>>,
-    u_err: Vec<Vec<f64>>,
+    dets: Vec<Det>,
+    /// Indices into `dets` of one person's detections in two consecutive images.
+    det_pairs: Vec<(usize, usize)>,
     box_ratio: Vec<f64>,
     frames: u64,
     false_detections: u64,
-    /// Per person: last (bin, outcome) for the persistence estimate.
-    last: HashMap<u32, ((usize, usize), FaceOutcome)>,
+    /// Per person: last (bin, outcome, index of its detection in `dets`) and the current
+    /// episode's trials (a face coming into view starts an episode).
+    last: HashMap<u32, LastTrial>,
+    episode: HashMap<u32, Vec<Trial>>,
+    /// Ended episodes.
+    episodes: Vec<Vec<Trial>>,
     repeats: u64,
     pairs: u64,
     /// Expected repeats by chance (sum of squared outcome shares of the bin) over the same pairs.
@@ -65,7 +128,10 @@ impl Tally {
         );
         Tally {
             bins: vec![vec![Bin::default(); ny]; nd],
-            u_err: vec![Vec::new(); nd],
+            dets: Vec::new(),
+            det_pairs: Vec::new(),
+            episode: HashMap::new(),
+            episodes: Vec::new(),
             box_ratio: Vec::new(),
             frames: 0,
             false_detections: 0,
@@ -86,35 +152,37 @@ impl Tally {
         faces: &[FaceObservation],
     ) {
         self.frames += 1;
-        let mut used = vec![false; faces.len()];
         let views = self.template.visible_faces(gt, camera);
+        let matched = match_faces(&views, faces);
         forget_hidden(&mut self.last, gt, &views);
-        for BinnedView { person, view, bin } in views {
+        // Episodes of faces no longer in view end.
+        let ended: Vec<u32> = self
+            .episode
+            .keys()
+            .filter(|id| !self.last.contains_key(id))
+            .copied()
+            .collect();
+        for id in ended {
+            if let Some(e) = self.episode.remove(&id) {
+                self.episodes.push(e);
+            }
+        }
+        for (&BinnedView { person, view, bin }, best) in views.iter().zip(&matched) {
             let person = &gt.people[person];
-            // The recognised face for this person: box contains the head, or nearest centre.
-            let best = faces
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| !used[*i])
-                .map(|(i, f)| {
-                    let d = (f.u - view.u).hypot(f.v - view.v);
-                    let inside = view.u >= f.bbox.x
-                        && view.u <= f.bbox.x + f.bbox.w
-                        && view.v >= f.bbox.y
-                        && view.v <= f.bbox.y + f.bbox.h;
-                    (i, d, inside)
-                })
-                .filter(|(_, d, inside)| *inside || *d < 0.7 * view.face_px + 4.0)
-                .min_by(|a, b| a.1.total_cmp(&b.1));
             let b = &mut self.bins[bin.0][bin.1];
             b.trials += 1;
-            let outcome = match best {
+            let mut det = None;
+            let outcome = match *best {
                 None => FaceOutcome::NotDetected,
-                Some((i, _, _)) => {
-                    used[i] = true;
+                Some(i) => {
                     b.detected += 1;
                     let f = &faces[i];
-                    self.u_err[bin.0].push(f.u - view.u);
+                    det = Some(self.dets.len());
+                    self.dets.push(Det {
+                        dbin: bin.0,
+                        u_err: f.u - view.u,
+                        surface_shift_px: view.surface_shift_px,
+                    });
                     if view.face_px > 1.0 {
                         self.box_ratio.push(f.bbox.h / view.face_px);
                     }
@@ -129,7 +197,7 @@ impl Tally {
                     }
                 }
             };
-            if let Some((lb, lo)) = self.last.get(&person.id) {
+            if let Some((lb, lo, ld)) = self.last.get(&person.id) {
                 if *lb == bin {
                     self.pairs += 1;
                     self.pair_bins.push(bin);
@@ -137,10 +205,18 @@ impl Tally {
                         self.repeats += 1;
                     }
                 }
+                if let (Some(a), Some(b)) = (*ld, det) {
+                    self.det_pairs.push((a, b));
+                }
             }
-            self.last.insert(person.id, (bin, outcome));
+            self.last.insert(person.id, (bin, outcome, det));
+            self.episode.entry(person.id).or_default().push(Trial {
+                t: gt.stamp.secs_f64(),
+                bin,
+                outcome,
+            });
         }
-        self.false_detections += used.iter().filter(|u| !**u).count() as u64;
+        self.false_detections += (faces.len() - matched.iter().flatten().count()) as u64;
     }
 
     /// The model parameters and a readable report of what was measured.
@@ -190,12 +266,44 @@ impl Tally {
                 }
                 p.samples[i][j] = b.trials;
             }
-            let e = &self.u_err[i];
+        }
+        // Box centre column: the share explained by the face surface's shift (least squares
+        // through the origin), then the spread of the rest per distance bin and its correlation
+        // between consecutive images of one person.
+        let (sxy, sxx) = self.dets.iter().fold((0.0, 0.0), |a, d| {
+            (
+                a.0 + d.u_err * d.surface_shift_px,
+                a.1 + d.surface_shift_px.powi(2),
+            )
+        });
+        if self.dets.len() >= MIN_SAMPLES as usize && sxx > 1.0 {
+            p.u_surface_gain = (sxy / sxx).clamp(-3.0, 3.0);
+        }
+        let residual = |d: &Det| d.u_err - p.u_surface_gain * d.surface_shift_px;
+        let mut mean = vec![0.0; nd];
+        for (i, m) in mean.iter_mut().enumerate() {
+            let e: Vec<f64> = self
+                .dets
+                .iter()
+                .filter(|d| d.dbin == i)
+                .map(residual)
+                .collect();
             if e.len() >= MIN_SAMPLES as usize {
-                let m = e.iter().sum::<f64>() / e.len() as f64;
+                *m = e.iter().sum::<f64>() / e.len() as f64;
                 p.u_sigma_px[i] =
-                    (e.iter().map(|x| (x - m).powi(2)).sum::<f64>() / e.len() as f64).sqrt();
+                    (e.iter().map(|x| (x - *m).powi(2)).sum::<f64>() / e.len() as f64).sqrt();
             }
+        }
+        let z = |d: &Det| (residual(d) - mean[d.dbin]) / p.u_sigma_px[d.dbin].max(1e-6);
+        let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+        for &(a, b) in &self.det_pairs {
+            let (za, zb) = (z(&self.dets[a]), z(&self.dets[b]));
+            sab += za * zb;
+            saa += za * za;
+            sbb += zb * zb;
+        }
+        if self.det_pairs.len() >= MIN_SAMPLES as usize && saa > 0.0 && sbb > 0.0 {
+            p.u_corr = (sab / (saa * sbb).sqrt()).clamp(0.0, 0.99);
         }
         if !self.box_ratio.is_empty() {
             let mut r = self.box_ratio.clone();
@@ -203,18 +311,54 @@ impl Tally {
             p.box_scale = r[r.len() / 2];
         }
         p.false_detections_per_frame = self.false_detections as f64 / self.frames.max(1) as f64;
-        // Persistence: repeats beyond chance. Chance per pair = sum of squared outcome shares.
-        if self.pairs > 0 {
-            let mut chance = 0.0;
-            for &(i, j) in &self.pair_bins {
-                let (d, c, w) = rate(&self.bins[i][j]);
-                let probs = [1.0 - d, d * c, d * w, d * (1.0 - c - w).max(0.0)];
-                chance += probs.iter().map(|x| x * x).sum::<f64>();
+        // Repeats beyond chance; chance per pair = sum of squared outcome shares of the bin.
+        let chance_of = |(i, j): (usize, usize)| {
+            let (d, c, w) = rate(&self.bins[i][j]);
+            let probs = [1.0 - d, d * c, d * w, d * (1.0 - c - w).max(0.0)];
+            probs.iter().map(|x| x * x).sum::<f64>()
+        };
+        let excess = |obs: f64, chance: f64| {
+            if chance < 1.0 {
+                ((obs - chance) / (1.0 - chance)).clamp(0.0, 1.0)
+            } else {
+                0.0
             }
+        };
+        // The episode's share: an image and the first image of the same episode at least
+        // EPISODE_LAG_S later, in the same bin, repeat beyond chance with probability
+        // episode_weight^2 (both on the episode's draws). One partner per image, so that an
+        // episode counts in proportion to its length (all pairs would let one long, still
+        // episode dominate).
+        let mut episodes = self.episodes.clone();
+        episodes.extend(self.episode.values().cloned());
+        let (mut far_pairs, mut far_repeats, mut far_chance) = (0u64, 0u64, 0.0);
+        for e in &episodes {
+            for (a, ta) in e.iter().enumerate() {
+                let later = e[a + 1..].iter().find(|tb| tb.t - ta.t >= EPISODE_LAG_S);
+                if let Some(tb) = later.filter(|tb| tb.bin == ta.bin) {
+                    far_pairs += 1;
+                    far_repeats += u64::from(tb.outcome == ta.outcome);
+                    far_chance += chance_of(ta.bin);
+                }
+            }
+        }
+        let w2 = if far_pairs >= MIN_SAMPLES {
+            excess(
+                far_repeats as f64 / far_pairs as f64,
+                far_chance / far_pairs as f64,
+            )
+        } else {
+            0.0
+        };
+        p.episode_weight = w2.sqrt();
+        // Consecutive images share their draws with probability persistence + (1 - persistence)
+        // * episode_weight^2.
+        if self.pairs > 0 {
+            let chance: f64 = self.pair_bins.iter().map(|b| chance_of(*b)).sum();
             self.chance = chance / self.pairs as f64;
-            let obs = self.repeats as f64 / self.pairs as f64;
-            p.persistence = if self.chance < 1.0 {
-                ((obs - self.chance) / (1.0 - self.chance)).clamp(0.0, 1.0)
+            let e1 = excess(self.repeats as f64 / self.pairs as f64, self.chance);
+            p.persistence = if w2 < 1.0 {
+                ((e1 - w2) / (1.0 - w2)).clamp(0.0, 1.0)
             } else {
                 0.0
             };
@@ -234,12 +378,18 @@ impl Tally {
         }
         let _ = writeln!(
             report,
-            "box scale {:.2}, false detections/frame {:.3}, persistence {:.2} (repeats {:.2} vs chance {:.2}); {borrowed} bins with < {MIN_SAMPLES} trials took a neighbour's values",
+            "box scale {:.2}, false detections/frame {:.3}, persistence {:.2} (repeats {:.2} vs chance {:.2}), episode weight {:.2} ({far_pairs} same-bin image pairs of one episode {EPISODE_LAG_S} s apart: repeats {:.2} vs chance {:.2}); column: {:.2} x face-surface shift, noise correlation {:.2} between consecutive images ({} pairs); {borrowed} bins with < {MIN_SAMPLES} trials took a neighbour's values",
             p.box_scale,
             p.false_detections_per_frame,
             p.persistence,
             self.repeats as f64 / self.pairs.max(1) as f64,
-            self.chance
+            self.chance,
+            p.episode_weight,
+            far_repeats as f64 / far_pairs.max(1) as f64,
+            far_chance / far_pairs.max(1) as f64,
+            p.u_surface_gain,
+            p.u_corr,
+            self.det_pairs.len()
         );
         (p, report)
     }
@@ -251,21 +401,86 @@ impl Default for Tally {
     }
 }
 
-/// Run the scenarios (robot driven by the simulator's ground-truth controller so that the views
-/// are those of the experiments), recognise every image, and tally.
+/// Recognises with a shared recogniser and tallies every image (the face source of a closed-loop
+/// calibration run: the method drives on the real faces, as `--faces real` does).
+struct TallySource {
+    rec: Rc<RefCell<dyn RecogniseFaces>>,
+    tally: Rc<RefCell<Tally>>,
+    errors: u64,
+}
+
+impl FaceSource for TallySource {
+    fn faces(
+        &mut self,
+        img: &RgbImage,
+        gt: &GroundTruthFrame,
+        camera: &CameraGeometry,
+    ) -> Vec<FaceObservation> {
+        match self.rec.borrow_mut().recognise(img, &camera.info) {
+            Ok(f) => {
+                self.tally.borrow_mut().add(gt, camera, &f);
+                f
+            }
+            Err(e) => {
+                self.errors += 1;
+                if self.errors == 1 {
+                    eprintln!("warning: recognition failed (image not tallied): {e:#}");
+                }
+                Vec::new()
+            }
+        }
+    }
+    fn describe(&self) -> String {
+        "real networks, tallied".into()
+    }
+}
+
+/// Run the scenarios, recognise every image, and tally. `drive` empty: the robot is driven by
+/// the simulator's ground-truth controller (views like the experiments' but independent of any
+/// method); else each following experiment runs in closed loop once per method in `drive`, the
+/// method's follower driving on the real faces (the views `--faces real` gives), and the
+/// stationary ones once.
 pub fn calibrate(
     exps: &[String],
     seeds: Vec<u64>,
     seconds: f64,
     camera_rate_hz: f64,
-    mut rec: impl RecogniseFaces,
+    drive: &[Method],
+    rec: impl RecogniseFaces + 'static,
     progress: &mut dyn FnMut(&str),
 ) -> anyhow::Result<(FaceModelParams, String)> {
-    let mut tally = Tally::new();
+    let tally = Rc::new(RefCell::new(Tally::new()));
+    let rec: Rc<RefCell<dyn RecogniseFaces>> = Rc::new(RefCell::new(rec));
     let face_set = std::sync::Arc::new(idtrack_sim::FaceSet::load(
         &idtrack_core::testdata::shared_dir(),
     ));
-    for exp in exps {
+    if !drive.is_empty() {
+        let settings = RunSettings {
+            duration_s: Some(seconds),
+            camera_rate_hz: Some(camera_rate_hz),
+            methods: drive.to_vec(),
+        };
+        for exp in exps {
+            for &seed in &seeds {
+                let mut make = |_seed: u64| -> anyhow::Result<Box<dyn FaceSource>> {
+                    Ok(Box::new(TallySource {
+                        rec: rec.clone(),
+                        tally: tally.clone(),
+                        errors: 0,
+                    }))
+                };
+                run_seed(exp, seed, &settings, &mut make, &face_set, &mut |_| {})?;
+                progress(&format!(
+                    "{exp} seed {seed} (closed loop: {}): {} images so far",
+                    drive.iter().map(|m| m.key()).collect::<Vec<_>>().join(","),
+                    tally.borrow().frames
+                ));
+            }
+        }
+    }
+    let mut tally = tally.borrow_mut();
+    let mut rec = rec.borrow_mut();
+    for exp in exps.iter().filter(|_| drive.is_empty()) {
         for &seed in &seeds {
             let mut sc = Scenario::builtin(exp)?;
             sc.duration_s = seconds.min(sc.duration_s);
@@ -307,10 +522,18 @@ pub fn calibrate(
         }
     }
     let source = format!(
-        "measured by `idtrack experiments calibrate-faces --exp {} --seeds {} --seconds {seconds} --camera-rate {camera_rate_hz}` on {} simulator images",
+        "measured on {} simulator images: {} seeds {:?}, {seconds} s, camera {camera_rate_hz} Hz, robot driven by {}",
+        tally.frames,
         exps.join(","),
-        seeds.len(),
-        tally.frames
+        seeds,
+        if drive.is_empty() {
+            "the ground-truth controller".to_string()
+        } else {
+            format!(
+                "the experiments' follower on real faces ({})",
+                drive.iter().map(|m| m.key()).collect::<Vec<_>>().join(",")
+            )
+        }
     );
     let (mut p, report) = tally.params(source);
     p.persistence_interval_s = 1.0 / camera_rate_hz;
@@ -376,5 +599,78 @@ mod tests {
         assert!((p.box_scale - 1.0).abs() < 0.05);
         assert!(p.persistence < 0.1, "{report}");
         p.validate().unwrap();
+    }
+
+    /// `n` images at 10 Hz of one person 2.3 m ahead whose head turns +-29 deg (`turning`) or
+    /// faces the robot, hidden for one image in every 100 (episodes of 10 s), through `model`.
+    fn measure_one_person(
+        model: &mut FaceModel,
+        n: u64,
+        turning: bool,
+    ) -> (FaceModelParams, String) {
+        let cam = crate::face_model::tests::cam();
+        let gallery = vec!["a".to_string(), "b".to_string()];
+        let mut tally = Tally::new();
+        for k in 0..n {
+            let t = k as f64 * 0.1;
+            let yaw = std::f64::consts::PI + if turning { 0.5 * (t * 0.3).sin() } else { 0.0 };
+            let gt = GroundTruthFrame {
+                stamp: Stamp::from_secs_f64(t),
+                robot: Pose2D::default(),
+                people: vec![GroundTruthPerson {
+                    id: 0,
+                    name: "a".into(),
+                    x: 2.3,
+                    y: 0.1,
+                    z: 1.7,
+                    body_yaw: yaw,
+                    head_yaw: yaw,
+                    visible_to_laser: true,
+                    visible_to_camera: true,
+                    face_visible: k % 100 != 0,
+                }],
+            };
+            let faces = model.observe(gt.stamp, &gt, &cam, &gallery);
+            tally.add(&gt, &cam, &faces);
+        }
+        tally.params("test".into())
+    }
+
+    /// The time structure: draws kept from image to image (`persistence`), returning to the
+    /// episode's own draws (`episode_weight`), the box following the face surface
+    /// (`u_surface_gain`) with correlated noise (`u_corr`): the tally measures them back from the
+    /// model, and measures none of them from a model without them.
+    #[test]
+    fn recovers_the_time_structure_it_measures() {
+        let mut truth = FaceModelParams::placeholder();
+        truth.false_detections_per_frame = 0.0;
+        truth.persistence = 0.5;
+        truth.persistence_interval_s = 0.1;
+        truth.episode_weight = 0.6;
+        truth.u_surface_gain = 0.9;
+        truth.u_corr = 0.8;
+        truth.u_sigma_px = vec![3.0; 6];
+        // Rates that make outcomes informative (not all detected-correct).
+        truth.detect = vec![vec![0.8; 4]; 6];
+        truth.correct = vec![vec![0.6; 4]; 6];
+        truth.wrong = vec![vec![0.1; 4]; 6];
+        let (p, report) = measure_one_person(&mut FaceModel::new(truth.clone(), 5), 40000, true);
+        let (i, j) = truth.bin(2.3, 0.0);
+        assert!((p.detect[i][j] - 0.8).abs() < 0.03, "{report}");
+        assert!((p.correct[i][j] - 0.6).abs() < 0.03, "{report}");
+        assert!((p.wrong[i][j] - 0.1).abs() < 0.03, "{report}");
+        assert!((p.episode_weight - 0.6).abs() < 0.06, "{report}");
+        assert!((p.persistence - 0.5).abs() < 0.06, "{report}");
+        assert!((p.u_surface_gain - 0.9).abs() < 0.05, "{report}");
+        assert!((p.u_corr - 0.8).abs() < 0.05, "{report}");
+        assert!((p.u_sigma_px[i] - 3.0).abs() < 0.3, "{report}");
+        let mut flat = truth;
+        flat.persistence = 0.0;
+        flat.episode_weight = 0.0;
+        flat.u_corr = 0.0;
+        let (p, report) = measure_one_person(&mut FaceModel::new(flat, 6), 20000, false);
+        assert!(p.episode_weight < 0.15, "{report}");
+        assert!(p.persistence < 0.05, "{report}");
+        assert!(p.u_corr < 0.05, "{report}");
     }
 }

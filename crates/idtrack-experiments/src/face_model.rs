@@ -10,9 +10,22 @@
 //! of the box centre and the ratio of box height to the head's projected size, and the rate of
 //! detections that are no face at all.
 //!
-//! Outcomes of one person are correlated in time (the same view gives the same answer): with
-//! probability `persistence` a person keeps the previous frame's outcome while the distance/yaw bin
-//! is unchanged, which the calibration measures as the excess of repeats over chance.
+//! Outcomes of one person are correlated in time. The simulator pastes ONE photo of a person for
+//! as long as their face stays in view (an *episode*), and the real networks recognise some photos
+//! far better than others: measured in closed loop, a person's outcome stays the same through a
+//! whole episode more often than per-image draws give. So each person carries a pair of uniform
+//! draws (detection, naming) that decide the outcome through the bin's rates (a draw below
+//! `detect` is detected, ...); the marginal rates per bin are exactly the table's. From one image
+//! to the next the pair is kept with probability `persistence` (per `persistence_interval_s`),
+//! else redrawn: with probability `episode_weight` back to the episode's own pair (drawn when the
+//! face came into view: the photo), else fresh. The calibration measures `episode_weight` from
+//! repeats of outcomes in the same bin and episode at least [`EPISODE_LAG_S`] apart and
+//! `persistence` from consecutive images, each as the excess of repeats over chance.
+//!
+//! The box centre: the simulator draws the face on the front of the head, so the box sits off
+//! the projected head centre by the face surface's shift (head radius along the head yaw), scaled
+//! by the measured `u_surface_gain`; the rest is a per-distance-bin noise whose correlation from one
+//! image to the next (`u_corr`, AR(1)) the calibration measures too.
 
 use idtrack_core::{wrap_angle, BoundingBox, FaceObservation, GroundTruthFrame, Stamp, UNKNOWN};
 use idtrack_fusion::CameraGeometry;
@@ -38,16 +51,30 @@ pub struct FaceModelParams {
     pub correct: Vec<Vec<f64>>,
     /// P(named as another gallery person | detected). The rest is `unknown`.
     pub wrong: Vec<Vec<f64>>,
-    /// Standard deviation of the box centre column, pixels, per distance bin.
+    /// Standard deviation of the box centre column, pixels, per distance bin (about the head
+    /// centre's column plus `u_surface_gain` times the face surface's shift).
     pub u_sigma_px: Vec<f64>,
+    /// Box centre column shift per pixel of the face surface's shift from the projected head
+    /// centre (see [`FaceView::surface_shift_px`]). 0 in files measured before it existed.
+    #[serde(default)]
+    pub u_surface_gain: f64,
+    /// Correlation of the column noise between images `persistence_interval_s` apart (AR(1),
+    /// restarted when a face comes into view); 0: independent per image.
+    #[serde(default)]
+    pub u_corr: f64,
     /// Box height over the projected height of a 0.2 m face (mean).
     pub box_scale: f64,
     /// Detections per image that match no person (reported as `unknown` or, at `wrong` rates,
     /// a random name).
     pub false_detections_per_frame: f64,
-    /// Probability of repeating the last frame's outcome for the same person and bin, for frames
-    /// `persistence_interval_s` apart.
+    /// Probability of keeping the last image's draws (so its outcome, in the same bin), for
+    /// images `persistence_interval_s` apart.
     pub persistence: f64,
+    /// Probability that a redraw returns to the draws of the face's episode (its photo) instead
+    /// of fresh ones; its square is the share of same-bin outcomes of one episode, far apart in
+    /// time, that repeat beyond chance. 0 in files measured before it existed.
+    #[serde(default)]
+    pub episode_weight: f64,
     /// The image interval at which `persistence` was measured, seconds; at another interval `dt`
     /// the model uses `persistence^(dt / interval)` (the same correlation time at any camera rate).
     /// 0: use `persistence` per frame as it is.
@@ -103,9 +130,12 @@ impl FaceModelParams {
             correct,
             wrong,
             u_sigma_px: vec![2.0, 2.0, 2.5, 3.0, 3.0, 3.0],
+            u_surface_gain: 0.0,
+            u_corr: 0.0,
             box_scale: 1.0,
             false_detections_per_frame: 0.01,
             persistence: 0.6,
+            episode_weight: 0.0,
             persistence_interval_s: 0.0,
             score_known: 0.7,
             score_unknown: 0.3,
@@ -175,8 +205,19 @@ impl FaceModelParams {
         if !(self.box_scale.is_finite() && self.box_scale > 0.0) {
             return Err("field `box_scale`: must be > 0".into());
         }
-        if !(0.0..=1.0).contains(&self.persistence) {
-            return Err("field `persistence`: must be in [0, 1]".into());
+        for (name, v) in [
+            ("persistence", self.persistence),
+            ("episode_weight", self.episode_weight),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(format!("field `{name}`: must be in [0, 1]"));
+            }
+        }
+        if !(-1.0..1.0).contains(&self.u_corr) {
+            return Err("field `u_corr`: must be in (-1, 1)".into());
+        }
+        if !(self.u_surface_gain.is_finite() && self.u_surface_gain.abs() <= 3.0) {
+            return Err("field `u_surface_gain`: must be finite, |gain| <= 3".into());
         }
         if !(self.persistence_interval_s.is_finite() && self.persistence_interval_s >= 0.0) {
             return Err("field `persistence_interval_s`: must be >= 0".into());
@@ -245,6 +286,9 @@ pub struct FaceView {
     pub yaw_deg: f64,
     /// Projected height of a 0.2 m face, pixels.
     pub face_px: f64,
+    /// Column of the face surface (the head centre moved one head radius along the head yaw,
+    /// where the simulator draws the face) minus `u`, pixels; 0 when it does not project.
+    pub surface_shift_px: f64,
 }
 
 /// Where a ground-truth person's face is in the image (None when behind or outside the image).
@@ -263,12 +307,19 @@ pub fn face_view(
         .transform_point(Point2::new(camera.mount.x, camera.mount.y));
     let to_cam = (cam.y - p.y).atan2(cam.x - p.x);
     let yaw_deg = wrap_angle(p.head_yaw - to_cam).to_degrees();
+    let r = idtrack_sim::world::HEAD_RADIUS;
+    let s = gt.robot.inverse_transform_point(Point2::new(
+        p.x + r * p.head_yaw.cos(),
+        p.y + r * p.head_yaw.sin(),
+    ));
+    let surface_shift_px = camera.project(s.x, s.y, p.z).map_or(0.0, |(us, _)| us - u);
     Some(FaceView {
         u,
         v,
         distance_m,
         yaw_deg,
         face_px: camera.info.fy * 0.2 / distance_m.max(0.1),
+        surface_shift_px,
     })
 }
 
@@ -304,13 +355,28 @@ pub fn forget_hidden<T>(last: &mut HashMap<u32, T>, gt: &GroundTruthFrame, views
     last.retain(|id, _| views.iter().any(|v| gt.people[v.person].id == *id));
 }
 
+/// Minimum time between two images of one episode for their repeats to measure
+/// `episode_weight` (the short-time `persistence` has died out by then), seconds.
+pub const EPISODE_LAG_S: f64 = 3.0;
+
+/// One person's state while their face is in view.
+#[derive(Debug, Clone, Copy)]
+struct PersonState {
+    /// The episode's own (detection, naming) draws: the photo.
+    episode: (f64, f64),
+    /// The current draws.
+    current: (f64, f64),
+    /// Column noise, in units of the bin's sigma (AR(1)).
+    noise: f64,
+    stamp: Stamp,
+}
+
 /// The statistical recogniser. Deterministic for a seed.
 #[derive(Debug, Clone)]
 pub struct FaceModel {
     params: FaceModelParams,
     rng: ChaCha8Rng,
-    /// Per person: last bin, outcome and stamp.
-    last: HashMap<u32, ((usize, usize), FaceOutcome, Stamp)>,
+    last: HashMap<u32, PersonState>,
 }
 
 impl FaceModel {
@@ -334,25 +400,31 @@ impl FaceModel {
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }
 
-    /// Probability of keeping an outcome drawn at `then` until `now`.
-    fn keep(&self, now: Stamp, then: Stamp) -> f64 {
+    /// A per-interval correlation `c` over `now - then`: `c^(dt / interval)`.
+    fn per_time(&self, c: f64, now: Stamp, then: Stamp) -> f64 {
         let p = &self.params;
         let dt = now.secs_since(then).max(0.0);
         if p.persistence_interval_s > 0.0 {
-            p.persistence.powf(dt / p.persistence_interval_s)
+            c.powf(dt / p.persistence_interval_s)
         } else {
-            p.persistence
+            c
         }
     }
 
-    fn draw(&mut self, bin: (usize, usize)) -> FaceOutcome {
+    /// Probability of keeping draws made at `then` until `now`.
+    fn keep(&self, now: Stamp, then: Stamp) -> f64 {
+        self.per_time(self.params.persistence, now, then)
+    }
+
+    /// The outcome the draws `(rd, rn)` give in `bin`.
+    fn outcome(&self, bin: (usize, usize), (rd, rn): (f64, f64)) -> FaceOutcome {
         let p = &self.params;
         let (i, j) = bin;
         let (pd, pc, pw) = (p.detect[i][j], p.correct[i][j], p.wrong[i][j]);
-        if self.rng.gen::<f64>() >= pd {
+        if rd >= pd {
             return FaceOutcome::NotDetected;
         }
-        let r: f64 = self.rng.gen();
+        let r = rn;
         if r < pc {
             FaceOutcome::Correct
         } else if r < pc + pw {
@@ -376,11 +448,38 @@ impl FaceModel {
         forget_hidden(&mut self.last, gt, &views);
         for BinnedView { person, view, bin } in views {
             let person = &gt.people[person];
-            let outcome = match self.last.get(&person.id).copied() {
-                Some((b, o, t)) if b == bin && self.rng.gen::<f64>() < self.keep(stamp, t) => o,
-                _ => self.draw(bin),
+            let state = match self.last.get(&person.id).copied() {
+                Some(mut s) => {
+                    if self.rng.gen::<f64>() >= self.keep(stamp, s.stamp) {
+                        s.current = if self.rng.gen::<f64>() < self.params.episode_weight {
+                            s.episode
+                        } else {
+                            (self.rng.gen(), self.rng.gen())
+                        };
+                    }
+                    let a = self.per_time(self.params.u_corr, stamp, s.stamp);
+                    s.noise = a * s.noise + (1.0 - a * a).max(0.0).sqrt() * self.gauss();
+                    s.stamp = stamp;
+                    s
+                }
+                None => {
+                    // A face coming into view: a new episode (the simulator picks a new photo).
+                    let episode = (self.rng.gen(), self.rng.gen());
+                    let current = if self.rng.gen::<f64>() < self.params.episode_weight {
+                        episode
+                    } else {
+                        (self.rng.gen(), self.rng.gen())
+                    };
+                    PersonState {
+                        episode,
+                        current,
+                        noise: self.gauss(),
+                        stamp,
+                    }
+                }
             };
-            self.last.insert(person.id, (bin, outcome, stamp));
+            self.last.insert(person.id, state);
+            let outcome = self.outcome(bin, state.current);
             let name = match outcome {
                 FaceOutcome::NotDetected => continue,
                 FaceOutcome::Correct => person.name.clone(),
@@ -396,7 +495,8 @@ impl FaceModel {
                 }
             };
             let sigma = self.params.u_sigma_px[bin.0];
-            let u = view.u + sigma * self.gauss();
+            let u =
+                view.u + self.params.u_surface_gain * view.surface_shift_px + sigma * state.noise;
             let v = view.v + sigma * self.gauss();
             let h = view.face_px * self.params.box_scale;
             out.push(self.observation(stamp, name, u, v, h));
