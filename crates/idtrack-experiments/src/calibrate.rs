@@ -26,6 +26,55 @@ use std::rc::Rc;
 /// Bins with fewer trials borrow from neighbours.
 pub const MIN_SAMPLES: u64 = 8;
 
+/// A person with fewer trials (in measured bins) gets no ratio of their own (1).
+pub const MIN_IDENTITY_TRIALS: u64 = 30;
+
+/// Rates per bin and ratios per identity such that rate[b] * ratio[n] reproduces both the bins'
+/// and the identities' totals (iterative proportional fitting of `successes[n][b]` out of
+/// `trials[n][b]`; flattened bins). Identities with fewer than [`MIN_IDENTITY_TRIALS`] keep 1;
+/// the ratios are normalised to a trial-weighted mean of 1.
+fn fit_identity(successes: &[Vec<u64>], trials: &[Vec<u64>]) -> (Vec<f64>, Vec<f64>) {
+    let nb = trials.first().map_or(0, |t| t.len());
+    let fitted: Vec<bool> = trials
+        .iter()
+        .map(|t| t.iter().sum::<u64>() >= MIN_IDENTITY_TRIALS)
+        .collect();
+    // Each bin's rate given the ratios.
+    let rates = |ratio: &[f64]| -> Vec<f64> {
+        (0..nb)
+            .map(|b| {
+                let num: u64 = successes.iter().map(|x| x[b]).sum();
+                let den: f64 = trials.iter().zip(ratio).map(|(t, q)| t[b] as f64 * q).sum();
+                if den > 0.0 {
+                    num as f64 / den
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    };
+    let all: u64 = trials.iter().flatten().sum();
+    let mut ratio = vec![1.0; trials.len()];
+    for _ in 0..100 {
+        let rate = rates(&ratio);
+        for n in (0..trials.len()).filter(|&n| fitted[n]) {
+            let num: u64 = successes[n].iter().sum();
+            let den: f64 = (0..nb).map(|b| trials[n][b] as f64 * rate[b]).sum();
+            ratio[n] = if den > 0.0 { num as f64 / den } else { 1.0 };
+        }
+        let mean: f64 = trials
+            .iter()
+            .zip(&ratio)
+            .map(|(t, q)| t.iter().sum::<u64>() as f64 * q)
+            .sum::<f64>()
+            / all.max(1) as f64;
+        if mean > 0.0 {
+            ratio.iter_mut().for_each(|q| *q /= mean);
+        }
+    }
+    (rates(&ratio), ratio)
+}
+
 /// Anything that recognises faces in an image (the real [`idtrack_face::FaceRecogniser`] in the
 /// CLI; a scripted one in tests).
 pub trait RecogniseFaces {
@@ -100,6 +149,8 @@ type LastTrial = ((usize, usize), FaceOutcome, Option<usize>);
 pub struct Tally {
     template: FaceModelParams,
     bins: Vec<Vec<Bin>>,
+    /// The same counts per identity (ground-truth name).
+    by_name: std::collections::BTreeMap<String, Vec<Vec<Bin>>>,
     dets: Vec<Det>,
     /// Indices into `dets` of one person's detections in two consecutive images.
     det_pairs: Vec<(usize, usize)>,
@@ -128,6 +179,7 @@ impl Tally {
         );
         Tally {
             bins: vec![vec![Bin::default(); ny]; nd],
+            by_name: Default::default(),
             dets: Vec::new(),
             det_pairs: Vec::new(),
             episode: HashMap::new(),
@@ -197,6 +249,15 @@ impl Tally {
                     }
                 }
             };
+            let (nd, ny) = (self.bins.len(), self.bins[0].len());
+            let nb = &mut self
+                .by_name
+                .entry(person.name.clone())
+                .or_insert_with(|| vec![vec![Bin::default(); ny]; nd])[bin.0][bin.1];
+            nb.trials += 1;
+            nb.detected += u64::from(outcome != FaceOutcome::NotDetected);
+            nb.correct += u64::from(outcome == FaceOutcome::Correct);
+            nb.wrong += u64::from(outcome == FaceOutcome::Wrong);
             if let Some((lb, lo, ld)) = self.last.get(&person.id) {
                 if *lb == bin {
                     self.pairs += 1;
@@ -236,31 +297,56 @@ impl Tally {
                 b.wrong as f64 / b.detected.max(1) as f64,
             )
         };
+        // Rates of the measured bins with a ratio per identity (the networks name some people's
+        // photos better than others): detection out of trials, correct out of detections.
+        let names: Vec<String> = self.by_name.keys().cloned().collect();
+        let measured = |b: &Bin| b.trials >= MIN_SAMPLES;
+        let flat = |f: &dyn Fn(&Bin) -> u64| -> Vec<Vec<u64>> {
+            names
+                .iter()
+                .map(|n| {
+                    self.by_name[n]
+                        .iter()
+                        .zip(&self.bins)
+                        .flat_map(|(rn, rb)| {
+                            rn.iter()
+                                .zip(rb)
+                                .map(|(x, b)| if measured(b) { f(x) } else { 0 })
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let (fit_d, ratio_d) = fit_identity(&flat(&|b| b.detected), &flat(&|b| b.trials));
+        let (fit_c, ratio_c) = fit_identity(&flat(&|b| b.correct), &flat(&|b| b.detected));
+        p.identity_detect_ratio = names.iter().cloned().zip(ratio_d).collect();
+        p.identity_correct_ratio = names.iter().cloned().zip(ratio_c).collect();
         let mut borrowed = 0;
         for i in 0..nd {
             for j in 0..ny {
                 let b = &self.bins[i][j];
                 let src = if b.trials >= MIN_SAMPLES {
-                    Some(b.clone())
+                    Some((i, j))
                 } else {
                     // Nearest measured bin: same distance, nearest yaw; else same yaw, nearest distance.
                     let same_d = (0..ny)
                         .filter(|&k| self.bins[i][k].trials >= MIN_SAMPLES)
                         .min_by_key(|&k| (k as i64 - j as i64).abs())
-                        .map(|k| self.bins[i][k].clone());
+                        .map(|k| (i, k));
                     same_d.or_else(|| {
                         (0..nd)
                             .filter(|&k| self.bins[k][j].trials >= MIN_SAMPLES)
                             .min_by_key(|&k| (k as i64 - i as i64).abs())
-                            .map(|k| self.bins[k][j].clone())
+                            .map(|k| (k, j))
                     })
                 };
                 if b.trials < MIN_SAMPLES {
                     borrowed += 1;
                 }
-                if let Some(s) = src {
-                    let (d, c, w) = rate(&s);
-                    p.detect[i][j] = d;
+                if let Some((si, sj)) = src {
+                    let (_, _, w) = rate(&self.bins[si][sj]);
+                    let c = fit_c[si * ny + sj].min(1.0);
+                    p.detect[i][j] = fit_d[si * ny + sj].min(1.0);
                     p.correct[i][j] = c;
                     p.wrong[i][j] = w.min(1.0 - c);
                 }
@@ -365,6 +451,14 @@ impl Tally {
         }
         p.source = source;
         p.bound_unmeasured(MIN_SAMPLES);
+        for n in &names {
+            let t: u64 = self.by_name[n].iter().flatten().map(|b| b.trials).sum();
+            let _ = writeln!(
+                report,
+                "  identity {n}: {t} trials, detect x {:.2}, correct x {:.2}",
+                p.identity_detect_ratio[n], p.identity_correct_ratio[n]
+            );
+        }
         for i in 0..nd {
             let _ = write!(report, "  < {:>4.1} m:", p.distance_edges_m[i].min(99.0));
             for j in 0..ny {
@@ -634,6 +728,66 @@ mod tests {
             tally.add(&gt, &cam, &faces);
         }
         tally.params("test".into())
+    }
+
+    /// Two people in the same bins, one whose faces the recogniser names half as often and
+    /// detects 0.7 times as often: the tally's bin rates times its identity ratios give each
+    /// person's rates back.
+    #[test]
+    fn recovers_identity_ratios() {
+        let cam = crate::face_model::tests::cam();
+        let mut truth = FaceModelParams::placeholder();
+        truth.false_detections_per_frame = 0.0;
+        truth.persistence = 0.0;
+        truth.detect = vec![vec![0.9; 4]; 6];
+        truth.correct = vec![vec![0.8; 4]; 6];
+        truth.wrong = vec![vec![0.0; 4]; 6];
+        truth.identity_detect_ratio = [("a".to_string(), 0.7)].into();
+        truth.identity_correct_ratio = [("a".to_string(), 0.5)].into();
+        let mut model = FaceModel::new(truth.clone(), 7);
+        let gallery = vec!["a".to_string(), "b".to_string()];
+        let mut tally = Tally::new();
+        let person = |id: u32, name: &str, y: f64| GroundTruthPerson {
+            id,
+            name: name.into(),
+            x: 2.3,
+            y,
+            z: 1.7,
+            body_yaw: std::f64::consts::PI,
+            head_yaw: std::f64::consts::PI,
+            visible_to_laser: true,
+            visible_to_camera: true,
+            face_visible: true,
+        };
+        for k in 0..20000 {
+            // Hidden every other image: each image a new episode, independent outcomes.
+            let people = if k % 2 == 0 {
+                vec![person(0, "a", 0.4), person(1, "b", -0.4)]
+            } else {
+                vec![]
+            };
+            let gt = GroundTruthFrame {
+                stamp: Stamp::from_secs_f64(k as f64 * 0.1),
+                robot: Pose2D::default(),
+                people,
+            };
+            let faces = model.observe(gt.stamp, &gt, &cam, &gallery);
+            tally.add(&gt, &cam, &faces);
+        }
+        let (p, report) = tally.params("test".into());
+        let (i, j) = truth.bin(2.33, 0.0);
+        // (table, ratios, truth for a, truth for b)
+        for (rate, ratios, ta, tb) in [
+            (p.detect[i][j], &p.identity_detect_ratio, 0.63, 0.9),
+            (p.correct[i][j], &p.identity_correct_ratio, 0.4, 0.8),
+        ] {
+            let (a, b) = (rate * ratios["a"], rate * ratios["b"]);
+            assert!(
+                (a - ta).abs() < 0.03 && (b - tb).abs() < 0.03,
+                "{a} {b}\n{report}"
+            );
+        }
+        p.validate().unwrap();
     }
 
     /// The time structure: draws kept from image to image (`persistence`), returning to the

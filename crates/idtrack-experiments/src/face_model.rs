@@ -80,6 +80,15 @@ pub struct FaceModelParams {
     /// 0: use `persistence` per frame as it is.
     #[serde(default)]
     pub persistence_interval_s: f64,
+    /// Per identity (ground-truth name): its P(detected) over the bin's, and its P(named correctly
+    /// | detected) over the bin's (the networks recognise some people's photos far better than
+    /// others'); the bins' rates and these ratios are fitted together so that both the bins' and
+    /// the identities' totals are reproduced. A name not listed: 1. Empty in files measured
+    /// before they existed.
+    #[serde(default)]
+    pub identity_detect_ratio: std::collections::BTreeMap<String, f64>,
+    #[serde(default)]
+    pub identity_correct_ratio: std::collections::BTreeMap<String, f64>,
     /// Faces measured per bin (0 for placeholder parameters).
     pub samples: Vec<Vec<u64>>,
     /// Recognition scores reported for correct / wrong / unknown faces.
@@ -136,6 +145,8 @@ impl FaceModelParams {
             false_detections_per_frame: 0.01,
             persistence: 0.6,
             episode_weight: 0.0,
+            identity_detect_ratio: Default::default(),
+            identity_correct_ratio: Default::default(),
             persistence_interval_s: 0.0,
             score_known: 0.7,
             score_unknown: 0.3,
@@ -211,6 +222,17 @@ impl FaceModelParams {
         ] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(format!("field `{name}`: must be in [0, 1]"));
+            }
+        }
+        for (field, m) in [
+            ("identity_detect_ratio", &self.identity_detect_ratio),
+            ("identity_correct_ratio", &self.identity_correct_ratio),
+        ] {
+            if let Some((n, r)) = m
+                .iter()
+                .find(|(_, r)| !(r.is_finite() && **r >= 0.0 && **r <= 20.0))
+            {
+                return Err(format!("field `{field}`: `{n}` is {r}, must be in [0, 20]"));
             }
         }
         if !(-1.0..1.0).contains(&self.u_corr) {
@@ -416,11 +438,15 @@ impl FaceModel {
         self.per_time(self.params.persistence, now, then)
     }
 
-    /// The outcome the draws `(rd, rn)` give in `bin`.
-    fn outcome(&self, bin: (usize, usize), (rd, rn): (f64, f64)) -> FaceOutcome {
+    /// The outcome the draws `(rd, rn)` give in `bin` for the person `name`.
+    fn outcome(&self, bin: (usize, usize), (rd, rn): (f64, f64), name: &str) -> FaceOutcome {
         let p = &self.params;
         let (i, j) = bin;
-        let (pd, pc, pw) = (p.detect[i][j], p.correct[i][j], p.wrong[i][j]);
+        let ratio =
+            |m: &std::collections::BTreeMap<String, f64>| m.get(name).copied().unwrap_or(1.0);
+        let pw = p.wrong[i][j];
+        let pd = (p.detect[i][j] * ratio(&p.identity_detect_ratio)).min(1.0);
+        let pc = (p.correct[i][j] * ratio(&p.identity_correct_ratio)).min(1.0 - pw);
         if rd >= pd {
             return FaceOutcome::NotDetected;
         }
@@ -479,7 +505,7 @@ impl FaceModel {
                 }
             };
             self.last.insert(person.id, state);
-            let outcome = self.outcome(bin, state.current);
+            let outcome = self.outcome(bin, state.current, &person.name);
             let name = match outcome {
                 FaceOutcome::NotDetected => continue,
                 FaceOutcome::Correct => person.name.clone(),
