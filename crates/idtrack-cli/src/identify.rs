@@ -123,10 +123,11 @@ where
 /// already; the topics of a ROS1 bag are merged by stamp.
 fn for_each_message(
     a: &IdentifyArgs,
+    kind: FileKind,
     mut f: impl FnMut(SensorMessage) -> Result<()>,
 ) -> Result<()> {
     let src = a.input.display().to_string();
-    match idtrack_io::file_kind(&a.input).with_context(|| format!("opening {src}"))? {
+    match kind {
         FileKind::Mcap => {
             for m in RunReader::open(&a.input).with_context(|| format!("opening {src}"))? {
                 f(m.with_context(|| format!("reading {src}"))?)?;
@@ -253,7 +254,8 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
         "--camera-mount",
     )?;
     // Not a recording at all: say so before the face models load (seconds).
-    idtrack_io::file_kind(&a.input).with_context(|| format!("opening {}", a.input.display()))?;
+    let kind = idtrack_io::file_kind(&a.input)
+        .with_context(|| format!("opening {}", a.input.display()))?;
     let mut pipeline = Pipeline::new(method, laser_mount, camera_mount)?;
     let mut rec =
         idtrack_experiments::real_faces::recogniser(a.gallery.as_deref(), a.models_dir.as_deref())?;
@@ -288,7 +290,7 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
     let mut pending: Option<Stamp> = None;
     let t0 = std::time::Instant::now();
     let mut warned = false;
-    for_each_message(&a, |msg| {
+    for_each_message(&a, kind, |msg| {
         let stamp = msg.stamp();
         if let Some(s) = pending.filter(|s| stamp > *s) {
             n.rows += write_rows(&mut out, &pipeline.people(s))?;

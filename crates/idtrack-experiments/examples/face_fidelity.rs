@@ -61,6 +61,8 @@ struct Log {
     rows: Vec<Row>,
     unmatched: Vec<Unmatched>,
     images: u64,
+    /// Images the real networks failed on (their real side is empty; counted, first one printed).
+    failed: u64,
 }
 
 struct Logger {
@@ -168,9 +170,16 @@ impl FaceSource for Logger {
         gt: &GroundTruthFrame,
         camera: &CameraGeometry,
     ) -> Vec<FaceObservation> {
-        let mut real = self.real.recognise(img, &camera.info).unwrap_or_default();
+        let real = self.real.recognise(img, &camera.info);
         let model = self.model.observe(img.stamp, gt, camera, &self.gallery);
         let mut log = self.log.borrow_mut();
+        let mut real = real.unwrap_or_else(|e| {
+            log.failed += 1;
+            if log.failed == 1 {
+                eprintln!("warning: recognition failed (counted): {e:#}");
+            }
+            Vec::new()
+        });
         log.images += 1;
         record(&mut log, "real", gt, camera, &real);
         record(&mut log, "model", gt, camera, &model);
@@ -202,7 +211,10 @@ fn mean_std(x: &[f64]) -> (f64, f64) {
 }
 
 fn summarise(log: &Log, rate_hz: f64) {
-    println!("{} images", log.images);
+    println!(
+        "{} images ({} failed in the real networks)",
+        log.images, log.failed
+    );
     for src in ["real", "model"] {
         let rows: Vec<&Row> = log.rows.iter().filter(|r| r.src == src).collect();
         println!("\n=== {src}: {} pasted-face trials", rows.len());

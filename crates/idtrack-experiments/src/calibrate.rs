@@ -647,6 +647,29 @@ mod tests {
     use crate::face_model::FaceModel;
     use idtrack_core::{GroundTruthFrame, GroundTruthPerson, Pose2D, Stamp};
 
+    /// A person at `(x, y)`, 1.7 m tall, body and head at `yaw` (pi: facing the robot).
+    fn person(
+        id: u32,
+        name: &str,
+        x: f64,
+        y: f64,
+        yaw: f64,
+        face_visible: bool,
+    ) -> GroundTruthPerson {
+        GroundTruthPerson {
+            id,
+            name: name.into(),
+            x,
+            y,
+            z: 1.7,
+            body_yaw: yaw,
+            head_yaw: yaw,
+            visible_to_laser: true,
+            visible_to_camera: true,
+            face_visible,
+        }
+    }
+
     /// Calibrating against the statistical model itself must give back its own parameters.
     #[test]
     fn recovers_the_model_it_measures() {
@@ -663,18 +686,7 @@ mod tests {
             let gt = GroundTruthFrame {
                 stamp: Stamp::from_secs_f64(k as f64 * 0.1),
                 robot: Pose2D::default(),
-                people: vec![GroundTruthPerson {
-                    id: 0,
-                    name: "a".into(),
-                    x,
-                    y: 0.2,
-                    z: 1.7,
-                    body_yaw: std::f64::consts::PI,
-                    head_yaw: std::f64::consts::PI,
-                    visible_to_laser: true,
-                    visible_to_camera: true,
-                    face_visible: true,
-                }],
+                people: vec![person(0, "a", x, 0.2, std::f64::consts::PI, true)],
             };
             let faces = model.observe(gt.stamp, &gt, &cam, &gallery);
             tally.add(&gt, &cam, &faces);
@@ -711,18 +723,7 @@ mod tests {
             let gt = GroundTruthFrame {
                 stamp: Stamp::from_secs_f64(t),
                 robot: Pose2D::default(),
-                people: vec![GroundTruthPerson {
-                    id: 0,
-                    name: "a".into(),
-                    x: 2.3,
-                    y: 0.1,
-                    z: 1.7,
-                    body_yaw: yaw,
-                    head_yaw: yaw,
-                    visible_to_laser: true,
-                    visible_to_camera: true,
-                    face_visible: k % 100 != 0,
-                }],
+                people: vec![person(0, "a", 2.3, 0.1, yaw, k % 100 != 0)],
             };
             let faces = model.observe(gt.stamp, &gt, &cam, &gallery);
             tally.add(&gt, &cam, &faces);
@@ -747,22 +748,12 @@ mod tests {
         let mut model = FaceModel::new(truth.clone(), 7);
         let gallery = vec!["a".to_string(), "b".to_string()];
         let mut tally = Tally::new();
-        let person = |id: u32, name: &str, y: f64| GroundTruthPerson {
-            id,
-            name: name.into(),
-            x: 2.3,
-            y,
-            z: 1.7,
-            body_yaw: std::f64::consts::PI,
-            head_yaw: std::f64::consts::PI,
-            visible_to_laser: true,
-            visible_to_camera: true,
-            face_visible: true,
-        };
+        let facing =
+            |id: u32, name: &str, y: f64| person(id, name, 2.3, y, std::f64::consts::PI, true);
         for k in 0..20000 {
             // Hidden every other image: each image a new episode, independent outcomes.
             let people = if k % 2 == 0 {
-                vec![person(0, "a", 0.4), person(1, "b", -0.4)]
+                vec![facing(0, "a", 0.4), facing(1, "b", -0.4)]
             } else {
                 vec![]
             };
