@@ -4,7 +4,7 @@
 
 use crate::bag::{Bag, BagMessage, TopicInfo};
 use crate::error::IoError;
-use crate::run::McapFile;
+use crate::mcap_file::McapFile;
 use crate::{cdr, ros1};
 use idtrack_core::{LaserScan, Stamp};
 use std::io::Read;
@@ -181,8 +181,10 @@ fn for_each_scan_inner(
 
 /// A streaming, owning iterator over the scans of one topic of a bag or MCAP file, as returned by
 /// [`scans_any`]. A reader thread decodes ahead (a bounded queue of 32 scans); dropping the
-/// iterator stops it.
+/// iterator stops it. The stream ends only when the reader finished the file or reported an
+/// error: a reader that died (a panic) ends it with an error, never as a shorter stream.
 pub struct ScanStream {
+    path: std::path::PathBuf,
     rx: std::sync::mpsc::Receiver<Result<BagMessage<LaserScan>, IoError>>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
@@ -190,8 +192,28 @@ pub struct ScanStream {
 impl Iterator for ScanStream {
     type Item = Result<BagMessage<LaserScan>, IoError>;
     fn next(&mut self) -> Option<Self::Item> {
-        self.rx.recv().ok()
+        if let Ok(m) = self.rx.recv() {
+            return Some(m);
+        }
+        // The queue closed: the reader returned, or panicked.
+        let joined = self.thread.take()?.join();
+        joined
+            .err()
+            .map(|p| Err(reader_died(&self.path, p.as_ref())))
     }
+}
+
+/// The error for a reader thread that panicked, with the panic message.
+fn reader_died(path: &Path, payload: &(dyn std::any::Any + Send)) -> IoError {
+    let what = payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown cause".into());
+    IoError::container(
+        path,
+        format!("reader stopped part-way ({what}); the messages read so far are incomplete"),
+    )
 }
 
 impl Drop for ScanStream {
@@ -249,16 +271,17 @@ pub fn scans_any(path: impl AsRef<Path>, topic: &str) -> Result<ScanStream, IoEr
         })
         .map_err(|e| IoError::os(&path, e))?;
     let mut stream = ScanStream {
+        path: path.clone(),
         rx,
         thread: Some(thread),
     };
     match ready_rx.recv() {
         Ok(Ok(())) => Ok(stream),
         Ok(Err(e)) => Err(e),
-        Err(_) => {
-            drop(stream.thread.take().map(|t| t.join()));
-            Err(IoError::container(&path, "scan reader thread stopped"))
-        }
+        Err(_) => Err(match stream.thread.take().map(|t| t.join()) {
+            Some(Err(p)) => reader_died(&path, p.as_ref()),
+            _ => IoError::container(&path, "scan reader thread stopped"),
+        }),
     }
 }
 

@@ -7,6 +7,7 @@
 //! (`rosbag reindex` repairs it); a corrupt record stops iteration with an error, never a panic.
 
 use crate::error::{DecodeError, IoError};
+use crate::limits::MAX_CHUNK_BYTES;
 use crate::ros1::{self, Positions, Ros1Header};
 use idtrack_core::{CameraInfo, DepthImage, LaserScan, Pose2D, RgbImage, Stamp, Twist};
 use rosbag::{ChunkRecord, ChunkRecordsIterator, IndexRecord, MessageRecord, RosBag};
@@ -118,6 +119,48 @@ fn check_header(path: &Path) -> Result<(), IoError> {
     Ok(())
 }
 
+/// Checks the declared decompressed size of every chunk against [`MAX_CHUNK_BYTES`] before the
+/// `rosbag` crate decompresses one: it allocates the declared size up front. Headers that do not
+/// parse are left for the chunk reader to report.
+fn check_chunk_sizes(path: &Path, chunk_pos: &[u64]) -> Result<(), IoError> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).map_err(|e| IoError::os(path, e))?;
+    for &pos in chunk_pos {
+        let mut len = [0u8; 4];
+        if f.seek(SeekFrom::Start(pos)).is_err() || f.read_exact(&mut len).is_err() {
+            continue;
+        }
+        let len = u32::from_le_bytes(len) as usize;
+        if len > 4096 {
+            continue;
+        }
+        let mut header = vec![0u8; len];
+        if f.read_exact(&mut header).is_err() {
+            continue;
+        }
+        let mut fields = &header[..];
+        while fields.len() >= 4 {
+            let n = u32::from_le_bytes(fields[..4].try_into().unwrap()) as usize;
+            let Some(field) = fields.get(4..4 + n) else {
+                break;
+            };
+            if let Some(v) = field.strip_prefix(b"size=") {
+                let size = v.try_into().map(u32::from_le_bytes).unwrap_or(0) as u64;
+                if size > MAX_CHUNK_BYTES {
+                    return Err(IoError::container(
+                        path,
+                        format!(
+                            "chunk at byte {pos} declares {size} bytes uncompressed, over the limit of {MAX_CHUNK_BYTES}"
+                        ),
+                    ));
+                }
+            }
+            fields = &fields[4 + n..];
+        }
+    }
+    Ok(())
+}
+
 fn bag_err(path: &Path, what: &str, e: rosbag::Error) -> IoError {
     let msg = match e {
         rosbag::Error::OutOfBounds => {
@@ -136,6 +179,7 @@ impl Bag {
         let bag = RosBag::new(path).map_err(|e| IoError::container(path, e.to_string()))?;
         let mut connections = HashMap::new();
         let mut counts: HashMap<u32, u64> = HashMap::new();
+        let mut chunk_pos = Vec::new();
         for rec in bag.index_records() {
             match rec.map_err(|e| bag_err(path, "index section", e))? {
                 IndexRecord::Connection(c) => {
@@ -149,6 +193,7 @@ impl Bag {
                     );
                 }
                 IndexRecord::ChunkInfo(ci) => {
+                    chunk_pos.push(ci.chunk_pos);
                     for e in ci.entries() {
                         *counts.entry(e.conn_id).or_default() += e.count as u64;
                     }
@@ -156,6 +201,7 @@ impl Bag {
                 IndexRecord::IndexData(_) => {}
             }
         }
+        check_chunk_sizes(path, &chunk_pos)?;
         Ok(Bag {
             path: path.to_path_buf(),
             bag,
@@ -243,6 +289,7 @@ impl Bag {
         Ok(BagMessages {
             bag: self,
             topic: topic.to_string(),
+            read: vec![0; ids.len()],
             ids,
             chunks: self.bag.chunk_records(),
             pending: VecDeque::new(),
@@ -320,11 +367,16 @@ impl Bag {
 }
 
 /// Iterator over the decoded messages of one topic; decompresses one chunk at a time.
-/// After the first error it yields nothing more.
+/// After the first error it yields nothing more. At the end of the bag it compares the messages
+/// read per connection with the counts in the bag's index: a chunk that silently yields fewer
+/// messages (a corrupt size field, a short decompression) ends the stream with
+/// [`IoError::CountMismatch`] rather than as a shorter stream.
 pub struct BagMessages<'a, T, F> {
     bag: &'a Bag,
     topic: String,
     ids: Vec<u32>,
+    /// Messages read so far per connection, in the order of `ids`.
+    read: Vec<u64>,
     chunks: ChunkRecordsIterator<'a>,
     pending: VecDeque<BagItem<T>>,
     index: u64,
@@ -341,7 +393,7 @@ where
         let path = &self.bag.path;
         loop {
             let Some(rec) = self.chunks.next() else {
-                return false;
+                return self.check_counts();
             };
             let chunk = match rec {
                 Ok(ChunkRecord::Chunk(c)) => c,
@@ -355,9 +407,10 @@ where
             for m in chunk.messages() {
                 match m {
                     Ok(MessageRecord::MessageData(md)) => {
-                        if !self.ids.contains(&md.conn_id) {
+                        let Some(k) = self.ids.iter().position(|id| *id == md.conn_id) else {
                             continue;
-                        }
+                        };
+                        self.read[k] += 1;
                         let index = self.index;
                         self.index += 1;
                         let item = match (self.decode)(md.data) {
@@ -387,6 +440,28 @@ where
                 return true;
             }
         }
+    }
+}
+
+impl<T, F> BagMessages<'_, T, F> {
+    /// At the end of the chunks: queues an error when the messages read differ from the index's
+    /// counts; true when it did.
+    fn check_counts(&mut self) -> bool {
+        let indexed: Vec<u64> = self
+            .ids
+            .iter()
+            .map(|id| self.bag.counts.get(id).copied().unwrap_or(0))
+            .collect();
+        if indexed == self.read {
+            return false;
+        }
+        self.pending.push_back(Err(IoError::CountMismatch {
+            path: self.bag.path.clone(),
+            topic: self.topic.clone(),
+            indexed: indexed.iter().sum(),
+            read: self.read.iter().sum(),
+        }));
+        true
     }
 }
 
@@ -503,9 +578,28 @@ mod tests {
         );
     }
 
+    /// How the one chunk of a test bag is stored.
+    #[derive(Clone, Copy)]
+    enum TestChunk {
+        None,
+        /// bz2, with the header's `size` field as given (`None`: the true size).
+        Bz2 {
+            declared_size: Option<u32>,
+        },
+    }
+
     /// Writes a minimal uncompressed ROS1 bag (format 2.0, one chunk) so that camera topics, which
     /// the shared bags do not have, can be tested end to end through the `rosbag` crate.
     fn write_bag(topics: &[(&str, &str)], msgs: &[(u32, u64, Vec<u8>)], indexed: bool) -> Vec<u8> {
+        write_bag_with(topics, msgs, indexed, TestChunk::None)
+    }
+
+    fn write_bag_with(
+        topics: &[(&str, &str)],
+        msgs: &[(u32, u64, Vec<u8>)],
+        indexed: bool,
+        storage: TestChunk,
+    ) -> Vec<u8> {
         let mut chunk = Vec::new();
         for (i, (t, ty)) in topics.iter().enumerate() {
             connection(&mut chunk, i as u32, t, ty);
@@ -525,14 +619,24 @@ mod tests {
         }
         let mut body = Vec::new();
         let chunk_pos = 4096 + 13;
+        let (compression, size, stored): (&[u8], u32, Vec<u8>) = match storage {
+            TestChunk::None => (b"none", chunk.len() as u32, chunk.clone()),
+            TestChunk::Bz2 { declared_size } => {
+                use std::io::Write;
+                let mut z = bzip2::write::BzEncoder::new(Vec::new(), bzip2::Compression::best());
+                z.write_all(&chunk).unwrap();
+                let size = declared_size.unwrap_or(chunk.len() as u32);
+                (b"bz2", size, z.finish().unwrap())
+            }
+        };
         record(
             &mut body,
             &[
                 ("op", &[5]),
-                ("compression", b"none"),
-                ("size", &(chunk.len() as u32).to_le_bytes()),
+                ("compression", compression),
+                ("size", &size.to_le_bytes()),
             ],
-            &chunk,
+            &stored,
         );
         for (conn, offs) in offsets.iter().enumerate() {
             let mut d = Vec::new();
@@ -711,5 +815,77 @@ mod tests {
         std::fs::write(&p, camera_bag(false).0).unwrap();
         let e = Bag::open(&p).err().unwrap().to_string();
         assert!(e.contains("active.bag") && e.contains("reindex"), "{e}");
+    }
+
+    fn scan_msgs(n: usize) -> Vec<(u32, u64, Vec<u8>)> {
+        (0..n)
+            .map(|i| {
+                let ns = 1_000_000_000 + 100_000_000 * i as u64;
+                let stamp = Stamp::from_nanos(ns as i64);
+                let s = LaserScan {
+                    stamp,
+                    frame: idtrack_core::Frame::Laser,
+                    angle_min: -1.0,
+                    angle_increment: 0.1,
+                    time_increment: 0.0,
+                    scan_time: 0.1,
+                    range_min: 0.1,
+                    range_max: 10.0,
+                    ranges: vec![1.0; 21],
+                    intensities: vec![],
+                };
+                let t = ros1::ros_time(stamp).unwrap();
+                (0, ns, ros1::encode_laser_scan(&s, i as u32, t))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn bz2_chunk_is_read_and_a_lying_size_is_an_error_not_a_loss() {
+        let dir = tempfile::tempdir().unwrap();
+        let topics = [("/scan", LASER_SCAN)];
+        let msgs = scan_msgs(12);
+        let good = dir.path().join("good.bag");
+        let storage = TestChunk::Bz2 {
+            declared_size: None,
+        };
+        std::fs::write(&good, write_bag_with(&topics, &msgs, true, storage)).unwrap();
+        assert_eq!(read_laser_scans(&good, "/scan").unwrap().len(), 12);
+        // `size=0`: the `rosbag` crate decompresses nothing and reports no error.
+        let lying = dir.path().join("lying.bag");
+        let storage = TestChunk::Bz2 {
+            declared_size: Some(0),
+        };
+        std::fs::write(&lying, write_bag_with(&topics, &msgs, true, storage)).unwrap();
+        let e = read_laser_scans(&lying, "/scan").unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                IoError::CountMismatch {
+                    indexed: 12,
+                    read: 0,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = e.to_string();
+        assert!(e.contains("lying.bag") && e.contains("/scan"), "{e}");
+    }
+
+    #[test]
+    fn chunk_declaring_more_than_the_budget_is_refused_before_decompression() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bomb.bag");
+        let storage = TestChunk::Bz2 {
+            declared_size: Some(u32::MAX),
+        };
+        let bytes = write_bag_with(&[("/scan", LASER_SCAN)], &scan_msgs(3), true, storage);
+        std::fs::write(&p, bytes).unwrap();
+        let e = Bag::open(&p).err().unwrap().to_string();
+        assert!(
+            e.contains("bomb.bag") && e.contains("over the limit"),
+            "{e}"
+        );
     }
 }

@@ -59,6 +59,15 @@ pub enum IoError {
         #[source]
         source: DecodeError,
     },
+    /// A reader got another number of messages than the file's index lists (chunks that
+    /// decompress to less than they should): the data read is incomplete.
+    #[error("{}: topic `{topic}`: the index lists {indexed} messages but {read} were read (a corrupt chunk lost messages)", path.display())]
+    CountMismatch {
+        path: PathBuf,
+        topic: String,
+        indexed: u64,
+        read: u64,
+    },
     /// A message given to [`crate::RunWriter`] cannot be recorded losslessly.
     #[error("{}: cannot record {what} at stamp {stamp_ns} ns: {message}", path.display())]
     Unrecordable {

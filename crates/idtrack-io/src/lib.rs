@@ -14,6 +14,8 @@ pub mod any;
 pub mod bag;
 pub mod cdr;
 pub mod error;
+pub mod limits;
+mod mcap_file;
 pub mod ros1;
 pub mod run;
 

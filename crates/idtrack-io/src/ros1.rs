@@ -6,6 +6,7 @@
 //! hand decoder is a few lines each, and every failure names the field it was reading.
 
 use crate::error::DecodeError;
+use crate::limits::MAX_IMAGE_PIXELS;
 use idtrack_core::{CameraInfo, DepthData, DepthImage, Frame, LaserScan, RgbImage, Stamp, Twist};
 
 /// The separator ROS1 puts between a message definition and each dependency.
@@ -455,33 +456,51 @@ pub fn decode_image(data: &[u8]) -> Result<Ros1Image<'_>, DecodeError> {
 }
 
 impl Ros1Image<'_> {
-    /// Rows without padding, `bpp` bytes per pixel, after checking `step` and the buffer size.
-    fn packed_rows(&self, bpp: usize) -> Result<Vec<&[u8]>, DecodeError> {
-        let row = self.width as usize * bpp;
-        let step = self.step as usize;
+    /// Rows without padding, `bpp` bytes per pixel, after checking (without overflow) the pixel
+    /// budget, `step` and the buffer size. The output of a conversion is then at most the size of
+    /// the input's pixel bytes.
+    fn packed_rows(&self, bpp: usize) -> Result<impl Iterator<Item = &[u8]> + '_, DecodeError> {
+        let (w, h) = (self.width as u64, self.height as u64);
+        // u32 x u32 fits in u64. Each side is bounded alone too: a 0 x 2^32 image has no pixels
+        // but 2^32 rows to walk.
+        let pixels = w * h;
+        if pixels > MAX_IMAGE_PIXELS || w.max(h) > MAX_IMAGE_PIXELS {
+            let tall = w <= MAX_IMAGE_PIXELS && h > MAX_IMAGE_PIXELS;
+            return Err(DecodeError::new(
+                if tall { "height" } else { "width" },
+                format!("image of {w} x {h} pixels is over the limit of {MAX_IMAGE_PIXELS} pixels"),
+            ));
+        }
+        // Both fit: w < 2^32 and bpp <= 4; step < 2^32 and h < 2^32.
+        let row = w * bpp as u64;
+        let step = self.step as u64;
         if step < row {
             return Err(DecodeError::new(
                 "step",
                 format!(
-                    "{step} is less than width {} x {bpp} bytes for encoding `{}`",
-                    self.width, self.encoding
+                    "{step} is less than width {w} x {bpp} bytes for encoding `{}`",
+                    self.encoding
                 ),
             ));
         }
-        let need = step * self.height as usize;
-        if self.data.len() < need {
+        let need = step * h;
+        if (self.data.len() as u64) < need {
             return Err(DecodeError::new(
                 "data",
                 format!(
-                    "{} bytes, expected step {step} x height {} = {need}",
-                    self.data.len(),
-                    self.height
+                    "{} bytes, expected step {step} x height {h} = {need}",
+                    self.data.len()
                 ),
             ));
         }
-        Ok((0..self.height as usize)
-            .map(|r| &self.data[r * step..r * step + row])
-            .collect())
+        // `need` <= data.len(), so every row below is in bounds.
+        let (step, row) = (step as usize, row as usize);
+        Ok((0..self.height as usize).map(move |r| &self.data[r * step..r * step + row]))
+    }
+
+    /// Number of pixels, once [`Self::packed_rows`] has accepted the size.
+    fn pixels(&self) -> usize {
+        self.width as usize * self.height as usize
     }
 
     /// Converts to an [`RgbImage`]; accepts `rgb8` and `bgr8`.
@@ -496,8 +515,9 @@ impl Ros1Image<'_> {
                 ))
             }
         };
-        let mut out = Vec::with_capacity(self.width as usize * self.height as usize * 3);
-        for row in self.packed_rows(3)? {
+        let rows = self.packed_rows(3)?;
+        let mut out = Vec::with_capacity(self.pixels() * 3);
+        for row in rows {
             if swap {
                 for px in row.chunks_exact(3) {
                     out.extend_from_slice(&[px[2], px[1], px[0]]);
@@ -520,8 +540,9 @@ impl Ros1Image<'_> {
         let be = self.is_bigendian;
         let data = match self.encoding.as_str() {
             "16UC1" | "mono16" => {
-                let mut v = Vec::with_capacity(self.width as usize * self.height as usize);
-                for row in self.packed_rows(2)? {
+                let rows = self.packed_rows(2)?;
+                let mut v = Vec::with_capacity(self.pixels());
+                for row in rows {
                     v.extend(row.chunks_exact(2).map(|c| {
                         let b = [c[0], c[1]];
                         if be {
@@ -534,8 +555,9 @@ impl Ros1Image<'_> {
                 DepthData::U16Mm(v)
             }
             "32FC1" => {
-                let mut v = Vec::with_capacity(self.width as usize * self.height as usize);
-                for row in self.packed_rows(4)? {
+                let rows = self.packed_rows(4)?;
+                let mut v = Vec::with_capacity(self.pixels());
+                for row in rows {
                     v.extend(row.chunks_exact(4).map(|c| {
                         let b = [c[0], c[1], c[2], c[3]];
                         if be {
@@ -822,6 +844,57 @@ mod tests {
         let img = decode_image(&w.buf).unwrap().to_rgb().unwrap();
         assert_eq!(img.data, vec![3, 2, 1, 6, 5, 4, 9, 8, 7, 12, 11, 10]);
         assert!(decode_image(&w.buf).unwrap().to_depth().is_err());
+    }
+
+    /// A `sensor_msgs/Image` header declaring `w` x `h` with `step` and only `data` behind it.
+    fn crafted_image(w: u32, h: u32, encoding: &str, step: u32, data: &[u8]) -> Vec<u8> {
+        let mut m = Writer::default();
+        m.header(0, (0, 0), "cam");
+        m.u32(h);
+        m.u32(w);
+        m.string(encoding);
+        m.u8(0);
+        m.u32(step);
+        m.bytes(data);
+        m.buf
+    }
+
+    #[test]
+    fn crafted_image_sizes_are_errors_not_panics_or_huge_allocations() {
+        let px = [1u8; 12];
+        // (width, height, encoding, step, field named in the error)
+        let cases: [(u32, u32, &str, u32, &str); 8] = [
+            (1 << 31, 1 << 31, "rgb8", u32::MAX, "width"),
+            (100_000, 100_000, "rgb8", 300_000, "width"),
+            (100_000, 100_000, "bgr8", 300_000, "width"),
+            (u32::MAX, u32::MAX, "16UC1", u32::MAX, "width"),
+            (u32::MAX, u32::MAX, "32FC1", u32::MAX, "width"),
+            (0, u32::MAX, "16UC1", 0, "height"),
+            // Under the pixel budget, but more than the 12 bytes present.
+            (4000, 3000, "rgb8", 12_000, "data"),
+            (2, 2, "32FC1", 4, "step"),
+        ];
+        for (w, h, enc, step, field) in cases {
+            let b = crafted_image(w, h, enc, step, &px);
+            let img = decode_image(&b).unwrap();
+            let e = if enc.ends_with("C1") {
+                img.to_depth().unwrap_err()
+            } else {
+                img.to_rgb().unwrap_err()
+            };
+            assert_eq!(e.field, field, "{w}x{h} {enc}: {e}");
+        }
+        // At the budget's edge the size check, not the budget, decides.
+        let side = 1u32 << 13;
+        let b = crafted_image(side, side, "rgb8", side * 3, &px);
+        let e = decode_image(&b).unwrap().to_rgb().unwrap_err();
+        assert_eq!(e.field, "data", "{e}");
+        // A well-formed image still converts.
+        let b = crafted_image(2, 2, "rgb8", 6, &px);
+        assert_eq!(
+            decode_image(&b).unwrap().to_rgb().unwrap().data,
+            px.to_vec()
+        );
     }
 
     #[test]
