@@ -246,8 +246,14 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
     println!("{}", results.table1());
     println!("{}", results.table2());
     println!("{}", results.table_extra());
-    for (text, ok) in results.checks() {
-        println!("[{}] {text}", if ok { "ok" } else { "FAIL" });
+    for c in results.checks_by_seed() {
+        println!(
+            "[{}] {} (holds in {} of {} seeds on its own)",
+            if c.ok { "ok" } else { "FAIL" },
+            c.text,
+            c.seeds_ok,
+            c.seeds
+        );
     }
     println!(
         "\nwrote {} (report.md, results.json, {}) in {wall:.0} s",

@@ -37,7 +37,8 @@ pub struct SensorOverrides {
     /// No laser.
     #[arg(long)]
     pub no_laser: bool,
-    /// Directory holding `data/faces/...` (default: the shared data directory).
+    /// A folder laid out as the repository's `data/faces/` whose photos the camera pastes on the
+    /// people's heads (default: the photos built into idtrack).
     #[arg(long)]
     pub faces_dir: Option<PathBuf>,
 }
@@ -80,12 +81,14 @@ impl SensorOverrides {
         Ok(())
     }
 
-    fn faces(&self) -> Arc<FaceSet> {
-        let dir = self
-            .faces_dir
-            .clone()
-            .unwrap_or_else(idtrack_core::testdata::shared_dir);
-        Arc::new(FaceSet::load(&dir))
+    fn faces(&self) -> anyhow::Result<Arc<FaceSet>> {
+        let set = match &self.faces_dir {
+            Some(dir) => {
+                FaceSet::from_dir(dir).with_context(|| format!("--faces-dir {}", dir.display()))?
+            }
+            None => FaceSet::embedded()?,
+        };
+        Ok(Arc::new(set))
     }
 }
 
@@ -138,14 +141,7 @@ pub struct BenchArgs {
 pub fn run(a: SimArgs) -> anyhow::Result<()> {
     let mut sc = Scenario::load(&a.scenario)?;
     a.sensors.apply(&mut sc)?;
-    let faces = a.sensors.faces();
-    if !faces.missing.is_empty() {
-        eprintln!(
-            "warning: {} face photo(s) missing (plain heads will be drawn), e.g. {}",
-            faces.missing.len(),
-            faces.missing[0]
-        );
-    }
+    let faces = a.sensors.faces()?;
     let mut sim = Simulator::with_faces(&sc, a.seed, faces)?;
     let mut ctrl = GroundTruthController::for_scenario(&sc);
     let mut writer = match &a.out {
@@ -236,13 +232,6 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         counts[0], counts[1], counts[2], counts[4], counts[5], counts[6]
     );
     let st = sim.stats();
-    if st.faces_missing > 0 {
-        println!(
-            "faces drawn plain for lack of a photo: {} (looked in {})",
-            st.faces_missing,
-            sim.faces().dir.display()
-        );
-    }
     if st.bumps > 0 {
         println!("robot bumper stops: {}", st.bumps);
     }
@@ -306,7 +295,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
     } else {
         a.scenario.clone()
     };
-    let faces = a.sensors.faces();
+    let faces = a.sensors.faces()?;
     println!(
         "idtrack bench sim: one core, all sensors rendered unless switched off; medians of {} runs",
         a.repeats.max(1)

@@ -40,9 +40,10 @@ pub struct InspectArgs {
 #[derive(Args, Clone)]
 pub struct DataArgs {
     /// Folder with `positive_*_extracted.bag` (`/training_scan` + `/leg_cluster_positions`) and
-    /// `negative_*.bag` (`/left_scan`, `/rear_scan`, `/right_scan`). Default: shared/data/leg_tracker.
-    #[arg(long)]
-    pub data: Option<PathBuf>,
+    /// `negative_*.bag` (`/left_scan`, `/rear_scan`, `/right_scan`): the repository's
+    /// `data/leg_tracker`, relative to the current folder (run from a clone).
+    #[arg(long, default_value = "data/leg_tracker")]
+    pub data: PathBuf,
     /// How positives are held out: `blocks` (time blocks within every bag, as the negatives) or
     /// `bag` (the whole bags named by --test-pos).
     #[arg(long, default_value = "blocks")]
@@ -220,12 +221,6 @@ struct Sample {
     native: bool,
 }
 
-fn data_dir(d: &DataArgs) -> PathBuf {
-    d.data
-        .clone()
-        .unwrap_or_else(|| idtrack_core::testdata::shared_dir().join("data/leg_tracker"))
-}
-
 /// One augmented copy of the training scans: every `k`-th beam, then range noise of
 /// `noise * range` (standard deviation). `(1, 0.0)` is the scan as recorded.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -303,9 +298,15 @@ fn load_samples(
     variants: &[Variant],
     stats: &mut LoadStats,
 ) -> Result<Vec<Sample>> {
-    let dir = data_dir(d);
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .with_context(|| format!("reading data folder {}", dir.display()))?
+    let dir = &d.data;
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .with_context(|| {
+            format!(
+                "--data {}: cannot read the leg_tracker bags (they are in the repository's \
+                 data/leg_tracker: run from a clone of idtrack, or give --data DIR)",
+                dir.display()
+            )
+        })?
         .filter_map(|e| e.ok())
         .map(|e| e.file_name().to_string_lossy().to_string())
         .filter(|n| n.ends_with(".bag"))

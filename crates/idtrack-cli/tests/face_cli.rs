@@ -7,7 +7,7 @@
 //! as often as a user would load them.
 #![cfg(feature = "face")]
 
-use idtrack_core::testdata::shared_file;
+use idtrack_core::testdata::data_file;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -22,12 +22,12 @@ fn face(sub: &str, gallery: impl AsRef<std::ffi::OsStr>) -> Command {
     c
 }
 
-/// The shared photos and the installed models (MTCNN, MobileFaceNet, RetinaFace), or None (skip).
+/// The repository's photos, once the models (MTCNN, MobileFaceNet, RetinaFace) are installed;
+/// None (skip) without models outside CI.
 fn setup() -> Option<PathBuf> {
-    shared_file("data/faces/knn_examples/train/obama/obama.jpg")?;
     use idtrack_face::models::{MOBILEFACENET, ONET, PNET, RETINAFACE, RNET};
     face_models_or_skip(&[PNET, RNET, ONET, MOBILEFACENET, RETINAFACE])?;
-    shared_file("data/faces")
+    Some(data_file("faces"))
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -180,7 +180,7 @@ fn enroll_identify_draw_forget_threshold() {
     assert!(failed(out).contains("obama"));
 
     // Choose the threshold from labelled photos: enrolled people's test photos and Obama's (now
-    // a stranger). Symlinks into the shared data, nothing copied.
+    // a stranger). Symlinks into the repository's data/, nothing copied.
     let lab = dir.join("labelled");
     for (person, file) in [
         ("obama", "knn_examples/test/obama1.jpg"),

@@ -4,16 +4,15 @@
 //! message; with `CI=true` it fails.
 #![cfg(feature = "face")]
 
-use idtrack_core::testdata::shared_file;
+use idtrack_core::testdata::data_file;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 mod common;
 use common::{face_models_or_skip, failed, idtrack, succeeded};
 
-/// The shared photos and the installed models the default recogniser loads, or None (skip).
+/// The installed models the default recogniser loads, or None (skip, outside CI).
 fn setup() -> Option<()> {
-    shared_file("data/faces/knn_examples/train/obama/obama.jpg")?;
     use idtrack_face::models::{MOBILEFACENET, ONET, PNET, RNET};
     face_models_or_skip(&[PNET, RNET, ONET, MOBILEFACENET])
 }
@@ -207,7 +206,8 @@ fn bad_recordings_and_options_are_clear_errors() {
     }
     // A real ROS1 bag of scans alone (leg_tracker's demo): no colour images, no identities; the
     // error names the bag, the topic and the topics it has.
-    if let Some(bag) = shared_file("data/leg_tracker/demo_stationary_simple_environment.bag") {
+    {
+        let bag = data_file("leg_tracker/demo_stationary_simple_environment.bag");
         let err = identify_fails(&bag, &[], &dir);
         assert!(
             err.contains("demo_stationary_simple_environment.bag")

@@ -4,11 +4,8 @@ use common::{failed, idtrack, succeeded};
 
 #[test]
 fn track_bag_on_the_leg_tracker_demo() {
-    let Some(bag) = idtrack_core::testdata::shared_file(
-        "data/leg_tracker/demo_stationary_simple_environment.bag",
-    ) else {
-        return;
-    };
+    let bag =
+        idtrack_core::testdata::data_file("leg_tracker/demo_stationary_simple_environment.bag");
     let dir = std::env::temp_dir().join(format!("idtrack-track-bag-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("tracks.csv");
@@ -75,10 +72,7 @@ fn track_bag_on_the_leg_tracker_demo() {
 
 #[test]
 fn committed_leg_model_on_held_out_real_data() {
-    let Some(dir) = idtrack_core::testdata::shared_file("data/leg_tracker/negative_2.bag") else {
-        return;
-    };
-    let dir = dir.parent().unwrap().to_path_buf();
+    let dir = idtrack_core::testdata::data_file("leg_tracker");
     let out = idtrack()
         .args(["legs", "eval", "--data"])
         .arg(&dir)

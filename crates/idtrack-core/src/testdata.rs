@@ -1,31 +1,24 @@
-//! Locating the read-only `shared/` data set (real leg_tracker bags, face photos) beside the repo.
-//!
-//! Tests reference the files in place; they are never copied into the repo. `IDTRACK_SHARED` overrides
-//! the location. When `CI=true` a missing file is a failure (panic), otherwise the caller skips.
+//! Locating the repository's own test data (`data/`: real leg_tracker bags, face photos) for tests,
+//! examples and benchmarks. Runtime code never reads it: the simulator's photos are built in.
 
 use std::path::PathBuf;
 
-/// The `shared/` directory: `$IDTRACK_SHARED`, else `<workspace>/../shared`.
-pub fn shared_dir() -> PathBuf {
-    if let Ok(p) = std::env::var("IDTRACK_SHARED") {
-        return PathBuf::from(p);
-    }
-    // crates/idtrack-core -> workspace root -> its parent.
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared")
+/// The repository's `data/` folder (`<workspace>/data`).
+pub fn data_dir() -> PathBuf {
+    // crates/idtrack-core -> workspace root.
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data")
 }
 
-/// Path of `rel` under `shared/`, or `None` (with a note on stderr) when it is missing outside CI.
+/// Path of `rel` below `data/`.
 ///
 /// # Panics
-/// When the file is missing and the environment variable `CI` is `true`.
-pub fn shared_file(rel: &str) -> Option<PathBuf> {
-    let p = shared_dir().join(rel);
-    if p.exists() {
-        return Some(p);
-    }
-    if std::env::var("CI").map(|v| v == "true").unwrap_or(false) {
-        panic!("shared data file missing in CI: {}", p.display());
-    }
-    eprintln!("skipping: shared data file not found: {}", p.display());
-    None
+/// When the file is missing: the repository owns these files, so that is a broken checkout.
+pub fn data_file(rel: &str) -> PathBuf {
+    let p = data_dir().join(rel);
+    assert!(
+        p.exists(),
+        "repository data file missing: {} (a broken checkout?)",
+        p.display()
+    );
+    p
 }

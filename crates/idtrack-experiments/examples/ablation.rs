@@ -137,7 +137,7 @@ impl Controller for Rig {
 fn distances(exps: &[String], seeds: &[u64]) -> anyhow::Result<()> {
     use idtrack_fusion::appearance::extract;
     use idtrack_fusion::{AppearanceConfig, AppearanceDescriptor, AppearanceMean};
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let cfg = AppearanceConfig::default();
     // (run, name, time, descriptor)
     let mut all: Vec<(usize, String, f64, AppearanceDescriptor)> = Vec::new();
@@ -159,7 +159,7 @@ fn distances(exps: &[String], seeds: &[u64]) -> anyhow::Result<()> {
             let mut rig = Rig {
                 driver,
                 passive: vec![],
-                faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(&sc), seed),
+                faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(), seed),
                 camera: None,
                 mount: cm,
             };
@@ -341,7 +341,7 @@ fn main() -> anyhow::Result<()> {
         "face model: {}; driver: appearance {}",
         params.source, driver_cfg.appearance
     );
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     // rows: variant -> per exp -> per seed (mota, strict, incorrect, target correct)
     let mut table: Vec<Vec<Vec<[f64; 4]>>> = vec![vec![Vec::new(); exps.len()]; vs.len()];
     // per exp: following at the end, per seed (closed loop only)
@@ -375,7 +375,7 @@ fn main() -> anyhow::Result<()> {
             let mut rig = Rig {
                 driver,
                 passive,
-                faces: ModelFaces::new(params.clone(), gallery_names(&sc), seed),
+                faces: ModelFaces::new(params.clone(), gallery_names(), seed),
                 camera: None,
                 mount: cm,
             };

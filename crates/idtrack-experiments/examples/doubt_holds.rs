@@ -24,7 +24,7 @@ fn main() -> anyhow::Result<()> {
     let seeds = seed_list(a.get(2));
     let dur: Option<f64> = a.get(3).and_then(|s| s.parse().ok());
     let cfg = improved_config_from_env();
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let mut all: BTreeMap<String, u64> = BTreeMap::new();
     let mut total = 0u64;
     for seed in seeds {

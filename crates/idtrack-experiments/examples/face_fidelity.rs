@@ -419,10 +419,10 @@ fn main() -> anyhow::Result<()> {
     };
     let sc = idtrack_experiments::runner::scenario(&exp, &settings)?;
     let log = Rc::new(RefCell::new(Log::default()));
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let real = idtrack_experiments::real_faces::recogniser(None, None)?;
     let real = RefCell::new(Some(real));
-    let gallery = gallery_names(&sc);
+    let gallery = gallery_names();
     // FACE_PARAMS=file: the model's parameters (default: the shipped measured file).
     let params = match std::env::var("FACE_PARAMS") {
         Ok(f) => FaceModelParams::load(std::path::Path::new(&f))?,

@@ -71,7 +71,7 @@ fn main() -> anyhow::Result<()> {
     let seeds = seed_list(a.get(3));
     let dur: Option<f64> = a.get(4).and_then(|s| s.parse().ok());
     let verbose = std::env::var("MISNAMES_VERBOSE").is_ok();
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let mut all = Tally::default();
     let mut all_episodes: Vec<Episode> = Vec::new();
     for seed in seeds {

@@ -32,7 +32,7 @@ fn main() -> anyhow::Result<()> {
         .or(sc.target.clone())
         .unwrap_or_default();
     let fallback = idtrack_fusion::FollowMode::FollowTarget(target.clone());
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let mut sim = Simulator::with_faces(&sc, seed, face_set)?;
     let pipeline = Pipeline::new(method, sim.laser_mount(), sim.camera_mount())?;
     let mut rig = Rig::new(&sc, &sim, pipeline, mode, fallback, target.clone(), seed)?;

@@ -94,7 +94,7 @@ fn main() -> anyhow::Result<()> {
     let (exp, method) = exp_and_method(&a, Method::Improved);
     let seeds = seed_list(a.get(3));
     let dur: Option<f64> = a.get(4).and_then(|s| s.parse().ok());
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let mut all = Tally::default();
     for seed in seeds {
         let fallback = |_: &str| idtrack_fusion::FollowMode::FollowClosest;

@@ -545,9 +545,7 @@ pub fn calibrate(
 ) -> anyhow::Result<(FaceModelParams, String)> {
     let tally = Rc::new(RefCell::new(Tally::new()));
     let rec: Rc<RefCell<dyn RecogniseFaces>> = Rc::new(RefCell::new(rec));
-    let face_set = std::sync::Arc::new(idtrack_sim::FaceSet::load(
-        &idtrack_core::testdata::shared_dir(),
-    ));
+    let face_set = std::sync::Arc::new(idtrack_sim::FaceSet::embedded()?);
     if !drive.is_empty() {
         let settings = RunSettings {
             duration_s: Some(seconds),

@@ -109,9 +109,9 @@ pub fn find(
         .target
         .clone()
         .ok_or_else(|| anyhow::anyhow!("scenario {exp}: field `target` is needed"))?;
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let mut sim = Simulator::with_faces(&sc, seed, face_set)?;
-    let mut faces = crate::runner::ModelFaces::new(params, gallery_names(&sc), seed);
+    let mut faces = crate::runner::ModelFaces::new(params, gallery_names(), seed);
     let driver = FollowingRobot::new(
         Pipeline::new(Method::Improved, sim.laser_mount(), sim.camera_mount())?,
         FollowController::new(FollowConfig::with_mode(mode))?,

@@ -14,7 +14,8 @@ use std::path::Path;
 use std::rc::Rc;
 
 /// A recogniser with `gallery` (a file from `idtrack face enroll`) or, without one, a gallery
-/// enrolled now from the shared face set's `knn_examples/train/` (largest face of each photo).
+/// enrolled now from the built-in enrolment photos (the repository's `knn_examples/train/`,
+/// largest face of each photo).
 pub fn recogniser(
     gallery: Option<&Path>,
     models_dir: Option<&Path>,
@@ -25,40 +26,32 @@ pub fn recogniser(
             let kind = EmbedderKind::default();
             let models = FaceModels::from_store(&ModelStore::new(models_dir), kind)?;
             let mut pipe = FacePipeline::load(&models, MtcnnConfig::default(), &TractBackend)?;
-            let dir = idtrack_core::testdata::shared_dir().join("data/faces/knn_examples/train");
             let mut g = Gallery::new(kind, pipe_dim(kind));
-            let mut people: Vec<_> = std::fs::read_dir(&dir)
-                .with_context(|| format!("{}: cannot enrol the default gallery", dir.display()))?
-                .filter_map(|e| e.ok())
-                .filter(|e| e.path().is_dir())
-                .collect();
-            people.sort_by_key(|e| e.file_name());
-            for person in people {
-                let name = person.file_name().to_string_lossy().to_string();
+            let photos = idtrack_sim::faces::enrolment_photos()?;
+            for name in idtrack_sim::faces::enrolled_names() {
                 let mut embs = Vec::new();
-                let mut files: Vec<_> = std::fs::read_dir(person.path())?
-                    .filter_map(|e| e.ok())
-                    .map(|e| e.path())
-                    .filter(|p| {
-                        p.extension().and_then(|x| x.to_str()).is_some_and(|x| {
-                            ["jpg", "jpeg", "png"].contains(&x.to_ascii_lowercase().as_str())
-                        })
-                    })
-                    .collect();
-                files.sort();
-                for f in files {
-                    let img = idtrack_face::imgproc::load_rgb(&f, Stamp::ZERO)?;
-                    if let Some((_, e)) = pipe
-                        .analyse(&img)?
+                for p in photos.iter().filter(|p| p.name == name) {
+                    let (width, height) = p.image.dimensions();
+                    let img = RgbImage {
+                        stamp: Stamp::ZERO,
+                        width,
+                        height,
+                        data: p.image.as_raw().clone(),
+                    };
+                    let faces = pipe
+                        .analyse(&img)
+                        .with_context(|| format!("built-in enrolment photo {name}/{}", p.file))?;
+                    if let Some((_, e)) = faces
                         .into_iter()
                         .max_by(|a, b| a.0.bbox.area().total_cmp(&b.0.bbox.area()))
                     {
                         embs.push(e);
                     }
                 }
-                if !embs.is_empty() {
-                    g.add(&name, embs)?;
+                if embs.is_empty() {
+                    anyhow::bail!("no face found in the built-in enrolment photos of `{name}`");
                 }
+                g.add(&name, embs)?;
             }
             g
         }

@@ -153,7 +153,84 @@ pub const EXPS: [&str; 5] = ["exp1", "exp2", "exp3", "exp4", "exp5"];
 /// with the target itself stepping out of view and back once per loop (re-identifying the target).
 pub const EXTRA_EXPS: [&str; 2] = ["exp5_crossing", "exp5_target_leaves"];
 
+/// One of [`Results::checks`] with how often it holds seed by seed: a check that holds on the mean
+/// but on few seeds alone says little about one run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CheckSpread {
+    pub text: String,
+    /// Holds on the means over all seeds.
+    pub ok: bool,
+    /// Seeds on which it holds on that seed's results alone.
+    pub seeds_ok: usize,
+    pub seeds: usize,
+}
+
 impl Results {
+    /// Every seed that was run, sorted.
+    pub fn all_seeds(&self) -> Vec<u64> {
+        let mut v: Vec<u64> = self
+            .runs
+            .values()
+            .flat_map(|m| m.values())
+            .flat_map(|r| r.iter().map(|s| s.seed))
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// These results restricted to one seed.
+    pub fn only_seed(&self, seed: u64) -> Results {
+        let runs = self
+            .runs
+            .iter()
+            .map(|(exp, methods)| {
+                let m = methods
+                    .iter()
+                    .map(|(k, r)| {
+                        (
+                            k.clone(),
+                            r.iter().filter(|s| s.seed == seed).cloned().collect(),
+                        )
+                    })
+                    .collect();
+                (exp.clone(), m)
+            })
+            .collect();
+        Results {
+            runs,
+            settings: self.settings.clone(),
+        }
+    }
+
+    /// [`Results::checks`], each with the number of seeds on which it holds by itself.
+    pub fn checks_by_seed(&self) -> Vec<CheckSpread> {
+        let seeds = self.all_seeds();
+        let per_seed: Vec<Vec<bool>> = seeds
+            .iter()
+            .map(|&s| {
+                self.only_seed(s)
+                    .checks()
+                    .into_iter()
+                    .map(|c| c.1)
+                    .collect()
+            })
+            .collect();
+        self.checks()
+            .into_iter()
+            .enumerate()
+            .map(|(i, (text, ok))| CheckSpread {
+                text,
+                ok,
+                seeds_ok: per_seed
+                    .iter()
+                    .filter(|c| c.get(i).copied().unwrap_or(false))
+                    .count(),
+                seeds: seeds.len(),
+            })
+            .collect()
+    }
+
     fn seeds(&self, exp: &str, m: Method) -> &[SeedResult] {
         self.runs
             .get(exp)
@@ -263,6 +340,7 @@ impl Results {
             root.insert(exp.clone(), Value::Object(em));
         }
         root.insert("settings".into(), json!(self.settings));
+        root.insert("checks".into(), json!(self.checks_by_seed()));
         Value::Object(root)
     }
 
@@ -463,9 +541,16 @@ of view behind the screen and back once per loop).\n\n",
             );
         }
         s.push_str(&self.table_extra());
-        s.push_str("\n## Checks from issue 6\n\n");
-        for (text, ok) in self.checks() {
-            let _ = writeln!(s, "- [{}] {text}", if ok { "x" } else { " " });
+        s.push_str("\n## Checks: the paper's comparison\n\n");
+        for c in self.checks_by_seed() {
+            let _ = writeln!(
+                s,
+                "- [{}] {} (holds in {} of {} seeds on its own)",
+                if c.ok { "x" } else { " " },
+                c.text,
+                c.seeds_ok,
+                c.seeds
+            );
         }
         if !charts.is_empty() {
             s.push_str("\n## Charts\n\n");

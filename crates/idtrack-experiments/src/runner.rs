@@ -68,23 +68,11 @@ impl FaceSource for ModelFaces {
     }
 }
 
-/// The enrolled identities: the sub-folders of the shared face set's `train/` (what
-/// `idtrack face enroll` enrols), else the scenario's people.
-pub fn gallery_names(sc: &Scenario) -> Vec<String> {
-    let dir = idtrack_core::testdata::shared_dir().join("data/faces/knn_examples/train");
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .map(|rd| {
-            rd.filter_map(|e| e.ok())
-                .filter(|e| e.path().is_dir())
-                .filter_map(|e| e.file_name().into_string().ok())
-                .collect()
-        })
-        .unwrap_or_default();
-    if names.is_empty() {
-        names = sc.people.iter().map(|p| p.name.clone()).collect();
-    }
-    names.sort();
-    names
+/// The enrolled identities: the people of the built-in enrolment photos (what `idtrack face
+/// enroll --folder data/faces/knn_examples/train` enrols). The scenario's people are among them
+/// ([`FaceSet::check_covers`] holds them to having photos).
+pub fn gallery_names() -> Vec<String> {
+    idtrack_sim::faces::enrolled_names()
 }
 
 /// Settings of an experiment run.
@@ -460,10 +448,7 @@ pub fn model_faces(
     params: FaceModelParams,
 ) -> impl Fn(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> + Sync {
     move |sc, seed| {
-        Ok(
-            Box::new(ModelFaces::new(params.clone(), gallery_names(sc), seed))
-                as Box<dyn FaceSource>,
-        )
+        Ok(Box::new(ModelFaces::new(params.clone(), gallery_names(), seed)) as Box<dyn FaceSource>)
     }
 }
 
@@ -519,7 +504,7 @@ pub fn run_plan(
     make_faces: &mut MakeFaces<'_>,
     progress: &mut dyn FnMut(&str),
 ) -> anyhow::Result<crate::report::Results> {
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let mut results = crate::report::Results::default();
     let mut prog = Progress::new(plan)?;
     for exp in &plan.exps {
@@ -549,7 +534,7 @@ pub fn run_plan_parallel(
 ) -> anyhow::Result<crate::report::Results> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let prog = Mutex::new(Progress::new(plan)?);
     let units: Vec<(&String, u64)> = plan
         .exps

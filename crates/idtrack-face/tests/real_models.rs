@@ -2,7 +2,7 @@
 //! does) and the shared face photos. Outside CI a missing model or photo skips with a message; with
 //! `CI=true` it fails. The models are loaded once per test binary.
 
-use idtrack_core::testdata::shared_file;
+use idtrack_core::testdata::data_file;
 use idtrack_core::{CameraInfo, RgbImage, Stamp, UNKNOWN};
 use idtrack_face::embed::cosine;
 use idtrack_face::imgproc::load_rgb;
@@ -43,8 +43,7 @@ fn pipeline() -> Option<MutexGuard<'static, FacePipeline>> {
 }
 
 fn faces_dir() -> Option<PathBuf> {
-    shared_file("data/faces/knn_examples/train/obama/obama.jpg")?;
-    shared_file("data/faces")
+    Some(data_file("faces"))
 }
 
 fn images(dir: &Path) -> Vec<PathBuf> {

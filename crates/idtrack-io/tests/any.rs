@@ -1,6 +1,6 @@
 //! `read_scans_any` on a real ROS1 bag and on our own recordings.
 
-use idtrack_core::testdata::shared_file;
+use idtrack_core::testdata::data_file;
 use idtrack_core::{Frame, LaserScan, SensorMessage, Stamp, Twist};
 use idtrack_io::{
     file_kind, list_topics_any, read_laser_scans, read_scans_any, FileKind, RunWriter,
@@ -8,9 +8,7 @@ use idtrack_io::{
 
 #[test]
 fn bag_and_recording_give_the_same_scans() {
-    let Some(bag) = shared_file("data/leg_tracker/demo_stationary_simple_environment.bag") else {
-        return;
-    };
+    let bag = data_file("leg_tracker/demo_stationary_simple_environment.bag");
     assert_eq!(file_kind(&bag).unwrap(), FileKind::RosBag);
     let bits = |s: &LaserScan| s.ranges.iter().map(|r| r.to_bits()).collect::<Vec<_>>();
     let from_bag = read_scans_any(&bag, "/scan").unwrap();

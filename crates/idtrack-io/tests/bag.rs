@@ -1,11 +1,11 @@
-//! ROS1 bag reading on the real leg_tracker bags in `shared/data/leg_tracker/`.
+//! ROS1 bag reading on the real leg_tracker bags in `data/leg_tracker/`.
 
-use idtrack_core::testdata::shared_file;
+use idtrack_core::testdata::data_file;
 use idtrack_io::{bag::LASER_SCAN, list_topics, read_laser_scans, read_pose_arrays, Bag, IoError};
 use std::path::Path;
 
-fn bag(name: &str) -> Option<std::path::PathBuf> {
-    shared_file(&format!("data/leg_tracker/{name}"))
+fn bag(name: &str) -> std::path::PathBuf {
+    data_file(&format!("leg_tracker/{name}"))
 }
 
 fn count(topics: &[idtrack_io::TopicInfo], topic: &str) -> u64 {
@@ -40,9 +40,7 @@ fn assert_270_scans(scans: &[idtrack_core::LaserScan], src: &str) {
 
 #[test]
 fn positive_bag_scans_and_leg_positions() {
-    let Some(p) = bag("positive_1_extracted.bag") else {
-        return;
-    };
+    let p = bag("positive_1_extracted.bag");
     let topics = list_topics(&p).unwrap();
     let t = topics.iter().find(|t| t.topic == "/training_scan").unwrap();
     assert_eq!(t.msg_type, LASER_SCAN);
@@ -89,9 +87,7 @@ fn positive_bag_scans_and_leg_positions() {
 
 #[test]
 fn negative_bag_has_three_lasers() {
-    let Some(p) = bag("negative_2.bag") else {
-        return;
-    };
+    let p = bag("negative_2.bag");
     let b = Bag::open(&p).unwrap();
     let topics = b.topics();
     for (topic, frame, n) in [
@@ -120,9 +116,7 @@ fn negative_bag_has_three_lasers() {
 
 #[test]
 fn demo_bag_scan_topic() {
-    let Some(p) = bag("demo_stationary_simple_environment.bag") else {
-        return;
-    };
+    let p = bag("demo_stationary_simple_environment.bag");
     let scans = read_laser_scans(&p, "/scan").unwrap();
     // This one is a 180 deg scanner: 512 beams at 0.352 deg, 10 Hz, 126 s.
     assert_eq!(scans.len(), 1265);
@@ -143,9 +137,7 @@ fn demo_bag_scan_topic() {
 #[test]
 fn bag_definition_matches_ours() {
     // Our LaserScan schema text must describe the same fields as what ROS recorded.
-    let Some(p) = bag("positive_1_extracted.bag") else {
-        return;
-    };
+    let p = bag("positive_1_extracted.bag");
     let b = Bag::open(&p).unwrap();
     let fields = |def: &str| -> Vec<String> {
         def.lines()
@@ -161,9 +153,7 @@ fn bag_definition_matches_ours() {
 
 #[test]
 fn wrong_topic_and_type_are_named() {
-    let Some(p) = bag("positive_1_extracted.bag") else {
-        return;
-    };
+    let p = bag("positive_1_extracted.bag");
     let e = read_laser_scans(&p, "/scan").unwrap_err().to_string();
     assert!(
         e.contains("positive_1_extracted.bag")
@@ -192,9 +182,7 @@ fn read_all(p: &Path) -> Result<usize, IoError> {
 
 #[test]
 fn truncated_and_corrupt_bags_give_errors_not_panics() {
-    let Some(p) = bag("positive_2_extracted.bag") else {
-        return;
-    };
+    let p = bag("positive_2_extracted.bag");
     let bytes = std::fs::read(&p).unwrap();
     let full = read_all(&p).unwrap();
     assert!(full > 0);

@@ -4,7 +4,7 @@ fn main() {
     let out = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "face_crops.png".into());
-    let set = idtrack_sim::faces::FaceSet::load(&idtrack_core::testdata::shared_dir());
+    let set = idtrack_sim::faces::FaceSet::embedded().expect("built-in photos");
     let tile = 96u32;
     let mut canvas = image::RgbImage::new(tile * set.faces.len().max(1) as u32, tile);
     for (i, f) in set.faces.iter().enumerate() {
@@ -13,6 +13,5 @@ fn main() {
         image::imageops::overlay(&mut canvas, &small, (i as u32 * tile) as i64, 0);
         println!("{i}: {} {}", f.name, f.photo);
     }
-    println!("missing: {:?}", set.missing);
     canvas.save(out).expect("save");
 }

@@ -5,7 +5,7 @@ use rand::SeedableRng;
 
 fn main() {
     let sc = Scenario::builtin("exp2").unwrap();
-    let faces = FaceSet::load(&idtrack_core::testdata::shared_dir());
+    let faces = FaceSet::embedded().expect("built-in photos");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let robot = idtrack_core::Pose2D::new(sc.robot.x, sc.robot.y, 0.0);
     let people: Vec<_> = sc

@@ -21,6 +21,8 @@ use std::time::Instant;
 pub enum SimError {
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    #[error(transparent)]
+    Faces(#[from] crate::faces::FacePhotoError),
 }
 
 /// Wall-clock cost of each part, per frame, milliseconds (for `idtrack bench sim`).
@@ -86,18 +88,20 @@ pub struct Simulator {
     last_scan: Option<idtrack_core::LaserScan>,
     last_laser_pose: Pose2D,
     stats: SimStats,
-    missing_warned: bool,
 }
 
 impl Simulator {
-    /// Build a simulator, loading face photos from the shared data directory
-    /// (`idtrack_core::testdata::shared_dir()`).
+    /// Build a simulator with the built-in face photos ([`FaceSet::embedded`]).
     pub fn new(scenario: &Scenario, seed: u64) -> Result<Simulator, SimError> {
-        let faces = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+        let faces = Arc::new(FaceSet::embedded()?);
         Simulator::with_faces(scenario, seed, faces)
     }
 
     /// Build a simulator with an already loaded face set (load it once for many runs).
+    ///
+    /// # Errors
+    /// A bad scenario, or a camera that renders images while a person of the scenario has no photo
+    /// in `faces` (unless `faces` draws plain heads on purpose).
     pub fn with_faces(
         scenario: &Scenario,
         seed: u64,
@@ -105,6 +109,9 @@ impl Simulator {
     ) -> Result<Simulator, SimError> {
         // Re-check: callers may have edited fields after loading.
         scenario.check()?;
+        if scenario.camera.images {
+            faces.check_covers(scenario.people.iter().map(|p| p.name.as_str()))?;
+        }
         let sc = scenario.clone();
         let base = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         let mut rng_people = ChaCha8Rng::seed_from_u64(base ^ 1);
@@ -166,7 +173,6 @@ impl Simulator {
             last_scan: None,
             last_laser_pose: robot_pose,
             stats: SimStats::default(),
-            missing_warned: false,
             sc,
         })
     }
@@ -398,17 +404,8 @@ impl Simulator {
             self.face_vis = f.face_visible.clone();
             self.face_boxes = f.face_box.clone();
             let missing = f.face_missing.iter().filter(|&&m| m).count() as u64;
-            if missing > 0 {
-                self.stats.faces_missing += missing;
-                if !self.missing_warned {
-                    self.missing_warned = true;
-                    eprintln!(
-                        "idtrack-sim: no face photo for some identities (looked in {}); drawing plain heads. {}",
-                        self.faces.dir.display(),
-                        self.faces.missing.first().map(String::as_str).unwrap_or("")
-                    );
-                }
-            }
+            // Only a plain-heads set gets here (`with_faces` checked every identity).
+            self.stats.faces_missing += missing;
             if let Some(rgb) = f.rgb {
                 out.push(SensorMessage::Rgb(rgb));
             }

@@ -15,7 +15,7 @@ use std::sync::{Arc, OnceLock};
 
 fn faces() -> Arc<FaceSet> {
     static F: OnceLock<Arc<FaceSet>> = OnceLock::new();
-    F.get_or_init(|| Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir())))
+    F.get_or_init(|| Arc::new(FaceSet::embedded().unwrap()))
         .clone()
 }
 
@@ -449,10 +449,6 @@ fn table_and_chair_legs_give_leg_like_returns() {
 
 #[test]
 fn faces_pasted_only_when_facing_and_depth_matches_distance() {
-    let Some(_) = idtrack_core::testdata::shared_file("data/faces/knn_examples/test/obama1.jpg")
-    else {
-        return;
-    };
     let mut sc = Scenario::builtin("exp2").unwrap();
     sc.duration_s = 25.0;
     sc.camera.rate_hz = 5.0;
@@ -577,9 +573,29 @@ fn faces_pasted_only_when_facing_and_depth_matches_distance() {
 }
 
 #[test]
+fn a_person_without_a_photo_is_an_error_unless_plain_heads_are_asked_for() {
+    let sc = small("exp1", 2.0);
+    let mut set = FaceSet::embedded().unwrap();
+    let who = sc.people[0].name.clone();
+    set.faces.retain(|f| f.name != who);
+    let err = Simulator::with_faces(&sc, 1, Arc::new(set.clone()))
+        .err()
+        .expect("a person the camera would show without a face")
+        .to_string();
+    assert!(
+        err.contains(&format!("`{who}`")) && err.contains("--faces-dir"),
+        "{err}"
+    );
+    // Without images nothing is pasted, so nothing is missing.
+    let mut blind = sc.clone();
+    blind.camera.images = false;
+    Simulator::with_faces(&blind, 1, Arc::new(set)).unwrap();
+}
+
+#[test]
 fn missing_face_photos_give_plain_heads_and_a_count() {
     let sc = small("exp1", 2.0);
-    let mut sim = Simulator::with_faces(&sc, 1, Arc::new(FaceSet::empty())).unwrap();
+    let mut sim = Simulator::with_faces(&sc, 1, Arc::new(FaceSet::plain_heads())).unwrap();
     let msgs = collect(&mut sim, &mut Stationary);
     assert!(msgs.iter().any(|m| matches!(m, SensorMessage::Rgb(_))));
     for m in &msgs {

@@ -41,7 +41,7 @@ impl Rig {
         let ctl = FollowController::new(FollowConfig::with_mode(mode.unwrap_or(fallback)))?;
         Ok(Rig {
             robot: FollowingRobot::new(pipeline, ctl, sim.laser_mount()),
-            faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(sc), seed),
+            faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(), seed),
             camera: None,
             mount: sim.camera_mount(),
             known_faces_seen: 0,
