@@ -417,7 +417,7 @@ fn main() -> anyhow::Result<()> {
         camera_rate_hz: Some(rate),
         methods: vec![method],
     };
-    let sc = idtrack_experiments::runner::scenario(&exp, &settings)?;
+    idtrack_experiments::runner::scenario(&exp, &settings)?; // checks the experiment name
     let log = Rc::new(RefCell::new(Log::default()));
     let face_set = Arc::new(FaceSet::embedded()?);
     let real = idtrack_experiments::real_faces::recogniser(None, None)?;

@@ -29,7 +29,7 @@ impl Rig {
     /// `mode`: the scenario's follow mode, or `None` for a stationary experiment (the follower
     /// then runs with `fallback` and its commands are dropped).
     pub fn new(
-        sc: &Scenario,
+        _sc: &Scenario,
         sim: &Simulator,
         pipeline: Pipeline,
         mode: Option<FollowMode>,
