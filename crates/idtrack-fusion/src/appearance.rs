@@ -24,42 +24,50 @@ use crate::snnts::{non_negative, positive};
 use idtrack_core::{DepthImage, InputError, RgbImage, Track};
 use serde::{Deserialize, Serialize};
 
-/// How regions are cut out of the images. Defaults from body proportions (the simulator's
-/// bodies, which follow adult averages: hip at half the height, shoulders at 0.82 of it) and the
-/// depth camera's noise.
+/// How regions are cut out of the images. The paper only suggests clothing colour (Sec. VII);
+/// every default is ours, from body proportions (the simulator's bodies, which follow adult
+/// averages: hip at half the height, shoulders at 0.82 of it) and the depth camera's noise.
+/// Deserialises from a partial table (missing fields take their defaults); an unknown field is
+/// an error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct AppearanceConfig {
-    /// Torso band as fractions of the person's height, bottom and top. Inside the shirt (hip
-    /// 0.5, shoulder 0.82), clear of the belt and the neck.
+    /// Torso band as fractions of the person's height, bottom and top. Default 0.56-0.76: inside
+    /// the shirt (hip 0.5, shoulder 0.82), clear of the belt and the neck.
     pub torso_band: [f64; 2],
-    /// Legs band as fractions of the height: the thighs and knees (shoes and floor below).
+    /// Legs band as fractions of the height. Default 0.18-0.42: the thighs and knees (shoes and
+    /// floor below).
     pub legs_band: [f64; 2],
-    /// Half width of both boxes around the track, metres: inside a torso's half width (0.2 m
-    /// across the shoulders, 0.12 m from the side), so little of the background is inside.
+    /// Half width of both boxes around the track, metres. Default 0.12: inside a torso's half
+    /// width (0.2 m across the shoulders, 0.12 m from the side), so little of the background is
+    /// inside.
     pub half_width_m: f64,
     /// Height of a person whose track carries no head height (laser-only tracks), metres.
+    /// Default 1.75: an adult's.
     pub default_height_m: f64,
     /// Pixels are first kept within this of the expected depth of the track's front surface,
-    /// metres: tracker error (~0.15 m) plus the body's depth; an occluder farther in front, or
-    /// the wall behind, is out.
+    /// metres. Default 0.3: tracker error (~0.15 m) plus the body's depth; an occluder farther in
+    /// front, or the wall behind, is out.
     pub depth_window_m: f64,
-    /// Then within this of the kept pixels' median depth, metres (a body is ~0.25 m deep).
+    /// Then within this of the kept pixels' median depth, metres. Default 0.15: a body is about
+    /// 0.25 m deep.
     pub depth_keep_m: f64,
-    /// Distance from the track's centre to its front surface, metres (half a torso's depth).
+    /// Distance from the track's centre to its front surface, metres. Default 0.1: half a
+    /// torso's depth.
     pub surface_offset_m: f64,
-    /// Fewest kept pixels for a region to count (after `stride`).
+    /// Fewest kept pixels for a region to count (after `stride`; >= 1). Default 30: ours, enough
+    /// for a mean colour.
     pub min_pixels: usize,
     /// The legs count only with at least this share of the torso's kept pixels (legs cut off by
     /// the image's bottom edge, close to the robot, or mostly hidden, give the colour of a few
-    /// pixels at their rim). Measured on the simulator (Exp 2 and 4, seeds 1-2, people at their
-    /// true positions): without it 5 % of the distances between images of one person were above
-    /// 2.9, with 0.5 the largest was 2.0.
+    /// pixels at their rim). Default 0.5: measured on the simulator, where it removed the
+    /// outlying distances between images of one person (`docs/decisions.md`).
     pub legs_min_fraction: f64,
     /// Tracks farther than this from the camera get no descriptor, metres (few pixels, and the
-    /// depth camera's noise grows with the square of the range).
+    /// depth camera's noise grows with the square of the range). Default 6: ours.
     pub max_range_m: f64,
-    /// Every `stride`-th pixel in both directions is read (speed; 2 reads a quarter).
+    /// Every `stride`-th pixel in both directions is read (speed; 2 reads a quarter; >= 1).
+    /// Default 2: ours.
     pub stride: u32,
 }
 
@@ -82,6 +90,7 @@ impl Default for AppearanceConfig {
 }
 
 impl AppearanceConfig {
+    /// Every field in its range; the error names the first field that is not.
     pub fn validate(&self) -> Result<(), InputError> {
         let src = "appearance config";
         for (f, b) in [

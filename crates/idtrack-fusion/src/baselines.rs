@@ -6,7 +6,7 @@
 //!   first frame and never corrected.
 
 use crate::geometry::CameraGeometry;
-use crate::snnts::positive;
+use crate::snnts::{non_negative, positive};
 use crate::IdentityFusion;
 use idtrack_core::{
     DepthImage, FaceObservation, GroundTruthFrame, IdentifiedPerson, InputError, Stamp, Track,
@@ -15,29 +15,37 @@ use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
-/// Parameters of [`FaceDepth`]. The paper clusters the point cloud in the face region and takes the
-/// centroid; it notes that edge pixels mix in the background. We take the nearest depth mode
-/// (people are in front of what is behind them) and its median, which is what one would build.
+/// Parameters of [`FaceDepth`]. The paper clusters the point cloud in the face region and takes
+/// the centroid (Sec. V); it notes that edge pixels mix in the background. We take the nearest
+/// depth mode (people are in front of what is behind them) and its median, which is what one
+/// would build; every value is ours. Deserialises from a partial table (missing fields take their
+/// defaults); an unknown field is an error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct FaceDepthConfig {
-    /// Histogram bin for finding depth modes, metres.
+    /// Histogram bin for finding depth modes, metres. Default 0.1: ours.
     pub bin_m: f64,
-    /// A mode needs at least this share of the box's valid pixels.
+    /// A mode needs at least this share of the box's valid pixels, in 0..=1. Default 0.15: ours.
     pub min_mode_fraction: f64,
-    /// Pixels within this distance of the mode are the cluster, metres.
+    /// Pixels within this distance of the mode are the cluster, metres. Default 0.15: ours.
     pub cluster_half_width_m: f64,
-    /// Share of the box (centred) whose pixels are used; the edges are mostly background.
+    /// Share of the box (centred) whose pixels are used, in (0, 1]; the edges are mostly
+    /// background. Default 0.7: ours.
     pub box_core: f64,
-    /// The face surface is this far in front of the head centre, metres.
+    /// The face surface is this far in front of the head centre, metres. Default 0.09: about a
+    /// head's half depth.
     pub head_radius_m: f64,
+    /// Nearest depth used, metres. Default 0.2: ours.
     pub min_depth_m: f64,
+    /// Farthest depth used, metres (> `min_depth_m`). Default 8: ours, beyond the room.
     pub max_depth_m: f64,
-    /// Least valid pixels in the box.
+    /// Least valid pixels in the box. Default 4: ours.
     pub min_pixels: usize,
-    /// Largest time between the face's image and the depth image, seconds.
+    /// Largest time between the face's image and the depth image, seconds. Default 0.1: ours,
+    /// three frames at 30 Hz.
     pub max_depth_offset_s: f64,
-    /// How long an image's result is reported, seconds (about one camera period).
+    /// How long an image's result is reported, seconds. Default 0.25: ours, about one camera
+    /// period.
     pub hold_s: f64,
 }
 
@@ -55,6 +63,49 @@ impl Default for FaceDepthConfig {
             max_depth_offset_s: 0.1,
             hold_s: 0.25,
         }
+    }
+}
+
+impl FaceDepthConfig {
+    /// Every field in its range; the error names the first field that is not.
+    pub fn validate(&self) -> Result<(), InputError> {
+        let src = "face-depth config";
+        for (f, v) in [
+            ("bin_m", self.bin_m),
+            ("cluster_half_width_m", self.cluster_half_width_m),
+            ("box_core", self.box_core),
+            ("max_depth_m", self.max_depth_m),
+            ("hold_s", self.hold_s),
+        ] {
+            positive(src, f, v)?;
+        }
+        for (f, v) in [
+            ("head_radius_m", self.head_radius_m),
+            ("min_depth_m", self.min_depth_m),
+            ("max_depth_offset_s", self.max_depth_offset_s),
+        ] {
+            non_negative(src, f, v)?;
+        }
+        for (f, v) in [
+            ("min_mode_fraction", self.min_mode_fraction),
+            ("box_core", self.box_core),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(InputError::bad_field(
+                    src,
+                    f,
+                    format!("must be in [0, 1], got {v}"),
+                ));
+            }
+        }
+        if self.max_depth_m <= self.min_depth_m {
+            return Err(InputError::bad_field(
+                src,
+                "max_depth_m",
+                "must be greater than min_depth_m",
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -82,16 +133,7 @@ pub struct FaceDepth {
 
 impl FaceDepth {
     pub fn new(cfg: FaceDepthConfig) -> Result<Self, InputError> {
-        let src = "face-depth config";
-        for (f, v) in [
-            ("bin_m", cfg.bin_m),
-            ("cluster_half_width_m", cfg.cluster_half_width_m),
-            ("box_core", cfg.box_core),
-            ("max_depth_m", cfg.max_depth_m),
-            ("hold_s", cfg.hold_s),
-        ] {
-            positive(src, f, v)?;
-        }
+        cfg.validate()?;
         Ok(FaceDepth {
             cfg,
             latest: Vec::new(),
@@ -251,15 +293,19 @@ fn nearest_mode_median(d: &mut [f64], cfg: &FaceDepthConfig) -> Option<f64> {
     Some(cluster[cluster.len() / 2])
 }
 
-/// Parameters of [`FirstFrameIds`].
+/// Parameters of [`FirstFrameIds`]. The paper names the tracks by hand "at the first frame"
+/// (Sec. V); the values are ours. Deserialises from a partial table (missing fields take their
+/// defaults); an unknown field is an error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct FirstFrameConfig {
-    /// Time after the first tracker output at which the operator labels the tracks, seconds (the
-    /// tracker needs a few scans to confirm a track).
+    /// Time after the first tracker output at which the operator labels the tracks, seconds (>=
+    /// 0). Default 1: ours, the tracker needs a few scans to confirm a track.
     pub label_delay_s: f64,
-    /// A person is given to the nearest track within this distance, metres.
+    /// A person is given to the nearest track within this distance, metres. Default 1: ours.
     pub gate_m: f64,
+    /// Only confirmed tracks are named and reported. Default on: ours (a tentative track may be
+    /// clutter).
     pub require_confirmed: bool,
 }
 
@@ -270,6 +316,15 @@ impl Default for FirstFrameConfig {
             gate_m: 1.0,
             require_confirmed: true,
         }
+    }
+}
+
+impl FirstFrameConfig {
+    /// Every field in its range; the error names the first field that is not.
+    pub fn validate(&self) -> Result<(), InputError> {
+        let src = "first-frame-ids config";
+        positive(src, "gate_m", self.gate_m)?;
+        non_negative(src, "label_delay_s", self.label_delay_s)
     }
 }
 
@@ -289,7 +344,7 @@ pub struct FirstFrameIds {
 
 impl FirstFrameIds {
     pub fn new(cfg: FirstFrameConfig) -> Result<Self, InputError> {
-        positive("first-frame-ids config", "gate_m", cfg.gate_m)?;
+        cfg.validate()?;
         Ok(FirstFrameIds {
             cfg,
             names: HashMap::new(),

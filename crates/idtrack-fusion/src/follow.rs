@@ -23,7 +23,7 @@
 //! heading and then sweeps slowly. Where the target was last seen is kept in the odometry frame
 //! ([`FollowController::set_odometry`]), or from the commands themselves when there is none.
 
-use crate::snnts::positive;
+use crate::snnts::{non_negative, positive};
 use idtrack_core::{
     wrap_angle, FollowCommand, IdentifiedPerson, InputError, Pose2D, Stamp, StopReason, Twist,
 };
@@ -33,7 +33,12 @@ use std::collections::HashMap;
 
 /// Which person the robot attends to.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "mode", content = "name")]
+#[serde(
+    rename_all = "snake_case",
+    tag = "mode",
+    content = "name",
+    deny_unknown_fields
+)]
 pub enum FollowMode {
     /// Exp 3: turn (yaw only) to face the named person.
     FaceTarget(String),
@@ -52,73 +57,93 @@ impl FollowMode {
     }
 }
 
-/// Controller parameters. Limits are a Pioneer P3DX's comfortable indoor values (it can do
-/// 1.2 m/s and 300 deg/s); the follow distance is the paper's "about 1 m".
+/// Controller parameters. The paper says only that the robot is a Pioneer P3DX (Sec. IV) driven
+/// by "a simple proportional controller" (Sec. V); every value here is ours. The limits are a
+/// P3DX's comfortable indoor values (it can do 1.2 m/s and 300 deg/s). Deserialises from a
+/// partial table (missing fields take their defaults); an unknown field is an error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct FollowConfig {
+    /// Whom to attend to. Default [`FollowMode::FollowClosest`] (needs no name).
     pub mode: FollowMode,
-    /// Distance kept to the target (body centre to base origin), metres.
+    /// Distance kept to the target (body centre to base origin), metres. Default 1: ours, a
+    /// comfortable personal distance.
     pub follow_distance_m: f64,
-    /// Forward speed per metre of distance error, 1/s.
+    /// Forward speed per metre of distance error, 1/s. Default 0.8: ours, full speed at 1 m of
+    /// error.
     pub kp_linear: f64,
     /// Gain on the followed person's own speed away from the robot (feed-forward), 0..=1.
     /// Why: a proportional controller alone only moves when it lags, so behind a person walking
     /// at `v` it settles at `follow_distance_m + v / kp_linear` (1.7 m behind a 0.55 m/s walker
     /// with the defaults) and falls out of reach at every stop-and-go. With the person's speed
-    /// added it keeps about `follow_distance_m`. 0: the pure proportional controller.
+    /// added it keeps about `follow_distance_m`. 0: the pure proportional controller. Default 1.
     pub velocity_feedforward: f64,
     /// Time constant of the smoothing of that speed (differentiated positions), seconds.
+    /// Default 0.5: ours, against the tracker's position noise.
     pub velocity_smoothing_s: f64,
-    /// Yaw rate per radian of bearing, 1/s.
+    /// Yaw rate per radian of bearing, 1/s. Default 1.8: ours, the largest yaw rate at one
+    /// radian off.
     pub kp_angular: f64,
+    /// Largest forward speed, m/s. Default 0.8: ours, a P3DX's comfortable indoor speed.
     pub max_linear_mps: f64,
-    /// Largest reverse speed (backing off a person who comes too close), m/s.
+    /// Largest reverse speed (backing off a person who comes too close), m/s. Default 0.2: ours,
+    /// slow (the camera does not see behind).
     pub max_reverse_mps: f64,
+    /// Largest yaw rate, rad/s. Default 1.8: ours, about 100 deg/s.
     pub max_angular_rps: f64,
+    /// Largest forward acceleration, m/s^2. Default 0.8: ours.
     pub max_linear_accel: f64,
+    /// Largest yaw acceleration, rad/s^2. Default 4: ours.
     pub max_angular_accel: f64,
     /// No forward motion while the target is more than this far off the heading, radians.
+    /// Default 1: ours, turn first when the target is well to the side.
     pub drive_bearing_limit_rad: f64,
-    /// Below this name confidence the robot stops (`IdentityUncertain`).
+    /// Below this name confidence the robot stops (`IdentityUncertain`), 0..=1. Default 0.4:
+    /// ours, above the improved fusion's guesses (0.2) and doubts (0.3).
     pub min_name_confidence: f64,
     /// Anything in the way closer than this (from the base origin) stops translation at once,
-    /// metres.
+    /// metres; smaller than `follow_distance_m`. Default 0.45: ours.
     pub safety_distance_m: f64,
     /// Half-width of the path swept by straight motion, metres: a return closer than
     /// `safety_distance_m` stops forward motion only when it is ahead (x >= 0) and within this of
     /// the path (|y| smaller), reverse motion only when it is behind. A return beside the path
-    /// cannot come closer than this half-width by straight motion; 0.45 m, the safety distance
-    /// itself, so the robot's own straight motion never brings anything closer than the safety
-    /// distance. Why: with the stop in every direction a person standing beside the robot froze
-    /// it while the target walked away (Exp 5, seed 2, improved fusion: 3 s of safety stops with
-    /// `biden` at 0.4-0.5 m and 68-79 deg, the run ended with the target 2.7 m away and not
-    /// followed). Infinity: stop for anything within the distance (the earlier behaviour, and
-    /// what [`FollowController::command`] with a single distance does).
+    /// cannot come closer than this half-width by straight motion, so a person standing beside
+    /// the robot does not freeze it while the target walks away. Must be > 0; infinity: stop for
+    /// anything within the distance in any direction (what [`FollowController::command`] with a
+    /// single distance does). Default 0.45, the safety distance itself, so the robot's own
+    /// straight motion never brings anything closer than the safety distance.
     pub safety_corridor_half_width_m: f64,
     /// Follow-closest keeps its current person unless another is closer by this margin, metres.
+    /// Default 0.3: ours, so that it does not flip between two people at similar distances.
     pub closest_switch_margin_m: f64,
-    /// Bearing dead band for facing, radians (avoids hunting).
+    /// Bearing dead band for facing, radians (avoids hunting). Default 0.03: ours, under 2
+    /// degrees.
     pub bearing_deadband_rad: f64,
     /// Turn in place to look for a lost or uncertain target (see the module docs). Off: stand.
+    /// Default on.
     pub search: bool,
     /// How long a search candidate is held in view (a person must turn to the camera), seconds.
+    /// Default 2.5: ours.
     pub search_dwell_s: f64,
     /// How long the target's own last track is held in view when it is still there under a
     /// doubtful name (a duplicate, or below the confidence threshold), seconds. It is the most
-    /// likely target: the fusion may have renamed it from a neighbour's face.
+    /// likely target: the fusion may have renamed it from a neighbour's face. Default 10: ours.
     pub search_hold_last_track_s: f64,
-    /// A candidate looked at is not looked at again for this long, seconds.
+    /// A candidate looked at is not looked at again for this long, seconds (>= 0). Default 12:
+    /// ours.
     pub search_revisit_s: f64,
     /// A candidate is "in view" within this bearing (well inside the camera's 69 deg), radians.
+    /// Default 15 degrees: ours.
     pub search_view_rad: f64,
-    /// Yaw rate of the sweep when there is no candidate to look at, rad/s.
+    /// Yaw rate of the sweep when there is no candidate to look at, rad/s. Default 0.5: ours.
     pub search_sweep_rps: f64,
-    /// Largest yaw rate while searching (the face must stay sharp), rad/s.
+    /// Largest yaw rate while searching (the face must stay sharp), rad/s. Default 1.2: ours.
     pub search_max_rps: f64,
-    /// How long the last known position of the target guides the search, seconds.
+    /// How long the last known position of the target guides the search, seconds. Default 30:
+    /// ours.
     pub search_memory_s: f64,
     /// Candidates farther than this are looked at last (faces too small to recognise), metres.
+    /// Default 4: ours.
     pub search_max_range_m: f64,
 }
 
@@ -163,6 +188,7 @@ impl FollowConfig {
         }
     }
 
+    /// Every field in its range; the error names the first field that is not.
     pub fn validate(&self) -> Result<(), InputError> {
         let src = "follow config";
         for (f, v) in [
@@ -214,11 +240,18 @@ impl FollowConfig {
                 "must be smaller than follow_distance_m",
             ));
         }
-        if !(self.search_revisit_s.is_finite() && self.search_revisit_s >= 0.0) {
+        for (f, v) in [
+            ("search_revisit_s", self.search_revisit_s),
+            ("closest_switch_margin_m", self.closest_switch_margin_m),
+            ("bearing_deadband_rad", self.bearing_deadband_rad),
+        ] {
+            non_negative(src, f, v)?;
+        }
+        if !(0.0..=1.0).contains(&self.min_name_confidence) {
             return Err(InputError::bad_field(
                 src,
-                "search_revisit_s",
-                "must be >= 0",
+                "min_name_confidence",
+                format!("must be in [0, 1], got {}", self.min_name_confidence),
             ));
         }
         if let Some("") = self.mode.target() {
@@ -737,7 +770,7 @@ impl FollowController {
         } else if out.linear < 0.0 {
             blocked(obstacles.behind_m)
         } else {
-            // Standing: report the stop when the path either way is blocked (as before).
+            // Standing: report the stop when the path the robot wanted to take is blocked.
             blocked(obstacles.ahead_m) && desired.linear > 0.0
                 || blocked(obstacles.behind_m) && desired.linear < 0.0
         };

@@ -4,7 +4,8 @@
 //! recogniser says *who* is at which pixel column ([`FaceObservation`]s, camera rate). This crate
 //! joins the two into [`IdentifiedPerson`]s and turns those into velocity commands:
 //!
-//! * [`Snnts`]: the paper's Sequential Nearest Neighbour with Thresholding Selection, faithfully.
+//! * [`Snnts`]: the paper's Sequential Nearest Neighbour with Thresholding Selection, as its text
+//!   describes it (our reading where the text leaves it open is listed in its module).
 //! * [`ImprovedFusion`]: assignment, distance gate, face-size range cue, occlusion, evidence with
 //!   decay, unique names and re-identification after track loss (each documented in its module).
 //! * [`appearance`]: clothing colour of tracks from the RGB-D camera (the improved fusion's cue

@@ -1,19 +1,32 @@
-//! SNNTS, *Sequential Nearest Neighbour with Thresholding Selection*, exactly as the paper
-//! describes it (its Algorithms 1 and 2).
+//! SNNTS, *Sequential Nearest Neighbour with Thresholding Selection*, the paper's fusion of the
+//! anonymous tracker with the face recogniser (Sec. III-C).
 //!
-//! At each face step `t` (one image's recognised faces):
-//! 1. every track's heading `theta_p = atan2(y, x)` is taken at the face stamp (the track history is
-//!    interpolated to it) in the camera body frame (see [`crate::geometry`]);
-//! 2. every recognised face's heading is `theta_f = atan2(-(u - c_x), f_x)`;
-//! 3. for each track, the recognised face with the nearest heading is selected, and only if
-//!    `|theta_p - theta_f| < theta_thres` (15 degrees) the track takes that face's name;
-//! 4. otherwise the track keeps the name it had at `t - 1` (the memory that lets a person turn away).
+//! **From the paper's text.** Track headings are `theta_p = atan2(y, x)` (Eq. 3) and face
+//! headings `theta_f = atan2(u, f_x)` (Eq. 4). For each tracked person the recognised face with
+//! the closest heading is selected, and only correspondences within `theta_thres` are considered;
+//! a tracked person with no corresponding face at time `t` keeps the name it had at `t - 1`, so a
+//! person who turns away stays named. `theta_thres` "can be chosen to be distance-dependent", but
+//! the paper sets it to 15 degrees, empirically. The paper also gives the method as Algorithms 1
+//! and 2, but those are figures whose content the text does not contain: nothing here comes from
+//! them.
 //!
-//! Faithful to the paper, and therefore with its known weaknesses (which [`crate::ImprovedFusion`]
-//! addresses): one face may name several tracks in the same step (per-track argmin, no assignment),
-//! two tracks may carry the same name, one wrong recognition renames a track (last writer wins), the
-//! gate is the same at 1 m and at 6 m, and a track that is lost and re-created starts unnamed.
-//! Faces named [`idtrack_core::UNKNOWN`] are not considered.
+//! **Our reading, where the text leaves it open:**
+//! 1. the headings are taken in the camera's body frame (the camera is not at the base origin;
+//!    see [`crate::geometry`]), the track's at its head height; the paper calls `u` the box
+//!    centre's pixel row, but a heading needs the column, so `u` is the column, measured from the
+//!    principal point with left positive: `theta_f = atan2(-(u - c_x), f_x)`;
+//! 2. a face is matched to the tracks' states *at the face's stamp* (the track history is
+//!    interpolated to it, [`TrackHistory`]), not to the latest tracker output;
+//! 3. "within `theta_thres`" is a strict `|theta_p - theta_f| < theta_thres`;
+//! 4. the selection is per track and nothing stops two tracks from selecting the same face, so
+//!    one face may name several tracks in one step, and two tracks may carry the same name;
+//! 5. only confirmed tracks are named and reported (`require_confirmed`), faces named
+//!    [`idtrack_core::UNKNOWN`] or with a non-finite column are skipped, and a track that ends
+//!    forgets its name (one that is re-created starts unnamed).
+//!
+//! So it keeps the weaknesses that [`crate::ImprovedFusion`] addresses: one wrong recognition
+//! renames a track (last writer wins), the gate is the same at 1 m and at 6 m, and a track lost
+//! and re-created has no name until the next face.
 
 use crate::geometry::{head_height, CameraGeometry};
 use crate::history::TrackHistory;
@@ -22,18 +35,23 @@ use idtrack_core::{FaceObservation, IdentifiedPerson, InputError, Stamp, Track};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
-/// SNNTS parameters. `Default` is the paper's (theta_thres = 15 degrees, Sec. III-C); the history
-/// lengths are ours (the paper matches "the current" outputs; we match at the face stamp).
+/// SNNTS parameters. Deserialises from a partial table (missing fields take their defaults); an
+/// unknown field is an error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SnntsConfig {
-    /// Largest heading difference at which a face may name a track, degrees.
+    /// Largest heading difference at which a face may name a track, degrees (`theta_thres`).
+    /// Default 15: the paper's value (Sec. III-C, set empirically).
     pub theta_thres_deg: f64,
-    /// How long tracker outputs are kept for matching late faces, seconds.
+    /// How long tracker outputs are kept for matching late faces, seconds. Default 2: ours (the
+    /// paper matches "the current" outputs; we match at the face's stamp, and a slow recogniser's
+    /// faces arrive late).
     pub history_s: f64,
-    /// How far a track may be extrapolated to a face stamp outside the history, seconds.
+    /// How far a track may be extrapolated to a face stamp outside the history, seconds. Default
+    /// 0.3: ours, a few tracker periods; at walking speed farther is a guess.
     pub max_extrapolation_s: f64,
-    /// Only confirmed tracks are named and reported.
+    /// Only confirmed tracks are named and reported. Default on: ours (a tentative track may be
+    /// clutter).
     pub require_confirmed: bool,
 }
 
@@ -49,6 +67,7 @@ impl Default for SnntsConfig {
 }
 
 impl SnntsConfig {
+    /// Every field in its range; the error names the first field that is not.
     pub fn validate(&self) -> Result<(), InputError> {
         let src = "snnts config";
         positive(src, "theta_thres_deg", self.theta_thres_deg)?;

@@ -148,6 +148,23 @@ fn camera_mount_offset_matters_up_close() {
 }
 
 #[test]
+fn theta_thres_from_the_config_sets_the_gate() {
+    // A face 20 degrees from the track: inside a 25 degree gate, outside the paper's 15.
+    let cam = camera();
+    let cfg: SnntsConfig = toml::from_str("theta_thres_deg = 25.0").unwrap();
+    assert_eq!(cfg.history_s, SnntsConfig::default().history_s);
+    let mut wide = Snnts::new(cfg).unwrap();
+    let mut paper = snnts();
+    for f in [&mut wide, &mut paper] {
+        f.on_tracks(s(0.0), &[tr(1, 0.0, at(2.0, 0.0))]);
+        f.on_faces(s(0.0), &[face("alice", 0.0, at(2.0, 20.0))], &cam);
+    }
+    assert_eq!(name_of(&wide, 1).as_deref(), Some("alice"));
+    assert_eq!(name_of(&paper, 1), None);
+    assert_eq!(paper.stats.namings, 0);
+}
+
+#[test]
 fn bad_config_is_an_error_naming_the_field() {
     let e = Snnts::new(SnntsConfig {
         theta_thres_deg: f64::NAN,
