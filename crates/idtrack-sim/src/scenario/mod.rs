@@ -10,6 +10,8 @@ mod people;
 mod rig;
 mod room;
 mod validate;
+#[cfg(test)]
+mod validate_tests;
 
 pub use load::ScenarioError;
 pub use people::{Facing, PersonConfig, Waypoint};

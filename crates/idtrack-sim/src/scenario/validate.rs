@@ -1,7 +1,166 @@
-//! Checking a scenario's values: ranges, names, the target.
+//! Checking a scenario's values: every number finite and in a sane range, names, the target.
+//!
+//! The bounds are wide (any room a robot could work in, any plausible sensor) but finite, so a
+//! typo such as `rate_hz = 1e9` or `depth = nan` is an error naming the file and the field, not a
+//! panic deep in the geometry or a run that fills the disk.
 
 use super::load::table_path_at;
 use super::{ControllerKind, Scenario, ScenarioError};
+
+/// Longest run, seconds (one week); also bounds every delay and wait.
+pub const MAX_DURATION_S: f64 = 7.0 * 86_400.0;
+/// Largest room side and furniture size, metres; positions lie within this of the origin.
+const MAX_SIZE_M: f64 = 100.0;
+/// Highest room, wall or object, metres.
+const MAX_HEIGHT_M: f64 = 10.0;
+/// Largest angle given in degrees for a pose or a mount's yaw.
+const MAX_YAW_DEG: f64 = 360.0;
+
+/// Where a value sits in the document: `table` (empty for the top level), the index of an array
+/// of tables, `key`, and `sub`, a suffix inside the key's value (`[1]`, `[3].wait`).
+#[derive(Clone, Copy)]
+struct At<'a> {
+    table: &'a str,
+    idx: Option<usize>,
+    key: &'a str,
+}
+
+impl<'a> At<'a> {
+    fn top(key: &'a str) -> At<'a> {
+        At {
+            table: "",
+            idx: None,
+            key,
+        }
+    }
+    fn of(table: &'a str, key: &'a str) -> At<'a> {
+        At {
+            table,
+            idx: None,
+            key,
+        }
+    }
+    fn item(table: &'a str, idx: usize, key: &'a str) -> At<'a> {
+        At {
+            table,
+            idx: Some(idx),
+            key,
+        }
+    }
+    fn path(&self) -> String {
+        match self.idx {
+            Some(i) => format!("{}[{i}].{}", self.table, self.key),
+            None if self.table.is_empty() => self.key.to_string(),
+            None => format!("{}.{}", self.table, self.key),
+        }
+    }
+}
+
+/// The lower end of a range: included or not.
+#[derive(Clone, Copy)]
+enum Lo {
+    Incl(f64),
+    Excl(f64),
+}
+
+/// Builds errors for one document: the text (empty for a scenario built in code) locates lines.
+struct Checker<'a> {
+    text: &'a str,
+    file: &'a str,
+}
+
+impl Checker<'_> {
+    fn err(&self, at: At, sub: &str, message: String) -> ScenarioError {
+        let (line, column) = find_key_line(self.text, at.table, at.idx, at.key);
+        ScenarioError {
+            file: self.file.into(),
+            line,
+            column,
+            field: format!("{}{sub}", at.path()),
+            message,
+        }
+    }
+
+    /// `v` is finite and in the range from `lo` to `hi` (included), in `unit`.
+    fn range(
+        &self,
+        at: At,
+        sub: &str,
+        v: f64,
+        lo: Lo,
+        hi: f64,
+        unit: &str,
+    ) -> Result<(), ScenarioError> {
+        let (ok_lo, open, lo) = match lo {
+            Lo::Incl(l) => (v >= l, '[', l),
+            Lo::Excl(l) => (v > l, '(', l),
+        };
+        if v.is_finite() && ok_lo && v <= hi {
+            return Ok(());
+        }
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
+        Err(self.err(
+            at,
+            sub,
+            format!("must be finite and in {open}{lo}, {hi}]{unit}, got {v}"),
+        ))
+    }
+
+    /// A size: finite, > 0 and at most `hi`.
+    fn size(&self, at: At, v: f64, hi: f64) -> Result<(), ScenarioError> {
+        self.range(at, "", v, Lo::Excl(0.0), hi, "m")
+    }
+
+    /// A position `[x, y]` (or `x`, `y` given as `at_x`, `at_y`) within [`MAX_SIZE_M`] of the origin.
+    fn coord(&self, at: At, sub: &str, v: f64) -> Result<(), ScenarioError> {
+        self.range(at, sub, v, Lo::Incl(-MAX_SIZE_M), MAX_SIZE_M, "m")
+    }
+
+    fn yaw(&self, at: At, v: f64) -> Result<(), ScenarioError> {
+        self.range(at, "", v, Lo::Incl(-MAX_YAW_DEG), MAX_YAW_DEG, "degrees")
+    }
+
+    /// A probability or fraction in [0, 1].
+    fn fraction(&self, at: At, v: f64) -> Result<(), ScenarioError> {
+        self.range(at, "", v, Lo::Incl(0.0), 1.0, "")
+    }
+
+    /// A rate in Hz within `lo..=hi`.
+    fn rate(&self, at: At, v: f64, lo: f64, hi: f64) -> Result<(), ScenarioError> {
+        self.range(at, "", v, Lo::Incl(lo), hi, "Hz")
+    }
+
+    /// A stream's first stamp, seconds.
+    fn phase(&self, at: At, v: f64) -> Result<(), ScenarioError> {
+        self.range(at, "", v, Lo::Incl(0.0), 1.0, "s")
+    }
+
+    /// A mount's offsets on the base, its yaw, and its height below the ceiling.
+    fn mount(
+        &self,
+        table: &str,
+        m: &super::MountConfig,
+        room_height: f64,
+    ) -> Result<(), ScenarioError> {
+        for (k, v) in [("x", m.x), ("y", m.y)] {
+            self.range(At::of(table, k), "", v, Lo::Incl(-2.0), 2.0, "m")?;
+        }
+        self.range(At::of(table, "z"), "", m.z, Lo::Excl(0.0), room_height, "m")?;
+        self.yaw(At::of(table, "yaw_deg"), m.yaw_deg)?;
+        self.range(
+            At::of(table, "pitch_deg"),
+            "",
+            m.pitch_deg,
+            Lo::Incl(-45.0),
+            45.0,
+            "degrees",
+        )
+    }
+}
 
 impl Scenario {
     /// Check the values (ranges, names, target) of a scenario built or edited in code.
@@ -9,246 +168,434 @@ impl Scenario {
         self.validate("", &format!("scenario `{}`", self.name))
     }
 
+    /// Check every value, in document order; the first bad one is the error.
     pub(super) fn validate(&self, text: &str, file: &str) -> Result<(), ScenarioError> {
-        let err = |table: &str, idx: Option<usize>, key: &str, message: String| {
-            let (line, column) = find_key_line(text, table, idx, key);
-            let path = match idx {
-                Some(i) => format!("{table}[{i}].{key}"),
-                None if table.is_empty() => key.to_string(),
-                None => format!("{table}.{key}"),
-            };
-            ScenarioError {
-                file: file.into(),
-                line,
-                column,
-                field: path,
-                message,
-            }
-        };
-        let pos = |v: f64| v.is_finite() && v > 0.0;
-        if !pos(self.duration_s) {
-            return Err(err(
-                "",
-                None,
-                "duration_s",
-                format!("must be > 0, got {}", self.duration_s),
-            ));
-        }
-        for (k, v) in [
-            ("width", self.room.width),
-            ("depth", self.room.depth),
-            ("height", self.room.height),
-        ] {
-            if !pos(v) {
-                return Err(err("room", None, k, format!("must be > 0, got {v}")));
-            }
-        }
-        let (hw, hd) = (self.room.width / 2.0, self.room.depth / 2.0);
-        let inside = |x: f64, y: f64, m: f64| x.abs() < hw - m && y.abs() < hd - m;
-        if !inside(self.robot.x, self.robot.y, self.robot.radius) {
-            return Err(err(
-                "robot",
-                None,
-                "x",
-                "robot start is outside the room".into(),
-            ));
-        }
-        for (k, v) in [
-            ("max_linear", self.robot.max_linear),
-            ("max_angular_deg", self.robot.max_angular_deg),
-            ("max_linear_acc", self.robot.max_linear_acc),
-            ("max_angular_acc_deg", self.robot.max_angular_acc_deg),
-            ("radius", self.robot.radius),
-        ] {
-            if !pos(v) {
-                return Err(err("robot", None, k, format!("must be > 0, got {v}")));
-            }
-        }
-        for (k, v) in [
-            ("rate_hz", self.laser.rate_hz),
-            ("range_max", self.laser.range_max),
-        ] {
-            if !pos(v) {
-                return Err(err("laser", None, k, format!("must be > 0, got {v}")));
-            }
-        }
-        if self.laser.beams < 8 || self.laser.beams > 100_000 {
-            return Err(err(
-                "laser",
-                None,
-                "beams",
-                format!("must be in 8..=100000, got {}", self.laser.beams),
-            ));
-        }
-        if !(self.laser.range_min >= 0.0 && self.laser.range_min < self.laser.range_max) {
-            return Err(err(
-                "laser",
-                None,
-                "range_min",
-                "must be >= 0 and below range_max".into(),
-            ));
-        }
-        if !(0.0..=1.0).contains(&self.laser.dropout) {
-            return Err(err(
-                "laser",
-                None,
-                "dropout",
-                "must be a probability in [0, 1]".into(),
-            ));
-        }
-        if !pos(self.camera.rate_hz) {
-            return Err(err(
-                "camera",
-                None,
-                "rate_hz",
-                format!("must be > 0, got {}", self.camera.rate_hz),
-            ));
-        }
-        if self.camera.width < 16
-            || self.camera.height < 16
-            || self.camera.width > 4096
-            || self.camera.height > 4096
-        {
-            return Err(err(
-                "camera",
-                None,
-                "width",
-                "image size must be 16..=4096 pixels".into(),
-            ));
-        }
-        if !(self.camera.hfov_deg > 10.0 && self.camera.hfov_deg < 170.0) {
-            return Err(err(
-                "camera",
-                None,
-                "hfov_deg",
-                "must be in (10, 170) degrees".into(),
-            ));
-        }
-        if !(self.camera.mount.z > 0.0 && self.camera.mount.z < self.room.height) {
-            return Err(err(
-                "camera",
-                None,
-                "mount",
-                "camera height must be inside the room".into(),
-            ));
-        }
-        if !(-45.0..=45.0).contains(&self.camera.mount.pitch_deg) {
-            return Err(err(
-                "camera.mount",
-                None,
-                "pitch_deg",
-                "must be within -45..=45 degrees".into(),
-            ));
-        }
-        if self.laser.mount.pitch_deg != 0.0 {
-            return Err(err(
-                "laser.mount",
-                None,
-                "pitch_deg",
-                "a tilted 2D laser is not simulated: must be 0".into(),
-            ));
-        }
-        if !(self.camera.depth_min >= 0.0 && self.camera.depth_min < self.camera.depth_max) {
-            return Err(err(
-                "camera",
-                None,
-                "depth_min",
-                "must be >= 0 and below depth_max".into(),
-            ));
-        }
-        if !pos(self.odom.rate_hz) {
-            return Err(err(
-                "odom",
-                None,
-                "rate_hz",
-                format!("must be > 0, got {}", self.odom.rate_hz),
-            ));
-        }
-        for (i, p) in self.people.iter().enumerate() {
-            if p.name.is_empty() {
-                return Err(err(
-                    "person",
-                    Some(i),
-                    "name",
-                    "a person needs a name".into(),
-                ));
-            }
-            if !inside(p.start[0], p.start[1], 0.15) {
-                return Err(err(
-                    "person",
-                    Some(i),
-                    "start",
-                    "start is outside the room".into(),
-                ));
-            }
-            if !pos(p.speed) || p.speed > 3.0 {
-                return Err(err(
-                    "person",
-                    Some(i),
-                    "speed",
-                    format!("must be in (0, 3] m/s, got {}", p.speed),
-                ));
-            }
-            if !(p.height > 1.0 && p.height < 2.3) {
-                return Err(err(
-                    "person",
-                    Some(i),
-                    "height",
-                    format!("must be in (1.0, 2.3) m, got {}", p.height),
-                ));
-            }
-            for w in &p.waypoints {
-                if !inside(w.x, w.y, 0.15) {
-                    return Err(err(
-                        "person",
-                        Some(i),
-                        "waypoints",
-                        format!("waypoint ({}, {}) is outside the room", w.x, w.y),
-                    ));
-                }
-                if !(w.wait >= 0.0 && w.wait.is_finite()) {
-                    return Err(err(
-                        "person",
-                        Some(i),
-                        "waypoints",
-                        "wait must be >= 0".into(),
-                    ));
-                }
-            }
-            if let Some([beyond, within]) = p.wait_for_robot {
-                if !(within > 0.0 && beyond > within && beyond.is_finite()) {
-                    return Err(err(
-                        "person",
-                        Some(i),
-                        "wait_for_robot",
-                        format!(
-                            "must be [beyond_m, within_m] with beyond_m > within_m > 0, got [{beyond}, {within}]"
-                        ),
-                    ));
-                }
-            }
-            if self.people[..i].iter().any(|q| q.name == p.name) {
-                return Err(err(
-                    "person",
-                    Some(i),
-                    "name",
-                    format!("`{}` appears twice", p.name),
-                ));
-            }
-        }
+        let c = Checker { text, file };
+        c.range(
+            At::top("duration_s"),
+            "",
+            self.duration_s,
+            Lo::Excl(0.0),
+            MAX_DURATION_S,
+            "s",
+        )?;
+        c.range(
+            At::top("waypoint_jitter_m"),
+            "",
+            self.waypoint_jitter_m,
+            Lo::Incl(0.0),
+            2.0,
+            "m",
+        )?;
+        self.check_room(&c)?;
+        self.check_robot(&c)?;
+        self.check_sensors(&c)?;
+        self.check_clutter(&c)?;
+        self.check_people(&c)?;
         match (&self.target, self.controller) {
             (Some(t), _) if !self.people.iter().any(|p| &p.name == t) => {
-                return Err(err("", None, "target", format!("no person named `{t}`")));
+                return Err(c.err(At::top("target"), "", format!("no person named `{t}`")));
             }
             (None, ControllerKind::FaceTarget | ControllerKind::FollowTarget) => {
-                return Err(err(
+                return Err(c.err(
+                    At::top("controller"),
                     "",
-                    None,
-                    "controller",
                     "this controller needs a `target`".into(),
                 ));
             }
             _ => {}
+        }
+        Ok(())
+    }
+
+    /// Whether `(x, y)` lies inside the room with `margin` to spare.
+    fn inside(&self, x: f64, y: f64, margin: f64) -> bool {
+        let (hw, hd) = (self.room.width / 2.0, self.room.depth / 2.0);
+        x.abs() < hw - margin && y.abs() < hd - margin
+    }
+
+    fn check_room(&self, c: &Checker) -> Result<(), ScenarioError> {
+        c.size(At::of("room", "width"), self.room.width, MAX_SIZE_M)?;
+        c.size(At::of("room", "depth"), self.room.depth, MAX_SIZE_M)?;
+        c.size(At::of("room", "height"), self.room.height, MAX_HEIGHT_M)?;
+        let l = &self.lighting;
+        c.range(
+            At::of("lighting", "ambient"),
+            "",
+            l.ambient,
+            Lo::Incl(0.0),
+            2.0,
+            "",
+        )?;
+        for (k, &g) in l.gradient.iter().enumerate() {
+            c.range(
+                At::of("lighting", "gradient"),
+                &format!("[{k}]"),
+                g,
+                Lo::Incl(-1.0),
+                1.0,
+                "per m",
+            )?;
+        }
+        let at = At::of("lighting", "spots");
+        for (j, s) in l.spots.iter().enumerate() {
+            c.coord(at, &format!("[{j}].x"), s.x)?;
+            c.coord(at, &format!("[{j}].y"), s.y)?;
+            c.range(at, &format!("[{j}].r"), s.r, Lo::Excl(0.0), MAX_SIZE_M, "m")?;
+            c.range(
+                at,
+                &format!("[{j}].factor"),
+                s.factor,
+                Lo::Incl(0.0),
+                10.0,
+                "",
+            )?;
+        }
+        Ok(())
+    }
+
+    fn check_robot(&self, c: &Checker) -> Result<(), ScenarioError> {
+        let r = &self.robot;
+        c.coord(At::of("robot", "x"), "", r.x)?;
+        c.coord(At::of("robot", "y"), "", r.y)?;
+        c.yaw(At::of("robot", "yaw_deg"), r.yaw_deg)?;
+        c.range(
+            At::of("robot", "radius"),
+            "",
+            r.radius,
+            Lo::Excl(0.0),
+            1.0,
+            "m",
+        )?;
+        c.range(
+            At::of("robot", "max_linear"),
+            "",
+            r.max_linear,
+            Lo::Excl(0.0),
+            5.0,
+            "m/s",
+        )?;
+        c.range(
+            At::of("robot", "max_angular_deg"),
+            "",
+            r.max_angular_deg,
+            Lo::Excl(0.0),
+            1000.0,
+            "deg/s",
+        )?;
+        c.range(
+            At::of("robot", "max_linear_acc"),
+            "",
+            r.max_linear_acc,
+            Lo::Excl(0.0),
+            20.0,
+            "m/s^2",
+        )?;
+        c.range(
+            At::of("robot", "max_angular_acc_deg"),
+            "",
+            r.max_angular_acc_deg,
+            Lo::Excl(0.0),
+            5000.0,
+            "deg/s^2",
+        )?;
+        if !self.inside(r.x, r.y, r.radius) {
+            return Err(c.err(
+                At::of("robot", "x"),
+                "",
+                "robot start is outside the room".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    fn check_sensors(&self, c: &Checker) -> Result<(), ScenarioError> {
+        let l = &self.laser;
+        c.rate(At::of("laser", "rate_hz"), l.rate_hz, 1.0, 100.0)?;
+        c.phase(At::of("laser", "phase_s"), l.phase_s)?;
+        if l.beams < 8 || l.beams > 100_000 {
+            return Err(c.err(
+                At::of("laser", "beams"),
+                "",
+                format!("must be in 8..=100000, got {}", l.beams),
+            ));
+        }
+        c.size(At::of("laser", "range_max"), l.range_max, MAX_SIZE_M)?;
+        c.range(
+            At::of("laser", "range_min"),
+            "",
+            l.range_min,
+            Lo::Incl(0.0),
+            l.range_max,
+            "m",
+        )?;
+        if l.range_min >= l.range_max {
+            return Err(c.err(
+                At::of("laser", "range_min"),
+                "",
+                "must be >= 0 and below range_max".into(),
+            ));
+        }
+        c.range(
+            At::of("laser", "noise_std"),
+            "",
+            l.noise_std,
+            Lo::Incl(0.0),
+            1.0,
+            "m",
+        )?;
+        c.range(
+            At::of("laser", "noise_rel"),
+            "",
+            l.noise_rel,
+            Lo::Incl(0.0),
+            0.5,
+            "",
+        )?;
+        c.fraction(At::of("laser", "dropout"), l.dropout)?;
+        c.mount("laser.mount", &l.mount, self.room.height)?;
+        if l.mount.pitch_deg != 0.0 {
+            return Err(c.err(
+                At::of("laser.mount", "pitch_deg"),
+                "",
+                "a tilted 2D laser is not simulated: must be 0".into(),
+            ));
+        }
+
+        let k = &self.camera;
+        c.rate(At::of("camera", "rate_hz"), k.rate_hz, 0.1, 120.0)?;
+        c.phase(At::of("camera", "phase_s"), k.phase_s)?;
+        for (key, v) in [("width", k.width), ("height", k.height)] {
+            if !(16..=4096).contains(&v) {
+                return Err(c.err(
+                    At::of("camera", key),
+                    "",
+                    format!("image size must be 16..=4096 pixels, got {v}"),
+                ));
+            }
+        }
+        if !(k.hfov_deg > 10.0 && k.hfov_deg < 170.0) {
+            return Err(c.err(
+                At::of("camera", "hfov_deg"),
+                "",
+                format!("must be in (10, 170) degrees, got {}", k.hfov_deg),
+            ));
+        }
+        c.mount("camera.mount", &k.mount, self.room.height)?;
+        c.size(At::of("camera", "depth_max"), k.depth_max, MAX_SIZE_M)?;
+        c.range(
+            At::of("camera", "depth_min"),
+            "",
+            k.depth_min,
+            Lo::Incl(0.0),
+            k.depth_max,
+            "m",
+        )?;
+        if k.depth_min >= k.depth_max {
+            return Err(c.err(
+                At::of("camera", "depth_min"),
+                "",
+                "must be >= 0 and below depth_max".into(),
+            ));
+        }
+        c.range(
+            At::of("camera", "depth_noise_a"),
+            "",
+            k.depth_noise_a,
+            Lo::Incl(0.0),
+            1.0,
+            "m",
+        )?;
+        c.range(
+            At::of("camera", "depth_noise_k"),
+            "",
+            k.depth_noise_k,
+            Lo::Incl(0.0),
+            1.0,
+            "1/m",
+        )?;
+        c.range(
+            At::of("camera", "baseline_m"),
+            "",
+            k.baseline_m,
+            Lo::Incl(0.0),
+            1.0,
+            "m",
+        )?;
+        c.range(
+            At::of("camera", "rgb_noise"),
+            "",
+            k.rgb_noise,
+            Lo::Incl(0.0),
+            255.0,
+            "levels",
+        )?;
+        c.range(
+            At::of("camera", "face_max_yaw_deg"),
+            "",
+            k.face_max_yaw_deg,
+            Lo::Incl(0.0),
+            180.0,
+            "degrees",
+        )?;
+        c.fraction(At::of("camera", "face_min_visible"), k.face_min_visible)?;
+        c.range(
+            At::of("camera", "face_min_px"),
+            "",
+            k.face_min_px,
+            Lo::Incl(0.0),
+            4096.0,
+            "pixels",
+        )?;
+
+        let o = &self.odom;
+        c.rate(At::of("odom", "rate_hz"), o.rate_hz, 0.1, 1000.0)?;
+        c.phase(At::of("odom", "phase_s"), o.phase_s)?;
+        c.range(
+            At::of("odom", "linear_scale_std"),
+            "",
+            o.linear_scale_std,
+            Lo::Incl(0.0),
+            0.5,
+            "",
+        )?;
+        c.range(
+            At::of("odom", "angular_noise"),
+            "",
+            o.angular_noise,
+            Lo::Incl(0.0),
+            1.0,
+            "rad/s per sqrt(s)",
+        )
+    }
+
+    fn check_clutter(&self, c: &Checker) -> Result<(), ScenarioError> {
+        for (i, w) in self.walls.iter().enumerate() {
+            for (key, p) in [("from", w.from), ("to", w.to)] {
+                for (k, &v) in p.iter().enumerate() {
+                    c.coord(At::item("wall", i, key), &format!("[{k}]"), v)?;
+                }
+            }
+            if w.from == w.to {
+                return Err(c.err(
+                    At::item("wall", i, "to"),
+                    "",
+                    "a wall needs two different ends".into(),
+                ));
+            }
+            c.size(At::item("wall", i, "height"), w.height, MAX_HEIGHT_M)?;
+        }
+        for (i, t) in self.tables.iter().enumerate() {
+            c.coord(At::item("table", i, "x"), "", t.x)?;
+            c.coord(At::item("table", i, "y"), "", t.y)?;
+            c.yaw(At::item("table", i, "yaw_deg"), t.yaw_deg)?;
+            c.size(At::item("table", i, "width"), t.width, MAX_SIZE_M)?;
+            c.size(At::item("table", i, "depth"), t.depth, MAX_SIZE_M)?;
+            c.size(At::item("table", i, "height"), t.height, MAX_HEIGHT_M)?;
+            c.size(At::item("table", i, "leg_radius"), t.leg_radius, 1.0)?;
+        }
+        for (i, t) in self.chairs.iter().enumerate() {
+            c.coord(At::item("chair", i, "x"), "", t.x)?;
+            c.coord(At::item("chair", i, "y"), "", t.y)?;
+            c.yaw(At::item("chair", i, "yaw_deg"), t.yaw_deg)?;
+            c.size(At::item("chair", i, "leg_radius"), t.leg_radius, 1.0)?;
+        }
+        for (table, list) in [("pillar", &self.pillars), ("bin", &self.bins)] {
+            for (i, t) in list.iter().enumerate() {
+                c.coord(At::item(table, i, "x"), "", t.x)?;
+                c.coord(At::item(table, i, "y"), "", t.y)?;
+                c.size(At::item(table, i, "radius"), t.radius, MAX_SIZE_M)?;
+                c.size(At::item(table, i, "height"), t.height, MAX_HEIGHT_M)?;
+            }
+        }
+        for (i, t) in self.cabinets.iter().enumerate() {
+            c.coord(At::item("cabinet", i, "x"), "", t.x)?;
+            c.coord(At::item("cabinet", i, "y"), "", t.y)?;
+            c.yaw(At::item("cabinet", i, "yaw_deg"), t.yaw_deg)?;
+            c.size(At::item("cabinet", i, "width"), t.width, MAX_SIZE_M)?;
+            c.size(At::item("cabinet", i, "depth"), t.depth, MAX_SIZE_M)?;
+            c.size(At::item("cabinet", i, "height"), t.height, MAX_HEIGHT_M)?;
+        }
+        Ok(())
+    }
+
+    fn check_people(&self, c: &Checker) -> Result<(), ScenarioError> {
+        let seconds =
+            |at: At, sub: &str, v: f64| c.range(at, sub, v, Lo::Incl(0.0), MAX_DURATION_S, "s");
+        for (i, p) in self.people.iter().enumerate() {
+            let at = |key| At::item("person", i, key);
+            if p.name.is_empty() {
+                return Err(c.err(at("name"), "", "a person needs a name".into()));
+            }
+            if self.people[..i].iter().any(|q| q.name == p.name) {
+                return Err(c.err(at("name"), "", format!("`{}` appears twice", p.name)));
+            }
+            for (k, &v) in p.start.iter().enumerate() {
+                c.coord(at("start"), &format!("[{k}]"), v)?;
+            }
+            if !self.inside(p.start[0], p.start[1], 0.15) {
+                return Err(c.err(at("start"), "", "start is outside the room".into()));
+            }
+            c.yaw(at("yaw_deg"), p.yaw_deg)?;
+            seconds(at("start_delay"), "", p.start_delay)?;
+            if !(p.height > 1.0 && p.height < 2.3) {
+                return Err(c.err(
+                    at("height"),
+                    "",
+                    format!("must be in (1.0, 2.3) m, got {}", p.height),
+                ));
+            }
+            c.range(at("speed"), "", p.speed, Lo::Excl(0.0), 3.0, "m/s")?;
+            for (j, w) in p.waypoints.iter().enumerate() {
+                c.coord(at("waypoints"), &format!("[{j}].x"), w.x)?;
+                c.coord(at("waypoints"), &format!("[{j}].y"), w.y)?;
+                if !self.inside(w.x, w.y, 0.15) {
+                    return Err(c.err(
+                        at("waypoints"),
+                        &format!("[{j}]"),
+                        format!("waypoint ({}, {}) is outside the room", w.x, w.y),
+                    ));
+                }
+                seconds(at("waypoints"), &format!("[{j}].wait"), w.wait)?;
+                c.range(
+                    at("waypoints"),
+                    &format!("[{j}].yaw_deg"),
+                    w.yaw_deg,
+                    Lo::Incl(-MAX_YAW_DEG),
+                    MAX_YAW_DEG,
+                    "degrees",
+                )?;
+            }
+            c.range(
+                at("look_around_deg"),
+                "",
+                p.look_around_deg,
+                Lo::Incl(0.0),
+                180.0,
+                "degrees",
+            )?;
+            for (j, &[a, b]) in p.turn_away.iter().enumerate() {
+                seconds(at("turn_away"), &format!("[{j}][0]"), a)?;
+                seconds(at("turn_away"), &format!("[{j}][1]"), b)?;
+                if a > b {
+                    return Err(c.err(
+                        at("turn_away"),
+                        &format!("[{j}]"),
+                        format!("must be [start, end] with start <= end, got [{a}, {b}]"),
+                    ));
+                }
+            }
+            if let Some([beyond, within]) = p.wait_for_robot {
+                if !(within > 0.0 && beyond > within && beyond <= MAX_SIZE_M) {
+                    return Err(c.err(
+                        at("wait_for_robot"),
+                        "",
+                        format!(
+                            "must be [beyond_m, within_m] with {MAX_SIZE_M} >= beyond_m > within_m > 0, got [{beyond}, {within}]"
+                        ),
+                    ));
+                }
+            }
         }
         Ok(())
     }
