@@ -31,10 +31,11 @@ fn verify_crcs(map: &[u8]) -> Result<(), String> {
         return Err("corrupt MCAP footer: summary start past the end".into());
     }
     let summary_start = summary_start as usize;
-    if summary_start != 0 && summary_crc != 0 {
-        if crc32fast::hash(&map[summary_start..len - FOOTER_LEN + 25]) != summary_crc {
-            return Err("corrupt MCAP file: summary section CRC mismatch".into());
-        }
+    if summary_start != 0
+        && summary_crc != 0
+        && crc32fast::hash(&map[summary_start..len - FOOTER_LEN + 25]) != summary_crc
+    {
+        return Err("corrupt MCAP file: summary section CRC mismatch".into());
     }
     // The DataEnd record (opcode 0x0F, length 4, crc) closes the data section.
     let data_end = if summary_start != 0 {
