@@ -115,6 +115,26 @@ impl Checker<'_> {
         self.range(at, "", v, Lo::Excl(0.0), hi, "m")
     }
 
+    /// A sensor's distance band in table `table`: `max_key` a size, `min_key` in `[0, max]` and
+    /// strictly below it (laser ranges, camera depths).
+    fn distance_band(
+        &self,
+        table: &str,
+        (min_key, min): (&str, f64),
+        (max_key, max): (&str, f64),
+    ) -> Result<(), ScenarioError> {
+        self.size(At::of(table, max_key), max, MAX_SIZE_M)?;
+        self.range(At::of(table, min_key), "", min, Lo::Incl(0.0), max, "m")?;
+        if min >= max {
+            return Err(self.err(
+                At::of(table, min_key),
+                "",
+                format!("must be >= 0 and below {max_key}"),
+            ));
+        }
+        Ok(())
+    }
+
     /// A position `[x, y]` (or `x`, `y` given as `at_x`, `at_y`) within [`MAX_SIZE_M`] of the origin.
     fn coord(&self, at: At, sub: &str, v: f64) -> Result<(), ScenarioError> {
         self.range(at, sub, v, Lo::Incl(-MAX_SIZE_M), MAX_SIZE_M, "m")
@@ -320,22 +340,11 @@ impl Scenario {
                 format!("must be in 8..=100000, got {}", l.beams),
             ));
         }
-        c.size(At::of("laser", "range_max"), l.range_max, MAX_SIZE_M)?;
-        c.range(
-            At::of("laser", "range_min"),
-            "",
-            l.range_min,
-            Lo::Incl(0.0),
-            l.range_max,
-            "m",
+        c.distance_band(
+            "laser",
+            ("range_min", l.range_min),
+            ("range_max", l.range_max),
         )?;
-        if l.range_min >= l.range_max {
-            return Err(c.err(
-                At::of("laser", "range_min"),
-                "",
-                "must be >= 0 and below range_max".into(),
-            ));
-        }
         c.range(
             At::of("laser", "noise_std"),
             "",
@@ -382,22 +391,11 @@ impl Scenario {
             ));
         }
         c.mount("camera.mount", &k.mount, self.room.height)?;
-        c.size(At::of("camera", "depth_max"), k.depth_max, MAX_SIZE_M)?;
-        c.range(
-            At::of("camera", "depth_min"),
-            "",
-            k.depth_min,
-            Lo::Incl(0.0),
-            k.depth_max,
-            "m",
+        c.distance_band(
+            "camera",
+            ("depth_min", k.depth_min),
+            ("depth_max", k.depth_max),
         )?;
-        if k.depth_min >= k.depth_max {
-            return Err(c.err(
-                At::of("camera", "depth_min"),
-                "",
-                "must be >= 0 and below depth_max".into(),
-            ));
-        }
         c.range(
             At::of("camera", "depth_noise_a"),
             "",
