@@ -1333,12 +1333,7 @@ fn draw_png(
             }
         }
     }
-    let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(f), size as u32, size as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    enc.write_header()?.write_image_data(&img)?;
-    Ok(())
+    idtrack_experiments::charts::write_png(path, size as u32, size as u32, &img)
 }
 
 #[derive(Args)]

@@ -184,163 +184,163 @@ pub fn draw(
     target: &str,
     path: &Path,
 ) -> anyhow::Result<()> {
-    crate::charts::register_font();
-    let root = BitMapBackend::new(path, (1500, 820)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (title, rest) = root.split_vertically(60);
-    let (body, _legend) = rest.split_vertically(700);
-    title.draw(&Text::new(
-        format!("{exp}, t = {:.1} s, the robot follows '{target}'", m.t),
-        (20, 8),
-        ("sans-serif", 22),
-    ))?;
-    let why = if m.why.is_empty() {
-        "no disagreement found".to_string()
-    } else {
-        m.why.join("; ")
-    };
-    title.draw(&Text::new(why, (20, 36), ("sans-serif", 16)))?;
-    // A square window around the robot and the people.
-    let xs: Vec<f64> =
-        m.gt.people
-            .iter()
-            .map(|p| p.x)
-            .chain([m.gt.robot.x])
-            .chain(trail.iter().map(|g| g.robot.x))
-            .collect();
-    let ys: Vec<f64> =
-        m.gt.people
-            .iter()
-            .map(|p| p.y)
-            .chain([m.gt.robot.y])
-            .chain(trail.iter().map(|g| g.robot.y))
-            .collect();
-    let (x0, x1) = (
-        xs.iter().copied().fold(f64::INFINITY, f64::min),
-        xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-    );
-    let (y0, y1) = (
-        ys.iter().copied().fold(f64::INFINITY, f64::min),
-        ys.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-    );
-    let half = ((x1 - x0).max(y1 - y0) / 2.0 + 1.2).max(2.5);
-    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-    let colour = |name: &str| {
-        let k = m.gt.people.iter().position(|p| p.name == name).unwrap_or(0);
-        PALETTE[k % PALETTE.len()]
-    };
-    let panels = body.split_evenly((1, 2));
-    for (area, (label, est)) in panels.iter().zip([
-        ("SNNTS (the paper's method)", &m.snnts),
-        ("improved fusion (ours)", &m.improved),
-    ]) {
-        let mut chart = ChartBuilder::on(area)
-            .caption(label, ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(30)
-            .y_label_area_size(40)
-            // Room on the right for the labels, which are written to the right of each disc.
-            .build_cartesian_2d((cx - half)..(cx + half + 1.2), (cy - half)..(cy + half))?;
-        chart
-            .configure_mesh()
-            .x_desc("x (m, world)")
-            .y_desc("y (m)")
-            .light_line_style(WHITE.mix(0.0))
-            .draw()?;
-        // Trails of the last seconds.
-        for (k, p) in m.gt.people.iter().enumerate() {
-            let pts: Vec<(f64, f64)> = trail
+    crate::charts::save_drawing(path, (1500, 820), |root| {
+        let (title, rest) = root.split_vertically(60);
+        let (body, _legend) = rest.split_vertically(700);
+        title.draw(&Text::new(
+            format!("{exp}, t = {:.1} s, the robot follows '{target}'", m.t),
+            (20, 8),
+            ("sans-serif", 22),
+        ))?;
+        let why = if m.why.is_empty() {
+            "no disagreement found".to_string()
+        } else {
+            m.why.join("; ")
+        };
+        title.draw(&Text::new(why, (20, 36), ("sans-serif", 16)))?;
+        // A square window around the robot and the people.
+        let xs: Vec<f64> =
+            m.gt.people
                 .iter()
-                .filter_map(|g| g.people.get(k).map(|q| (q.x, q.y)))
+                .map(|p| p.x)
+                .chain([m.gt.robot.x])
+                .chain(trail.iter().map(|g| g.robot.x))
                 .collect();
-            chart.draw_series(LineSeries::new(
-                pts,
-                colour(&p.name).mix(0.35).stroke_width(2),
-            ))?;
-        }
-        let robot_trail: Vec<(f64, f64)> = trail.iter().map(|g| (g.robot.x, g.robot.y)).collect();
-        chart.draw_series(LineSeries::new(robot_trail, BLACK.mix(0.3).stroke_width(2)))?;
-        // The robot and its camera's field of view.
-        let r = &m.gt.robot;
-        let at = |d: f64, a: f64| (r.x + d * (r.theta + a).cos(), r.y + d * (r.theta + a).sin());
-        chart.draw_series(std::iter::once(Polygon::new(
-            vec![at(0.3, 0.0), at(0.2, 2.4), at(0.2, -2.4)],
-            BLACK.filled(),
-        )))?;
-        let fov = 34.7f64.to_radians();
-        for a in [fov, -fov] {
-            chart.draw_series(LineSeries::new(
-                vec![(r.x, r.y), at(4.0, a)],
-                BLACK.mix(0.25),
-            ))?;
-        }
-        // Ground truth: a disc per person, the head's direction, whether the face is visible.
-        for p in &m.gt.people {
-            let c = colour(&p.name);
-            chart.draw_series(std::iter::once(Circle::new((p.x, p.y), 14, c.filled())))?;
-            let (hx, hy) = (p.x + 0.45 * p.head_yaw.cos(), p.y + 0.45 * p.head_yaw.sin());
-            chart.draw_series(LineSeries::new(
-                vec![(p.x, p.y), (hx, hy)],
-                c.stroke_width(3),
-            ))?;
-            let tag = format!(
-                "{}{} ({})",
-                p.name,
-                if p.name == target { " [target]" } else { "" },
-                if p.face_visible {
-                    "face visible"
-                } else {
-                    "face hidden"
-                }
-            );
-            chart.draw_series(std::iter::once(Text::new(
-                tag,
-                (p.x + 0.2, p.y - 0.25),
-                ("sans-serif", 13).into_font().color(&c),
-            )))?;
-        }
-        // The method's estimates: a cross with its name, a line to the person of that name.
-        for (name, x, y) in est.iter() {
-            let owner = m.gt.people.iter().find(|p| &p.name == name);
-            let ok = owner.is_some_and(|p| (p.x - x).hypot(p.y - y) < CORRECT_M);
-            let c = match (name.as_str(), ok) {
-                ("?", _) => RGBColor(120, 120, 120),
-                (_, true) => RIGHT,
-                _ => WRONG,
-            };
-            if let Some(p) = owner {
+        let ys: Vec<f64> =
+            m.gt.people
+                .iter()
+                .map(|p| p.y)
+                .chain([m.gt.robot.y])
+                .chain(trail.iter().map(|g| g.robot.y))
+                .collect();
+        let (x0, x1) = (
+            xs.iter().copied().fold(f64::INFINITY, f64::min),
+            xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        );
+        let (y0, y1) = (
+            ys.iter().copied().fold(f64::INFINITY, f64::min),
+            ys.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        );
+        let half = ((x1 - x0).max(y1 - y0) / 2.0 + 1.2).max(2.5);
+        let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+        let colour = |name: &str| {
+            let k = m.gt.people.iter().position(|p| p.name == name).unwrap_or(0);
+            PALETTE[k % PALETTE.len()]
+        };
+        let panels = body.split_evenly((1, 2));
+        for (area, (label, est)) in panels.iter().zip([
+            ("SNNTS (the paper's method)", &m.snnts),
+            ("improved fusion (ours)", &m.improved),
+        ]) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(label, ("sans-serif", 22))
+                .margin(15)
+                .x_label_area_size(30)
+                .y_label_area_size(40)
+                // Room on the right for the labels, which are written to the right of each disc.
+                .build_cartesian_2d((cx - half)..(cx + half + 1.2), (cy - half)..(cy + half))?;
+            chart
+                .configure_mesh()
+                .x_desc("x (m, world)")
+                .y_desc("y (m)")
+                .light_line_style(WHITE.mix(0.0))
+                .draw()?;
+            // Trails of the last seconds.
+            for (k, p) in m.gt.people.iter().enumerate() {
+                let pts: Vec<(f64, f64)> = trail
+                    .iter()
+                    .filter_map(|g| g.people.get(k).map(|q| (q.x, q.y)))
+                    .collect();
                 chart.draw_series(LineSeries::new(
-                    vec![(*x, *y), (p.x, p.y)],
-                    c.mix(0.7).stroke_width(2),
+                    pts,
+                    colour(&p.name).mix(0.35).stroke_width(2),
                 ))?;
             }
-            chart.draw_series(std::iter::once(Cross::new((*x, *y), 9, c.stroke_width(3))))?;
-            chart.draw_series(std::iter::once(Text::new(
-                format!("\"{name}\""),
-                (*x + 0.15, *y + 0.3),
-                ("sans-serif", 17).into_font().color(&c),
+            let robot_trail: Vec<(f64, f64)> =
+                trail.iter().map(|g| (g.robot.x, g.robot.y)).collect();
+            chart.draw_series(LineSeries::new(robot_trail, BLACK.mix(0.3).stroke_width(2)))?;
+            // The robot and its camera's field of view.
+            let r = &m.gt.robot;
+            let at =
+                |d: f64, a: f64| (r.x + d * (r.theta + a).cos(), r.y + d * (r.theta + a).sin());
+            chart.draw_series(std::iter::once(Polygon::new(
+                vec![at(0.3, 0.0), at(0.2, 2.4), at(0.2, -2.4)],
+                BLACK.filled(),
             )))?;
+            let fov = 34.7f64.to_radians();
+            for a in [fov, -fov] {
+                chart.draw_series(LineSeries::new(
+                    vec![(r.x, r.y), at(4.0, a)],
+                    BLACK.mix(0.25),
+                ))?;
+            }
+            // Ground truth: a disc per person, the head's direction, whether the face is visible.
+            for p in &m.gt.people {
+                let c = colour(&p.name);
+                chart.draw_series(std::iter::once(Circle::new((p.x, p.y), 14, c.filled())))?;
+                let (hx, hy) = (p.x + 0.45 * p.head_yaw.cos(), p.y + 0.45 * p.head_yaw.sin());
+                chart.draw_series(LineSeries::new(
+                    vec![(p.x, p.y), (hx, hy)],
+                    c.stroke_width(3),
+                ))?;
+                let tag = format!(
+                    "{}{} ({})",
+                    p.name,
+                    if p.name == target { " [target]" } else { "" },
+                    if p.face_visible {
+                        "face visible"
+                    } else {
+                        "face hidden"
+                    }
+                );
+                chart.draw_series(std::iter::once(Text::new(
+                    tag,
+                    (p.x + 0.2, p.y - 0.25),
+                    ("sans-serif", 13).into_font().color(&c),
+                )))?;
+            }
+            // The method's estimates: a cross with its name, a line to the person of that name.
+            for (name, x, y) in est.iter() {
+                let owner = m.gt.people.iter().find(|p| &p.name == name);
+                let ok = owner.is_some_and(|p| (p.x - x).hypot(p.y - y) < CORRECT_M);
+                let c = match (name.as_str(), ok) {
+                    ("?", _) => RGBColor(120, 120, 120),
+                    (_, true) => RIGHT,
+                    _ => WRONG,
+                };
+                if let Some(p) = owner {
+                    chart.draw_series(LineSeries::new(
+                        vec![(*x, *y), (p.x, p.y)],
+                        c.mix(0.7).stroke_width(2),
+                    ))?;
+                }
+                chart.draw_series(std::iter::once(Cross::new((*x, *y), 9, c.stroke_width(3))))?;
+                chart.draw_series(std::iter::once(Text::new(
+                    format!("\"{name}\""),
+                    (*x + 0.15, *y + 0.3),
+                    ("sans-serif", 17).into_font().color(&c),
+                )))?;
+            }
         }
-    }
-    let legend = [
-        format!(
-            "Discs: true positions (line: where the head looks), faded: last {:.0} s; black triangle: robot, grey lines: camera field of view.",
-            trail.last().zip(trail.first()).map_or(0.0, |(a, b)| a.stamp.secs_f64() - b.stamp.secs_f64()),
-        ),
-        format!(
-            "Crosses: the method's tracks with the name it gives them; green = on the person of that name, red = on someone else (line to the true owner), grey = unnamed. Faces recognised in the last image: {}.",
-            if m.faces.is_empty() { "none".to_string() } else { m.faces.join(", ") }
-        ),
-    ];
-    for (k, line) in legend.iter().enumerate() {
-        root.draw(&Text::new(
-            line.as_str(),
-            (20, 772 + 20 * k as i32),
-            ("sans-serif", 14),
-        ))?;
-    }
-    root.present()?;
-    Ok(())
+        let legend = [
+            format!(
+                "Discs: true positions (line: where the head looks), faded: last {:.0} s; black triangle: robot, grey lines: camera field of view.",
+                trail.last().zip(trail.first()).map_or(0.0, |(a, b)| a.stamp.secs_f64() - b.stamp.secs_f64()),
+            ),
+            format!(
+                "Crosses: the method's tracks with the name it gives them; green = on the person of that name, red = on someone else (line to the true owner), grey = unnamed. Faces recognised in the last image: {}.",
+                if m.faces.is_empty() { "none".to_string() } else { m.faces.join(", ") }
+            ),
+        ];
+        for (k, line) in legend.iter().enumerate() {
+            root.draw(&Text::new(
+                line.as_str(),
+                (20, 772 + 20 * k as i32),
+                ("sans-serif", 14),
+            ))?;
+        }
+        Ok(())
+    })
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! `idtrack face ...` end to end: the built binary on the shared face photos with the real models
+//! `idtrack face ...` end to end: the built binary on the repository's face photos with the real models
 //! (installed by `idtrack models install`, as scripts/test.sh does). Outside CI a missing model or
 //! photo skips with a message; with `CI=true` it fails.
 //!
@@ -12,8 +12,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-mod common;
-use common::{face_models_or_skip, failed, idtrack, succeeded};
+use crate::common::{face_models_or_skip, failed, idtrack, succeeded};
 
 /// `idtrack face SUB --gallery GALLERY`, for the test to add the rest.
 fn face(sub: &str, gallery: impl AsRef<std::ffi::OsStr>) -> Command {

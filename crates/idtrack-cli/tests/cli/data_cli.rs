@@ -1,7 +1,7 @@
 //! The binary works from any folder: the simulator's face photos are built in, missing data is an
 //! error that names what is missing, never a run that silently pastes no faces.
-mod common;
-use common::{failed, idtrack, succeeded};
+
+use crate::common::{failed, idtrack, succeeded};
 use std::path::PathBuf;
 
 fn empty_dir(name: &str) -> PathBuf {

@@ -1,8 +1,8 @@
 //! `idtrack experiments` end to end: a short run writes the report, the charts and a
 //! `results.json` with per-seed values for the paper's Exp 5 and the stress test beside it; bad
 //! arguments fail with a message naming them.
-mod common;
-use common::{failed, idtrack, succeeded};
+
+use crate::common::{failed, idtrack, succeeded};
 use std::path::PathBuf;
 
 fn out_dir(name: &str) -> PathBuf {

@@ -1,5 +1,5 @@
 //! `idtrack identify` end to end: a recording made by `idtrack sim` (laser, depth, colour images
-//! with the shared face photos pasted on the heads, ground truth) replayed through the tracker,
+//! with the repository's face photos pasted on the heads, ground truth) replayed through the tracker,
 //! the real face networks and the fusion. Outside CI a missing model or photo skips with a
 //! message; with `CI=true` it fails.
 #![cfg(feature = "face")]
@@ -8,8 +8,7 @@ use idtrack_core::testdata::data_file;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-mod common;
-use common::{face_models_or_skip, failed, idtrack, succeeded};
+use crate::common::{face_models_or_skip, failed, idtrack, succeeded};
 
 /// The installed models the default recogniser loads, or None (skip, outside CI).
 fn setup() -> Option<()> {

@@ -1,5 +1,5 @@
 //! Helpers shared by the CLI's integration tests: run the built binary and check its exit.
-#![allow(dead_code)] // each test crate uses its own subset
+#![allow(dead_code)] // without the `face` feature the face tests, and some helpers, are left out
 
 use std::process::{Command, Output};
 

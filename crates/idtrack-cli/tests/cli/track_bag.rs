@@ -1,6 +1,6 @@
 //! `idtrack track-bag` and `idtrack legs eval` on the real leg_tracker bags.
-mod common;
-use common::{failed, idtrack, succeeded};
+
+use crate::common::{failed, idtrack, succeeded};
 
 #[test]
 fn track_bag_on_the_leg_tracker_demo() {

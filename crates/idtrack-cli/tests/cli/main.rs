@@ -1,0 +1,8 @@
+//! The `idtrack` binary's integration tests, in one test binary (one link instead of one per file).
+
+mod common;
+mod data_cli;
+mod experiments_cli;
+mod face_cli;
+mod identify_cli;
+mod track_bag;
