@@ -6,14 +6,14 @@ use crate::error::DecodeError;
 use crate::ros1::{laser_scan_body, FloatReader, Ros1Header};
 use idtrack_core::{LaserScan, Stamp};
 
-struct Cdr<'a> {
-    buf: &'a [u8],
-    pos: usize,
-    le: bool,
+pub(crate) struct Cdr<'a> {
+    pub(crate) buf: &'a [u8],
+    pub(crate) pos: usize,
+    pub(crate) le: bool,
 }
 
 impl<'a> Cdr<'a> {
-    fn new(data: &'a [u8]) -> Result<Self, DecodeError> {
+    pub(crate) fn new(data: &'a [u8]) -> Result<Self, DecodeError> {
         if data.len() < 4 {
             return Err(DecodeError::new(
                 "encapsulation",
@@ -36,7 +36,12 @@ impl<'a> Cdr<'a> {
             le,
         })
     }
-    fn take(&mut self, n: usize, align: usize, field: &str) -> Result<&'a [u8], DecodeError> {
+    pub(crate) fn take(
+        &mut self,
+        n: usize,
+        align: usize,
+        field: &str,
+    ) -> Result<&'a [u8], DecodeError> {
         let start = self.pos.div_ceil(align) * align;
         if start + n > self.buf.len() {
             return Err(DecodeError::new(
@@ -51,7 +56,7 @@ impl<'a> Cdr<'a> {
         self.pos = start + n;
         Ok(&self.buf[start..start + n])
     }
-    fn u32(&mut self, field: &str) -> Result<u32, DecodeError> {
+    pub(crate) fn u32(&mut self, field: &str) -> Result<u32, DecodeError> {
         let b: [u8; 4] = self.take(4, 4, field)?.try_into().expect("4 bytes");
         Ok(if self.le {
             u32::from_le_bytes(b)
@@ -62,7 +67,7 @@ impl<'a> Cdr<'a> {
     fn f32(&mut self, field: &str) -> Result<f32, DecodeError> {
         Ok(f32::from_bits(self.u32(field)?))
     }
-    fn string(&mut self, field: &str) -> Result<String, DecodeError> {
+    pub(crate) fn string(&mut self, field: &str) -> Result<String, DecodeError> {
         let n = self.u32(field)? as usize;
         if n > self.buf.len() - self.pos {
             return Err(DecodeError::new(

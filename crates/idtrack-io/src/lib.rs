@@ -6,6 +6,9 @@
 //!   replay it ([`RunReader`]) losslessly, in log-time order.
 //! - [`any`]: laser scans from a bag or any MCAP file (ROS1 or ROS2/CDR encoded), for
 //!   `idtrack track-bag`.
+//! - [`reader`]: one time-ordered stream of a recording's sensor topics, whatever the container
+//!   (ROS1 bag, MCAP with ROS1 or CDR channels, an idtrack run).
+//! - [`cdr_msgs`]: ROS 2 images, camera info and odometry in CDR.
 //! - [`ros1`]: the ROS1 wire format and message definitions shared by bags and recordings.
 //!
 //! Every error names the file, and for a bad message the topic, message index and field.
@@ -13,7 +16,9 @@
 pub mod any;
 pub mod bag;
 pub mod cdr;
+pub mod cdr_msgs;
 pub mod error;
+pub mod reader;
 pub mod ros1;
 pub mod run;
 
@@ -24,4 +29,5 @@ pub use bag::{
     list_topics, read_laser_scans, read_pose_arrays, Bag, BagItem, BagMessage, TopicInfo,
 };
 pub use error::{DecodeError, IoError};
+pub use reader::{for_each_message, ReadSummary, StreamKind, StreamSpec};
 pub use run::{topics, ChunkCompression, RunReader, RunSummary, RunWriter, RunWriterOptions};

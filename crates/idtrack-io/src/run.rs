@@ -826,6 +826,14 @@ impl McapFile {
         })
     }
 
+    /// Whether the file was written by [`RunWriter`] (has our metadata record).
+    pub(crate) fn is_idtrack_run(&self) -> bool {
+        self.summary
+            .metadata_indexes
+            .iter()
+            .any(|m| m.name == METADATA_NAME)
+    }
+
     pub(crate) fn topics(&self) -> Vec<TopicInfo> {
         let counts = self
             .summary
@@ -919,7 +927,10 @@ pub struct RunReader {
 impl RunReader {
     /// Opens a recording; a truncated, unfinished or non-MCAP file is an error naming it.
     pub fn open(path: impl AsRef<Path>) -> Result<RunReader, IoError> {
-        let file = McapFile::open(path.as_ref())?;
+        RunReader::from_file(McapFile::open(path.as_ref())?)
+    }
+
+    pub(crate) fn from_file(file: McapFile) -> Result<RunReader, IoError> {
         let decoders: HashMap<u16, Decoder> = file
             .summary
             .channels
@@ -953,11 +964,7 @@ impl RunReader {
 
     /// Whether the file was written by [`RunWriter`] (has our metadata record).
     pub fn is_idtrack_run(&self) -> bool {
-        self.file
-            .summary
-            .metadata_indexes
-            .iter()
-            .any(|m| m.name == METADATA_NAME)
+        self.file.is_idtrack_run()
     }
 
     /// Reads the whole run into memory.
