@@ -3,7 +3,7 @@ use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use idtrack_experiments::face_model::FaceModelParams;
 use idtrack_experiments::runner::{
-    model_faces, run_plan, run_plan_parallel, FaceSource, Plan, RunSettings,
+    model_faces, run_plan, run_plan_parallel, Plan, RunSettings, SimFaceSource,
 };
 use idtrack_experiments::Method;
 use std::path::PathBuf;
@@ -308,7 +308,7 @@ fn real_faces(
     Ok(Box::new(move |_sc, _seed| {
         Ok(Box::new(idtrack_experiments::real_faces::RealFaces::shared(
             rec.clone(),
-        )) as Box<dyn FaceSource>)
+        )) as Box<dyn SimFaceSource>)
     }))
 }
 

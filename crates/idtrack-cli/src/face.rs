@@ -135,6 +135,7 @@ mod imp {
     use super::*;
     use anyhow::{bail, Context, Result};
     use idtrack_core::Stamp;
+    use idtrack_face::enrol;
     use idtrack_face::gallery::choose_threshold;
     use idtrack_face::imgproc::load_rgb;
     use idtrack_face::models::{ModelState, ALL_MODELS};
@@ -142,7 +143,6 @@ mod imp {
         DetectorConfig, DetectorKind, EmbedderKind, FaceModels, FacePipeline, FaceRecogniser,
         FaceRecogniserConfig, Gallery, ModelStore, TractBackend,
     };
-    use std::path::Path;
 
     pub fn models(c: ModelsCommand) -> Result<()> {
         match c {
@@ -230,69 +230,6 @@ mod imp {
         FacePipeline::load_with(&models, &cfg, &TractBackend)
     }
 
-    fn is_image(p: &Path) -> bool {
-        p.extension()
-            .map(|e| {
-                let e = e.to_string_lossy().to_lowercase();
-                ["jpg", "jpeg", "png"].contains(&e.as_str())
-            })
-            .unwrap_or(false)
-    }
-
-    fn sorted_dir(p: &Path) -> Result<Vec<PathBuf>> {
-        let mut v: Vec<PathBuf> = std::fs::read_dir(p)
-            .with_context(|| format!("{}: cannot read folder", p.display()))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .collect();
-        v.sort();
-        Ok(v)
-    }
-
-    /// `<name>/` subfolders of images.
-    fn labelled_folder(p: &Path) -> Result<Vec<(String, Vec<PathBuf>)>> {
-        let mut out = Vec::new();
-        for d in sorted_dir(p)? {
-            if d.is_dir() {
-                let name = d
-                    .file_name()
-                    .unwrap_or_default()
-                    .to_string_lossy()
-                    .to_string();
-                let imgs: Vec<PathBuf> = sorted_dir(&d)?
-                    .into_iter()
-                    .filter(|f| is_image(f))
-                    .collect();
-                if !imgs.is_empty() {
-                    out.push((name, imgs));
-                }
-            }
-        }
-        if out.is_empty() {
-            bail!(
-                "{}: no `<name>/` subfolders with .jpg/.png images",
-                p.display()
-            );
-        }
-        Ok(out)
-    }
-
-    /// The embedding of the largest face in each image; images without a face are reported.
-    fn embed_largest(pipe: &mut FacePipeline, images: &[PathBuf]) -> Result<Vec<Vec<f32>>> {
-        let mut out = Vec::new();
-        for p in images {
-            let img = load_rgb(p, Stamp::ZERO)?;
-            let faces = pipe.analyse(&img)?;
-            match faces
-                .into_iter()
-                .max_by(|a, b| a.0.bbox.area().total_cmp(&b.0.bbox.area()))
-            {
-                Some((_, e)) => out.push(e),
-                None => eprintln!("warning: {}: no face found, skipped", p.display()),
-            }
-        }
-        Ok(out)
-    }
-
     pub fn face(c: FaceCommand) -> Result<()> {
         match c {
             FaceCommand::Enroll {
@@ -308,28 +245,26 @@ mod imp {
                     Gallery::load(&gallery)?
                 } else {
                     let k = EmbedderKind::parse(&embedder)?;
-                    let dim = match k {
-                        EmbedderKind::MobileFaceNet => idtrack_face::MobileFaceNet::DIM,
-                        EmbedderKind::FaceNet => idtrack_face::FaceNet::DIM,
-                    };
-                    Gallery::new(k, dim)
+                    Gallery::new(k, enrol::embedding_dim(k))
                 };
                 let jobs: Vec<(String, Vec<PathBuf>)> = match (person, folder) {
                     (Some(n), None) => vec![(n, images)],
-                    (None, Some(f)) => labelled_folder(&f)?,
+                    (None, Some(f)) => enrol::labelled_folder(&f)?,
                     _ => bail!("give either --person NAME IMAGE... or --folder DIR"),
                 };
                 let mut pipe = load_pipeline(&dir, g.embedder, &det)?;
                 let mut total = 0;
                 for (name, imgs) in jobs {
-                    let e = embed_largest(&mut pipe, &imgs)?;
-                    if e.is_empty() {
+                    let e = enrol::enrol(&mut pipe, &mut g, &name, &imgs)?;
+                    for p in &e.no_face {
+                        eprintln!("warning: {}: no face found, skipped", p.display());
+                    }
+                    if e.enrolled == 0 {
                         eprintln!("warning: {name}: no face found in any image; not enrolled");
                         continue;
                     }
-                    let n = g.add(&name, e)?;
-                    eprintln!("{name}: {n} of {} images enrolled", imgs.len());
-                    total += n;
+                    eprintln!("{name}: {} of {} images enrolled", e.enrolled, e.images);
+                    total += e.enrolled;
                 }
                 if total == 0 {
                     bail!("no face enrolled; {} left unchanged", gallery.display());
@@ -453,8 +388,12 @@ mod imp {
                     Some(folder) => {
                         let mut pipe = load_pipeline(&dir, g.embedder, &det)?;
                         let mut lab = Vec::new();
-                        for (name, imgs) in labelled_folder(folder)? {
-                            for e in embed_largest(&mut pipe, &imgs)? {
+                        for (name, imgs) in enrol::labelled_folder(folder)? {
+                            let (embs, no_face) = enrol::embed_largest(&mut pipe, &imgs)?;
+                            for p in no_face {
+                                eprintln!("warning: {}: no face found, skipped", p.display());
+                            }
+                            for e in embs {
                                 lab.push((name.clone(), e));
                             }
                         }

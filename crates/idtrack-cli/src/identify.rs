@@ -2,19 +2,17 @@
 //! the improved fusion) over a recording, the way it runs on a robot: who is where at every scan.
 //!
 //! Why a separate command from `track-bag`: that one is the anonymous tracker alone (no images,
-//! no names); this one needs colour images and a face gallery, and it runs exactly the
-//! experiments' [`Pipeline`], so a recording of `idtrack sim` replayed here gives the
-//! experiments' open-loop result with `--faces real`. When the recording holds ground truth (an
-//! idtrack run), the output is scored with the experiments' metrics.
+//! no names); this one needs colour images and a face gallery. It runs the runtime's
+//! [`Pipeline`], the one the experiments run, so a recording of `idtrack sim` replayed here gives
+//! the experiments' open-loop result with `--faces real`. When the recording holds ground truth
+//! (an idtrack run), the output is scored with the experiments' metrics.
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use idtrack_core::{IdentifiedPerson, SensorMessage, SensorMount, Stamp};
-use idtrack_experiments::pipeline::Pipeline;
+use idtrack_core::{IdentifiedPerson, SensorMessage, SensorMount};
 use idtrack_experiments::scoring::RunScorer;
-use idtrack_experiments::Method;
-use idtrack_fusion::Perception;
-use idtrack_io::{Bag, BagItem, BagMessage, FileKind, RunReader};
+use idtrack_io::{StreamKind, StreamSpec};
+use idtrack_pipeline::{FusionMethod, Pipeline, PipelineConfig, ScanOutput};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -28,9 +26,21 @@ pub struct IdentifyArgs {
     /// (robot base frame, metres; `name` empty while unnamed).
     #[arg(long)]
     pub out: PathBuf,
-    /// Identity fusion: `snnts` (the paper's) or `improved` (ours; see docs/experiments.md).
-    #[arg(long, default_value = "improved")]
-    pub fusion: String,
+    /// Pipeline config (TOML; see `idtrack_pipeline::PipelineConfig`). The flags below override
+    /// it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Identity fusion: `snnts` (the paper's), `improved` (ours; the default) or `face_depth`
+    /// (the paper's face + depth baseline).
+    #[arg(long)]
+    pub fusion: Option<String>,
+    /// SNNTS's theta_thres: the largest heading difference at which a face names a track,
+    /// degrees (the paper's 15).
+    #[arg(long)]
+    pub theta_thres: Option<f64>,
+    /// The tracker's association: `hungarian` (default, as the experiments) or `greedy`.
+    #[arg(long)]
+    pub association: Option<String>,
     /// Face gallery from `idtrack face enroll` (default: enrol the shared face set's
     /// `knn_examples/train/` now, the people the simulator pastes).
     #[arg(long)]
@@ -39,7 +49,7 @@ pub struct IdentifyArgs {
     #[arg(long)]
     pub models_dir: Option<PathBuf>,
     /// Run the face networks on at most this many images per second (they cost 0.06-0.2 s of
-    /// CPU an image here); default: every image.
+    /// CPU an image here); default: every image (`faces.rate_hz` of the config).
     #[arg(long)]
     pub face_rate: Option<f64>,
     /// Scan topic (ROS1 bags).
@@ -59,12 +69,12 @@ pub struct IdentifyArgs {
     /// the robot stands still). Non-finite poses are skipped and counted.
     #[arg(long, default_value = "/odom")]
     pub odom_topic: String,
-    /// Laser mount in the base frame: x,y,z,yaw,pitch (metres, radians). Default: the
-    /// simulator's robot.
+    /// Laser mount in the base frame: x,y,z,yaw,pitch (metres, radians). Default: the config's
+    /// `mounts.laser` (the simulated robot's).
     #[arg(long, value_delimiter = ',')]
     pub laser_mount: Option<Vec<f64>>,
     /// Camera mount in the base frame: x,y,z,yaw,pitch (metres, radians; pitch > 0 looks down).
-    /// Default: the simulator's robot.
+    /// Default: the config's `mounts.camera`.
     #[arg(long, value_delimiter = ',')]
     pub camera_mount: Option<Vec<f64>>,
     /// The person to score as the target (target-correct frames), when there is ground truth.
@@ -75,7 +85,7 @@ pub struct IdentifyArgs {
     pub json: Option<PathBuf>,
 }
 
-/// A `--laser-mount`/`--camera-mount` value, or the simulator's robot's mount.
+/// A `--laser-mount`/`--camera-mount` value, or the config's mount.
 fn mount(v: &Option<Vec<f64>>, default: SensorMount, what: &str) -> Result<SensorMount> {
     v.as_deref()
         .map(|v| crate::track::mount_from(v, what))
@@ -100,165 +110,66 @@ struct Counts {
     face_seconds: f64,
 }
 
-type Stream<'b> = std::iter::Peekable<Box<dyn Iterator<Item = Result<SensorMessage>> + 'b>>;
-
-/// One topic of a bag as messages, errors naming the file and topic.
-fn stream<'b, T: 'b, I>(
-    opened: std::result::Result<I, idtrack_io::IoError>,
-    src: &str,
-    topic: &str,
-    to_msg: impl Fn(BagMessage<T>) -> SensorMessage + 'b,
-) -> Result<Stream<'b>>
-where
-    I: Iterator<Item = BagItem<T>> + 'b,
-{
-    let ctx = format!("{src}: {topic}");
-    let it = opened.with_context(|| ctx.clone())?;
-    let b: Box<dyn Iterator<Item = Result<SensorMessage>> + 'b> =
-        Box::new(it.map(move |m| m.map(&to_msg).with_context(|| ctx.clone())));
-    Ok(b.peekable())
-}
-
-/// Calls `f` with every message of `input` in stamp order. MCAP files are in log-time order
-/// already; the topics of a ROS1 bag are merged by stamp.
-fn for_each_message(
-    a: &IdentifyArgs,
-    kind: FileKind,
-    mut f: impl FnMut(SensorMessage) -> Result<()>,
-) -> Result<()> {
-    let src = a.input.display().to_string();
-    match kind {
-        FileKind::Mcap => {
-            for m in RunReader::open(&a.input).with_context(|| format!("opening {src}"))? {
-                f(m.with_context(|| format!("reading {src}"))?)?;
-            }
-        }
-        FileKind::RosBag => {
-            let bag = Bag::open(&a.input).with_context(|| format!("opening {src}"))?;
-            let topics: Vec<String> = bag.topics().iter().map(|t| t.topic.clone()).collect();
-            let has = |t: &str| topics.iter().any(|x| x == t);
-            for t in [&a.scan_topic, &a.rgb_topic, &a.camera_info_topic] {
-                if !has(t) {
-                    bail!("{src}: no topic {t} (topics: {})", topics.join(", "));
-                }
-            }
-            let fix = |s: Stamp, record: Stamp| if s == Stamp::ZERO { record } else { s };
-            let mut streams = vec![
-                stream(bag.scans(&a.scan_topic), &src, &a.scan_topic, |m| {
-                    SensorMessage::Scan(m.value)
-                })?,
-                stream(
-                    bag.rgb_images(&a.rgb_topic),
-                    &src,
-                    &a.rgb_topic,
-                    move |mut m| {
-                        m.value.stamp = fix(m.value.stamp, m.record_time);
-                        SensorMessage::Rgb(m.value)
-                    },
-                )?,
-                stream(
-                    bag.camera_infos(&a.camera_info_topic),
-                    &src,
-                    &a.camera_info_topic,
-                    move |m| SensorMessage::CameraInfo {
-                        stamp: fix(m.header.stamp, m.record_time),
-                        info: m.value,
-                    },
-                )?,
-            ];
-            if has(&a.odom_topic) {
-                streams.push(stream(
-                    bag.odometry(&a.odom_topic),
-                    &src,
-                    &a.odom_topic,
-                    move |m| {
-                        let (odom, twist) = m.value;
-                        // A bag has no true pose: the odometry stands in (perception reads only
-                        // the odometry).
-                        SensorMessage::Robot(idtrack_core::RobotState {
-                            stamp: fix(m.header.stamp, m.record_time),
-                            pose: odom,
-                            odom,
-                            twist,
-                        })
-                    },
-                )?);
-            } else {
-                eprintln!(
-                    "{src}: no odometry topic {}: tracks assume the robot stands still",
-                    a.odom_topic
-                );
-            }
-            if has(&a.depth_topic) {
-                streams.push(stream(
-                    bag.depth_images(&a.depth_topic),
-                    &src,
-                    &a.depth_topic,
-                    move |mut m| {
-                        m.value.stamp = fix(m.value.stamp, m.record_time);
-                        SensorMessage::Depth(m.value)
-                    },
-                )?);
-            } else {
-                eprintln!(
-                    "{src}: no depth topic {}: the tracker runs on the laser alone",
-                    a.depth_topic
-                );
-            }
-            loop {
-                // The earliest stamp next (an error first); camera info before images of its stamp.
-                let mut best: Option<(usize, Stamp)> = None;
-                for (i, s) in streams.iter_mut().enumerate() {
-                    let stamp = match s.peek() {
-                        None => continue,
-                        Some(Err(_)) => Stamp::from_nanos(i64::MIN),
-                        Some(Ok(m)) => m.stamp(),
-                    };
-                    if best.is_none_or(|(_, b)| stamp < b) {
-                        best = Some((i, stamp));
-                    }
-                }
-                let Some((i, _)) = best else { break };
-                if let Some(m) = streams[i].next() {
-                    f(m?)?;
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-pub fn identify(a: IdentifyArgs) -> Result<()> {
-    let method = match a.fusion.as_str() {
-        "snnts" => Method::Snnts,
-        "improved" => Method::Improved,
-        other => bail!("--fusion: expected snnts or improved, got {other:?}"),
+/// The pipeline config: the file's (or the defaults), then the flags.
+fn pipeline_config(a: &IdentifyArgs) -> Result<PipelineConfig> {
+    let mut c = match &a.config {
+        Some(p) => PipelineConfig::load(p)?,
+        None => PipelineConfig::default(),
     };
+    if let Some(f) = &a.fusion {
+        c.fusion.method = match FusionMethod::parse(f) {
+            Some(m @ (FusionMethod::Snnts | FusionMethod::Improved | FusionMethod::FaceDepth)) => m,
+            _ => bail!("--fusion: expected snnts, improved or face_depth, got {f:?}"),
+        };
+    }
+    if c.fusion.method == FusionMethod::FirstFrameIds {
+        bail!("fusion.method first_frame_ids needs an operator's labels; identify has none");
+    }
+    if let Some(t) = a.theta_thres {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("--theta-thres: expected a positive angle in degrees, got {t}");
+        }
+        c.fusion.snnts.theta_thres_deg = t;
+    }
+    if let Some(m) = &a.association {
+        c.tracker.association.method = match m.as_str() {
+            "hungarian" => idtrack_track::AssociationMethod::Hungarian,
+            "greedy" => idtrack_track::AssociationMethod::Greedy,
+            _ => bail!("--association: expected hungarian or greedy, got {m:?}"),
+        };
+    }
     if let Some(r) = a.face_rate {
         if !(r.is_finite() && r > 0.0) {
             bail!("--face-rate: expected a positive number of images per second, got {r}");
         }
+        c.faces.rate_hz = Some(r);
     }
-    let laser_mount = mount(
-        &a.laser_mount,
-        idtrack_sim::scenario::LaserConfig::default()
-            .mount
-            .to_mount(),
-        "--laser-mount",
-    )?;
-    let camera_mount = mount(
-        &a.camera_mount,
-        idtrack_sim::scenario::CameraConfig::default()
-            .mount
-            .to_mount(),
-        "--camera-mount",
-    )?;
+    c.mounts.laser = mount(&a.laser_mount, c.mounts.laser, "--laser-mount")?;
+    c.mounts.camera = mount(&a.camera_mount, c.mounts.camera, "--camera-mount")?;
+    c.validate()?;
+    Ok(c)
+}
+
+/// The streams identify reads from a recording that is not an idtrack run, in the order that
+/// breaks ties of one stamp.
+fn streams(a: &IdentifyArgs) -> Vec<StreamSpec> {
+    vec![
+        StreamSpec::required(StreamKind::Scan, &a.scan_topic),
+        StreamSpec::required(StreamKind::Rgb, &a.rgb_topic),
+        StreamSpec::required(StreamKind::CameraInfo, &a.camera_info_topic),
+        StreamSpec::optional(StreamKind::Odometry, &a.odom_topic),
+        StreamSpec::optional(StreamKind::Depth, &a.depth_topic),
+    ]
+}
+
+pub fn identify(a: IdentifyArgs) -> Result<()> {
+    let cfg = pipeline_config(&a)?;
+    let method = cfg.fusion.method;
     // Not a recording at all: say so before the face models load (seconds).
-    let kind = idtrack_io::file_kind(&a.input)
-        .with_context(|| format!("opening {}", a.input.display()))?;
-    let mut pipeline = Pipeline::new(method, laser_mount, camera_mount)?;
-    let mut rec =
+    idtrack_io::file_kind(&a.input).with_context(|| format!("opening {}", a.input.display()))?;
+    let rec =
         idtrack_experiments::real_faces::recogniser(a.gallery.as_deref(), a.models_dir.as_deref())?;
+    let mut pipeline = Pipeline::new(&cfg)?.with_faces(Box::new(rec));
     let mut scorer = RunScorer::new(a.target.clone())?;
     let mut out = std::io::BufWriter::new(
         std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?,
@@ -284,80 +195,59 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
         Ok(people.len() as u64)
     };
     let mut n = Counts::default();
-    let mut last_face: Option<Stamp> = None;
-    // The people of the last scan are read once every message of its stamp is in (as the
-    // experiments do at the end of a simulator step), and scored with its ground truth.
-    let mut pending: Option<Stamp> = None;
     let t0 = std::time::Instant::now();
-    let mut warned = false;
-    for_each_message(&a, kind, |msg| {
-        let stamp = msg.stamp();
-        if let Some(s) = pending.filter(|s| stamp > *s) {
-            n.rows += write_rows(&mut out, &pipeline.people(s))?;
-            pending = None;
-        }
-        match &msg {
-            SensorMessage::GroundTruth(gt) => {
-                n.ground_truth_frames += 1;
-                if pending == Some(gt.stamp) {
-                    let people = pipeline.people(gt.stamp);
+    // Each scan's people are read once every message of its stamp is in (as the experiments do
+    // at the end of a simulator step), and scored with its ground truth.
+    let read = idtrack_io::for_each_message(&a.input, &streams(&a), |msg| -> Result<()> {
+        if let SensorMessage::GroundTruth(gt) = &msg {
+            n.ground_truth_frames += 1;
+            if let Some(o) = pipeline.flush_before(gt.stamp) {
+                n.rows += write_rows(&mut out, &o.people)?;
+            }
+            if pipeline.pending_scan() == Some(gt.stamp) {
+                if let Some(ScanOutput { people, .. }) = pipeline.flush() {
                     n.rows += write_rows(&mut out, &people)?;
                     scorer.update(gt, &people)?;
                     n.scored_frames += 1;
-                    pending = None;
                 }
             }
-            SensorMessage::Rgb(img) => {
-                pipeline.on_message(&msg);
-                n.images += 1;
-                let due = match (a.face_rate, last_face) {
-                    (Some(r), Some(t)) => img.stamp.secs_since(t) >= 1.0 / r - 1e-6,
-                    _ => true,
-                };
-                if let (true, Some(cam)) = (due, pipeline.camera().copied()) {
-                    last_face = Some(img.stamp);
-                    let t = std::time::Instant::now();
-                    match rec.recognise(img, &cam.info) {
-                        Ok(faces) => {
-                            n.images_recognised += 1;
-                            n.faces += faces.len() as u64;
-                            n.named_faces += faces
-                                .iter()
-                                .filter(|f| f.name != idtrack_core::UNKNOWN)
-                                .count() as u64;
-                            pipeline.on_faces(img.stamp, &faces);
-                        }
-                        Err(e) => {
-                            n.recognition_failures += 1;
-                            if !warned {
-                                warned = true;
-                                eprintln!(
-                                    "warning: {}: image at {:.3} s skipped (counted): {e:#}",
-                                    a.input.display(),
-                                    img.stamp.secs_f64()
-                                );
-                            }
-                        }
-                    }
-                    n.face_seconds += t.elapsed().as_secs_f64();
-                }
-            }
-            SensorMessage::Scan(s) => {
-                pipeline.on_message(&msg);
-                n.scans += 1;
-                pending = Some(s.stamp);
-            }
-            SensorMessage::Robot(r) if !r.values().iter().all(|v| v.is_finite()) => {
-                n.bad_odometry += 1;
-            }
-            _ => pipeline.on_message(&msg),
+            return Ok(());
+        }
+        if matches!(msg, SensorMessage::Scan(_)) {
+            n.scans += 1;
+        }
+        if let Some(o) = pipeline.push(&msg) {
+            n.rows += write_rows(&mut out, &o.people)?;
         }
         Ok(())
-    })?;
-    if let Some(s) = pending {
-        n.rows += write_rows(&mut out, &pipeline.people(s))?;
+    })
+    .with_context(|| format!("reading {}", a.input.display()))?;
+    for s in &read.missing {
+        let what = match s.kind {
+            StreamKind::Odometry => "tracks assume the robot stands still",
+            _ => "the tracker runs on the laser alone",
+        };
+        eprintln!("{}: no topic {}: {what}", a.input.display(), s.topic);
+    }
+    if let Some(o) = pipeline.flush() {
+        n.rows += write_rows(&mut out, &o.people)?;
     }
     out.flush()?;
+    let f = &pipeline.face_stats;
+    n.images = f.images;
+    n.images_recognised = f.images_recognised;
+    n.recognition_failures = f.recognition_failures;
+    n.faces = f.faces;
+    n.named_faces = f.named_faces;
+    n.face_seconds = f.face_seconds;
+    n.bad_odometry = pipeline.errors.bad_odometry;
+    if let Some((stamp, e)) = &f.first_failure {
+        eprintln!(
+            "warning: {}: image at {:.3} s skipped (counted): {e}",
+            a.input.display(),
+            stamp.secs_f64()
+        );
+    }
     let e = &pipeline.errors;
     eprintln!(
         "{}: {} scans ({} unusable), {} images ({} through the face networks, {} failed, {:.3} s \
@@ -383,13 +273,17 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
             a.input.display()
         );
     }
+    let key = idtrack_experiments::Method::ALL
+        .into_iter()
+        .find(|m| m.fusion() == method)
+        .map(|m| m.key())
+        .unwrap_or(method.key());
     let metrics = (n.scored_frames > 0).then(|| scorer.metrics());
     if let Some(m) = &metrics {
         let id = &m.identity;
         println!(
-            "{} ({} frames with ground truth): MOTA {:.1} %, strict MOTA {:.1} %, IDF1 {:.1} %, \
+            "{key} ({} frames with ground truth): MOTA {:.1} %, strict MOTA {:.1} %, IDF1 {:.1} %, \
              {} ID switches, frames all correct {:.1} %, incorrect {:.1} %, missed {:.1} %{}",
-            method.key(),
             m.frames,
             100.0 * m.mot.mota,
             100.0 * m.mota_strict,
@@ -409,7 +303,7 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
     if let Some(j) = &a.json {
         let v = serde_json::json!({
             "input": a.input.display().to_string(),
-            "fusion": method.key(),
+            "fusion": key,
             "counts": n,
             "pipeline_errors": pipeline.errors,
             "diagnostics": pipeline.diagnostics(),

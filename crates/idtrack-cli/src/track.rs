@@ -2,8 +2,8 @@
 //! (the anonymous person tracker over a recorded bag, CSV and a top-down PNG).
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use idtrack_core::{LaserScan, SensorMount, Stamp, Track};
-use idtrack_io::Bag;
+use idtrack_core::{LaserScan, SensorMessage, SensorMount, Stamp, Track};
+use idtrack_io::{Bag, StreamKind, StreamSpec};
 use idtrack_track::{
     BinaryScores, ForestParams, LegDetector, LegDetectorConfig, LegFeatures, PersonTracker,
     RandomForest, TrackerConfig,
@@ -183,9 +183,10 @@ pub struct TrackBagArgs {
     /// Tracker configuration (JSON of `TrackerConfig`; missing fields take the defaults).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Use global nearest neighbour (Hungarian) instead of greedy association.
+    /// The tracker's association: `hungarian` (global nearest neighbour, the default of every
+    /// command) or `greedy`.
     #[arg(long)]
-    pub hungarian: bool,
+    pub association: Option<String>,
     /// Output CSV: `stamp_ns,scan_index,track_id,x,y,z,occluded`, x and y in the laser frame.
     #[arg(long)]
     pub out: PathBuf,
@@ -837,17 +838,35 @@ fn cross_validate(
     Ok(())
 }
 
-/// A `TrackerConfig` from JSON (missing fields take the defaults), or the defaults.
+/// A `TrackerConfig` from JSON, or the runtime's tracker (Hungarian association, the same for
+/// every entry point). Fields the file leaves out take the runtime's values.
 fn read_config(p: &Option<PathBuf>) -> Result<TrackerConfig> {
-    Ok(match p {
-        Some(p) => {
-            let s =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            serde_json::from_str::<TrackerConfig>(&s)
-                .with_context(|| format!("{}: not a TrackerConfig", p.display()))?
+    let base = idtrack_pipeline::config::default_tracker();
+    let Some(p) = p else { return Ok(base) };
+    let s = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+    let user: serde_json::Value =
+        serde_json::from_str(&s).with_context(|| format!("{}: not JSON", p.display()))?;
+    let mut merged = serde_json::to_value(base)?;
+    overlay(&mut merged, user);
+    serde_json::from_value::<TrackerConfig>(merged)
+        .with_context(|| format!("{}: not a TrackerConfig", p.display()))
+}
+
+/// `over`'s fields written into `base`, objects merged field by field.
+fn overlay(base: &mut serde_json::Value, over: serde_json::Value) {
+    match (base, over) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => overlay(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
         }
-        None => TrackerConfig::new(),
-    })
+        (b, o) => *b = o,
+    }
 }
 
 /// A trained leg model of either kind.
@@ -941,16 +960,33 @@ pub(crate) fn mount_from(v: &[f64], what: &str) -> Result<SensorMount> {
     })
 }
 
-/// What track-bag merges with the scans by stamp (besides the scans themselves).
-enum Aux {
+/// An `--association` value.
+pub(crate) fn association(m: &str) -> Result<idtrack_track::AssociationMethod> {
+    Ok(match m {
+        "hungarian" => idtrack_track::AssociationMethod::Hungarian,
+        "greedy" => idtrack_track::AssociationMethod::Greedy,
+        _ => bail!("--association: expected hungarian or greedy, got {m:?}"),
+    })
+}
+
+/// A scan or depth frame of track-bag, held until the odometry just after it has been read.
+enum Held {
     Depth(idtrack_core::DepthImage),
-    Info(idtrack_core::CameraInfo),
-    Odom(Stamp, idtrack_core::Pose2D),
+    Scan(LaserScan),
+}
+
+impl Held {
+    fn stamp(&self) -> Stamp {
+        match self {
+            Held::Depth(d) => d.stamp,
+            Held::Scan(s) => s.stamp,
+        }
+    }
 }
 
 pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     let src = a.bag.display().to_string();
-    let kind = idtrack_io::file_kind(&a.bag).with_context(|| format!("opening {src}"))?;
+    idtrack_io::file_kind(&a.bag).with_context(|| format!("opening {src}"))?;
     let topics = idtrack_io::list_topics_any(&a.bag).with_context(|| format!("opening {src}"))?;
     if !topics.iter().any(|t| t.topic == a.scan_topic) {
         let list: Vec<String> = topics
@@ -964,8 +1000,8 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
         );
     }
     let mut cfg = read_config(&a.config)?;
-    if a.hungarian {
-        cfg.association.method = idtrack_track::AssociationMethod::Hungarian;
+    if let Some(m) = &a.association {
+        cfg.association.method = association(m)?;
     }
     let forest = load_model(&a.model)?;
     let mut tracker = PersonTracker::with_classifier(cfg, forest)?;
@@ -982,79 +1018,22 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     };
     let camera_mount = mount_from(&a.camera_mount, "--camera-mount")?;
 
-    // Depth frames, camera info and odometry, merged with the scans by stamp.
-    let bag = match kind {
-        idtrack_io::FileKind::RosBag => {
-            Some(Bag::open(&a.bag).with_context(|| format!("opening {src}"))?)
-        }
-        idtrack_io::FileKind::Mcap => None,
-    };
-    let mut camera_info = None;
-    let mut aux: Box<dyn Iterator<Item = Result<Aux>> + '_> = Box::new(std::iter::empty());
-    match (&bag, &a.camera) {
-        (Some(bag), Some(cam)) => {
-            let info_topic = a.camera_info.clone().unwrap_or_else(|| {
-                let parent = cam.rsplit_once('/').map(|(p, _)| p).unwrap_or("");
-                format!("{parent}/camera_info")
-            });
-            let info = bag
-                .camera_infos(&info_topic)
-                .with_context(|| format!("{src}: camera info topic {info_topic}"))?
-                .next()
-                .with_context(|| format!("{src}: {info_topic} has no messages"))?
-                .with_context(|| format!("{src}: {info_topic}"))?
-                .value;
-            camera_info = Some(info);
-            let cam = cam.clone();
-            let src = src.clone();
-            aux = Box::new(
-                bag.depth_images(&cam)
-                    .with_context(|| format!("{src}: depth topic {cam}"))?
-                    .map(move |m| {
-                        m.map(|m| Aux::Depth(m.value))
-                            .with_context(|| format!("{src}: {cam}"))
-                    }),
-            );
-        }
-        (Some(_), None) => {}
-        (None, cam) => {
-            let reader =
-                idtrack_io::RunReader::open(&a.bag).with_context(|| format!("opening {src}"))?;
-            if reader.is_idtrack_run() {
-                let want_depth = cam.is_some();
-                let want_odom = !a.no_odom;
-                if want_odom {
-                    eprintln!("{src}: an idtrack run: using its odometry (--no-odom to ignore it)");
-                }
-                let src = src.clone();
-                aux = Box::new(reader.filter_map(move |m| match m {
-                    Ok(idtrack_core::SensorMessage::Depth(d)) if want_depth => {
-                        Some(Ok(Aux::Depth(d)))
-                    }
-                    Ok(idtrack_core::SensorMessage::CameraInfo { info, .. }) if want_depth => {
-                        Some(Ok(Aux::Info(info)))
-                    }
-                    Ok(idtrack_core::SensorMessage::Robot(r)) if want_odom => {
-                        Some(Ok(Aux::Odom(r.stamp, r.odom)))
-                    }
-                    Ok(_) => None,
-                    Err(e) => Some(Err(anyhow::Error::new(e).context(src.clone()))),
-                }));
-            } else if let Some(cam) = cam {
-                bail!(
-                    "{src}: --camera {cam}: depth frames are read from ROS1 bags and idtrack runs \
-                     only (this MCAP file has no idtrack metadata)"
-                );
-            }
-        }
+    // The scans, with depth frames and camera info when `--camera` is given, and the odometry of
+    // an idtrack run, in stamp order (one reader for bags and MCAP files).
+    let mut specs = Vec::new();
+    if let Some(cam) = &a.camera {
+        let info_topic = a.camera_info.clone().unwrap_or_else(|| {
+            let parent = cam.rsplit_once('/').map(|(p, _)| p).unwrap_or("");
+            format!("{parent}/camera_info")
+        });
+        specs.push(StreamSpec::required(StreamKind::CameraInfo, &info_topic));
+        // Before the scans: a depth frame of a scan's stamp is fused with that scan.
+        specs.push(StreamSpec::required(StreamKind::Depth, cam));
     }
-    let aux_stamp = |x: &Aux| match x {
-        Aux::Depth(d) => d.stamp,
-        Aux::Info(_) => Stamp::ZERO,
-        Aux::Odom(s, _) => *s,
-    };
-    let mut aux = aux.peekable();
+    specs.push(StreamSpec::required(StreamKind::Scan, &a.scan_topic));
+    let mut camera_info = None;
     let mut odom = idtrack_track::OdomBuffer::default();
+    let mut use_odom = false;
 
     let mut out = std::io::BufWriter::new(
         std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?,
@@ -1063,86 +1042,101 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     let mut history: Vec<(usize, Track)> = Vec::new();
     let mut scans_for_png: Vec<(usize, LaserScan)> = Vec::new();
     let mut n_scans = 0usize;
+    let mut idx = 0usize;
     let mut bad_scans = 0usize;
     let mut depth_errors = 0usize;
-    let mut aux_failed = false;
     let t_start = std::time::Instant::now();
-    let scans = idtrack_io::scans_any(&a.bag, &a.scan_topic)
-        .with_context(|| format!("{src}: {}", a.scan_topic))?;
-    for (idx, m) in scans.enumerate() {
-        let scan = m.with_context(|| format!("{src}: {}", a.scan_topic))?.value;
-        // Everything up to the scan's stamp, plus the odometry just after it (to interpolate).
-        while let Some(next) = aux.peek() {
-            let due = match next {
-                Ok(x @ Aux::Odom(..)) => aux_stamp(x) <= scan.stamp + 0.1,
-                Ok(x) => aux_stamp(x) <= scan.stamp,
-                Err(_) => true,
-            };
-            if !due {
-                break;
-            }
-            match aux.next() {
-                Some(Ok(Aux::Odom(s, p))) => {
-                    odom.push(s, p);
-                }
-                Some(Ok(Aux::Info(i))) => camera_info = Some(i),
-                Some(Ok(Aux::Depth(d))) => {
+    // Scans and depth frames wait until the odometry up to 0.1 s after them is in (to
+    // interpolate the pose at their stamp); of one stamp, depth frames go first.
+    let mut held: Vec<Held> = Vec::new();
+    let lookahead = |use_odom: bool| if use_odom { 0.1 } else { 0.0 };
+    let mut release = |held: &mut Vec<Held>,
+                       until: Option<Stamp>,
+                       odom: &idtrack_track::OdomBuffer,
+                       camera_info: &Option<idtrack_core::CameraInfo>|
+     -> Result<()> {
+        held.sort_by_key(|h| (h.stamp(), matches!(h, Held::Scan(_))));
+        let n = held
+            .iter()
+            .take_while(|h| until.is_none_or(|u| h.stamp() < u))
+            .count();
+        for h in held.drain(..n) {
+            match h {
+                Held::Depth(d) => {
                     let Some(info) = camera_info.as_ref() else {
                         depth_errors += 1;
                         continue;
                     };
-                    let o = odom.at(d.stamp);
-                    if let Err(e) = tracker.add_depth(&d, info, &camera_mount, o) {
+                    if let Err(e) = tracker.add_depth(&d, info, &camera_mount, odom.at(d.stamp)) {
                         depth_errors += 1;
                         if depth_errors <= 3 {
                             eprintln!("warning: {src}: depth frame skipped: {e}");
                         }
                     }
                 }
-                Some(Err(e)) => {
-                    if !aux_failed {
-                        eprintln!("warning: {src}: depth/odometry stream stopped: {e:#}");
+                Held::Scan(scan) => {
+                    let i = idx;
+                    idx += 1;
+                    let tracks =
+                        match tracker.process_scan(&scan, &laser_mount, odom.at(scan.stamp)) {
+                            Ok(t) => t,
+                            Err(e) => {
+                                bad_scans += 1;
+                                if bad_scans <= 3 {
+                                    eprintln!("warning: {src}: scan {i} skipped: {e}");
+                                }
+                                continue;
+                            }
+                        };
+                    n_scans += 1;
+                    for t in &tracks {
+                        let p = idtrack_track::legs::base_to_laser(&laser_mount, t.x, t.y);
+                        writeln!(
+                            out,
+                            "{},{},{},{:.4},{:.4},{:.4},{}",
+                            scan.stamp.nanos(),
+                            i,
+                            t.id,
+                            p.x,
+                            p.y,
+                            t.z,
+                            t.is_occluded as u8
+                        )?;
+                        history.push((i, t.clone()));
                     }
-                    aux_failed = true;
-                    break;
+                    if a.png.is_some() {
+                        scans_for_png.push((i, scan));
+                    }
                 }
-                None => break,
             }
         }
-        if aux_failed {
-            aux =
-                (Box::new(std::iter::empty()) as Box<dyn Iterator<Item = Result<Aux>>>).peekable();
-            aux_failed = false;
-        }
-        let tracks = match tracker.process_scan(&scan, &laser_mount, odom.at(scan.stamp)) {
-            Ok(t) => t,
-            Err(e) => {
-                bad_scans += 1;
-                if bad_scans <= 3 {
-                    eprintln!("warning: {src}: scan {idx} skipped: {e}");
+        Ok(())
+    };
+    let read = idtrack_io::for_each_message(&a.bag, &specs, |m| -> Result<()> {
+        let stamp = m.stamp();
+        match m {
+            SensorMessage::Robot(r) if !a.no_odom => {
+                if !use_odom {
+                    use_odom = true;
+                    eprintln!("{src}: an idtrack run: using its odometry (--no-odom to ignore it)");
                 }
-                continue;
+                odom.push(r.stamp, r.odom);
             }
-        };
-        n_scans += 1;
-        for t in &tracks {
-            let p = idtrack_track::legs::base_to_laser(&laser_mount, t.x, t.y);
-            writeln!(
-                out,
-                "{},{},{},{:.4},{:.4},{:.4},{}",
-                scan.stamp.nanos(),
-                idx,
-                t.id,
-                p.x,
-                p.y,
-                t.z,
-                t.is_occluded as u8
-            )?;
-            history.push((idx, t.clone()));
+            SensorMessage::CameraInfo { info, .. } if a.camera.is_some() => {
+                camera_info = Some(info)
+            }
+            SensorMessage::Depth(d) if a.camera.is_some() => held.push(Held::Depth(d)),
+            SensorMessage::Scan(s) => held.push(Held::Scan(s)),
+            _ => return Ok(()),
         }
-        if a.png.is_some() {
-            scans_for_png.push((idx, scan));
-        }
+        let until = stamp + (-lookahead(use_odom));
+        release(&mut held, Some(until), &odom, &camera_info)
+    })
+    .with_context(|| format!("reading {src}"))?;
+    release(&mut held, None, &odom, &camera_info)?;
+    drop(release);
+    if read.idtrack_run && a.camera.is_some() && camera_info.is_none() {
+        eprintln!("warning: {src}: no camera info: depth frames skipped");
     }
     out.flush()?;
     let st = tracker.stats();

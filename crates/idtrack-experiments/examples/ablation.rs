@@ -7,18 +7,16 @@
 //! `ABLATION_DRIVER=appearance` (the appearance variant drives Exp 3-5). `ablation -- distances
 //! EXPS SEEDS`: the appearance descriptor's distance distributions (see `distances`).
 //! (owned by the fusion engineer; a diagnostic, not part of the experiments).
-use idtrack_core::{ControlInput, Controller, SensorMessage, Twist};
+use idtrack_core::SensorMessage;
 use idtrack_experiments::face_model::FaceModelParams;
-use idtrack_experiments::pipeline::Pipeline;
+use idtrack_experiments::pipeline::{improved_pipeline, pipeline};
 use idtrack_experiments::runner::{
-    follow_mode, gallery_names, scenario, EndWatch, FaceSource, ModelFaces, RunSettings,
+    follow_mode, gallery_names, scenario, EndWatch, ModelFaces, Rig, RunSettings,
 };
 use idtrack_experiments::scoring::RunScorer;
 use idtrack_experiments::Method;
-use idtrack_fusion::{
-    CameraGeometry, FollowConfig, FollowController, FollowMode, FollowingRobot, ImprovedConfig,
-    Perception,
-};
+use idtrack_fusion::{CameraGeometry, FollowMode, ImprovedConfig};
+use idtrack_pipeline::Pipeline;
 use idtrack_sim::{FaceSet, Simulator};
 use std::sync::Arc;
 
@@ -95,40 +93,6 @@ fn variants() -> Vec<(&'static str, Option<ImprovedConfig>)> {
     ]
 }
 
-struct Rig {
-    driver: Option<FollowingRobot<Pipeline>>,
-    passive: Vec<Pipeline>,
-    faces: ModelFaces,
-    camera: Option<CameraGeometry>,
-    mount: idtrack_core::SensorMount,
-}
-
-impl Controller for Rig {
-    fn on_message(&mut self, input: &ControlInput<'_>) -> Option<Twist> {
-        let msg = input.message;
-        if matches!(msg, SensorMessage::GroundTruth(_)) {
-            return None;
-        }
-        if let SensorMessage::CameraInfo { info, .. } = msg {
-            self.camera = Some(CameraGeometry::new(*info, self.mount));
-        }
-        for p in &mut self.passive {
-            p.on_message(msg);
-        }
-        let cmd = self.driver.as_mut().and_then(|d| d.step(msg));
-        if let (SensorMessage::Rgb(img), Some(cam)) = (msg, self.camera) {
-            let f = self.faces.faces(img, input.ground_truth, &cam);
-            for p in &mut self.passive {
-                p.on_faces(img.stamp, &f);
-            }
-            if let Some(d) = self.driver.as_mut() {
-                d.perception.on_faces(img.stamp, &f);
-            }
-        }
-        cmd
-    }
-}
-
 /// `ablation distances EXPS SEEDS`: the appearance descriptor's distances between images of one
 /// person (at least 5 s apart) and of two people, per image and for means of 10 consecutive
 /// images (what the fusion compares). People are placed at their true positions (the tracker is
@@ -147,22 +111,15 @@ fn distances(exps: &[String], seeds: &[u64]) -> anyhow::Result<()> {
             run += 1;
             let sc = scenario(exp, &RunSettings::default())?;
             let mut sim = Simulator::with_faces(&sc, seed, face_set.clone())?;
-            let (lm, cm) = (sim.laser_mount(), sim.camera_mount());
+            let cm = sim.camera_mount();
             let cam = CameraGeometry::new(sim.camera_info(), cm);
-            let driver = follow_mode(&sc)?.map(|m| {
-                FollowingRobot::new(
-                    Pipeline::new(Method::Improved, lm, cm).expect("pipeline"),
-                    FollowController::new(FollowConfig::with_mode(m)).expect("follower"),
-                    lm,
-                )
-            });
-            let mut rig = Rig {
-                driver,
-                passive: vec![],
-                faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(&sc), seed),
-                camera: None,
-                mount: cm,
+            let driver = match follow_mode(&sc)? {
+                Some(m) => vec![pipeline(Method::Improved, &sim, Some(&m))?],
+                None => vec![],
             };
+            let mut faces =
+                ModelFaces::new(FaceModelParams::default_params(), gallery_names(&sc), seed);
+            let mut rig = Rig::new(&mut faces, driver, cm);
             while !sim.is_done() {
                 let msgs = sim.step(&mut rig);
                 let find = |f: &dyn Fn(&SensorMessage) -> bool| msgs.iter().find(|m| f(m));
@@ -356,29 +313,19 @@ fn main() -> anyhow::Result<()> {
             let sc = scenario(exp, &settings)?;
             let mode: Option<FollowMode> = follow_mode(&sc)?;
             let mut sim = Simulator::with_faces(&sc, seed, face_set.clone())?;
-            let (lm, cm) = (sim.laser_mount(), sim.camera_mount());
-            let mut passive = Vec::new();
+            // The variants watch; after them, in closed loop, the driver.
+            let mut pipelines = Vec::new();
             for (_, cfg) in &vs {
-                passive.push(match cfg {
-                    None => Pipeline::new(Method::Snnts, lm, cm)?,
-                    Some(c) => Pipeline::improved_with(c.clone(), lm, cm)?,
+                pipelines.push(match cfg {
+                    None => pipeline(Method::Snnts, &sim, None)?,
+                    Some(c) => improved_pipeline(c.clone(), &sim, None)?,
                 });
             }
-            let driver = match &mode {
-                Some(m) => Some(FollowingRobot::new(
-                    Pipeline::improved_with(driver_cfg.clone(), lm, cm)?,
-                    FollowController::new(FollowConfig::with_mode(m.clone()))?,
-                    lm,
-                )),
-                None => None,
-            };
-            let mut rig = Rig {
-                driver,
-                passive,
-                faces: ModelFaces::new(params.clone(), gallery_names(&sc), seed),
-                camera: None,
-                mount: cm,
-            };
+            if let Some(m) = &mode {
+                pipelines.push(improved_pipeline(driver_cfg.clone(), &sim, Some(m))?);
+            }
+            let mut faces = ModelFaces::new(params.clone(), gallery_names(&sc), seed);
+            let mut rig = Rig::new(&mut faces, pipelines, sim.camera_mount());
             let mut scorers = vs
                 .iter()
                 .map(|_| RunScorer::new(sc.target.clone()))
@@ -400,7 +347,7 @@ fn main() -> anyhow::Result<()> {
                     w.update(gt);
                 }
                 if let (Some(stamp), Some(gt)) = (scan, gt) {
-                    for (p, s) in rig.passive.iter().zip(scorers.iter_mut()) {
+                    for (p, s) in rig.pipelines.iter().zip(scorers.iter_mut()) {
                         s.update(gt, &p.people(stamp))?;
                     }
                 }
@@ -429,11 +376,7 @@ fn main() -> anyhow::Result<()> {
                     .map(|(k, v)| format!("{k} {v}"))
                     .collect()
             };
-            for p in rig
-                .passive
-                .iter()
-                .chain(rig.driver.iter().map(|d| &d.perception))
-            {
+            for p in &rig.pipelines {
                 if p.improved().is_some_and(|f| f.config().appearance) {
                     eprintln!("  appearance: {}", looks(p).join(", "));
                 }

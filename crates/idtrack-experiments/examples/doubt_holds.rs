@@ -9,9 +9,9 @@
 //! build (see `common::improved_config_from_env`). (Owned by the fusion engineer; a diagnostic.)
 mod common;
 use common::{improved_config_from_env, seed_list, start_run, truth_and_scan};
-use idtrack_experiments::pipeline::Pipeline;
+use idtrack_experiments::pipeline::{improved_pipeline, pipeline};
 use idtrack_experiments::Method;
-use idtrack_fusion::Perception;
+use idtrack_pipeline::Pipeline;
 use idtrack_sim::FaceSet;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -36,7 +36,7 @@ fn main() -> anyhow::Result<()> {
             Method::Improved,
             &face_set,
             fallback,
-            |sim| Pipeline::improved_with(cfg.clone(), sim.laser_mount(), sim.camera_mount()),
+            |sim, mode| improved_pipeline(cfg.clone(), sim, Some(mode)),
         )?;
         let target = sc.target.clone().unwrap_or_default();
         let mut tally: BTreeMap<String, u64> = BTreeMap::new();
@@ -52,7 +52,7 @@ fn main() -> anyhow::Result<()> {
             scans += 1;
             let gtb = gt.people_in_base();
             let truth = gtb.iter().find(|g| g.1 == target);
-            let people = rig.robot.perception.people(stamp);
+            let people = rig.robot.people(stamp);
             let est = people
                 .iter()
                 .find(|p| p.name.as_deref() == Some(target.as_str()));
@@ -61,7 +61,7 @@ fn main() -> anyhow::Result<()> {
                 (Some(p), Some(g)) if (p.x - g.2).hypot(p.y - g.3) <= GATE => "name on the target",
                 (Some(_), _) => "name elsewhere",
             };
-            let state = match rig.robot.commands.last().and_then(|c| c.stop) {
+            let state = match rig.last_command.as_ref().and_then(|c| c.stop) {
                 None => "driving".to_string(),
                 Some(r) => format!("stopped: {r:?}"),
             };

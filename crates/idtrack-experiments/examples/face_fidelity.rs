@@ -14,7 +14,7 @@
 use idtrack_core::{FaceObservation, GroundTruthFrame, RgbImage};
 use idtrack_experiments::calibrate::match_faces;
 use idtrack_experiments::face_model::{FaceModel, FaceModelParams, FaceOutcome};
-use idtrack_experiments::runner::{gallery_names, run_seed, FaceSource, RunSettings};
+use idtrack_experiments::runner::{gallery_names, run_seed, RunSettings, SimFaceSource};
 use idtrack_experiments::Method;
 use idtrack_face::FaceRecogniser;
 use idtrack_fusion::CameraGeometry;
@@ -163,7 +163,7 @@ fn record(
     }
 }
 
-impl FaceSource for Logger {
+impl SimFaceSource for Logger {
     fn faces(
         &mut self,
         img: &RgbImage,
@@ -429,7 +429,7 @@ fn main() -> anyhow::Result<()> {
         Err(_) => FaceModelParams::default_params(),
     };
     let t0 = std::time::Instant::now();
-    let mut make = |s: u64| -> anyhow::Result<Box<dyn FaceSource>> {
+    let mut make = |s: u64| -> anyhow::Result<Box<dyn SimFaceSource>> {
         Ok(Box::new(Logger {
             real: real
                 .borrow_mut()

@@ -10,9 +10,9 @@
 //! switches those changes off; owned by the fusion engineer, a diagnostic).
 mod common;
 use common::{exp_and_method, improved_config_from_env, seed_list, start_run, truth_and_scan};
-use idtrack_experiments::pipeline::Pipeline;
+use idtrack_experiments::pipeline::{improved_pipeline, pipeline};
 use idtrack_experiments::Method;
-use idtrack_fusion::Perception;
+use idtrack_pipeline::Pipeline;
 use idtrack_sim::FaceSet;
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
@@ -83,18 +83,18 @@ fn main() -> anyhow::Result<()> {
         // are dropped.
         let fallback = |_: &str| idtrack_fusion::FollowMode::FollowClosest;
         let (_, mut sim, mut rig) =
-            start_run(&exp, seed, dur, method, &face_set, fallback, |sim| {
+            start_run(&exp, seed, dur, method, &face_set, fallback, |sim, mode| {
                 Ok(match method {
-                    Method::Improved => Pipeline::improved_with(
+                    Method::Improved => improved_pipeline(
                         idtrack_fusion::ImprovedConfig {
                             elimination_max_unheld_s: max_unheld
                                 .unwrap_or(improved_config_from_env().elimination_max_unheld_s),
                             ..improved_config_from_env()
                         },
-                        sim.laser_mount(),
-                        sim.camera_mount(),
+                        sim,
+                        Some(mode),
                     )?,
-                    _ => Pipeline::new(method, sim.laser_mount(), sim.camera_mount())?,
+                    _ => pipeline(method, sim, Some(mode))?,
                 })
             })?;
         let mut t = Tally::default();
@@ -114,14 +114,13 @@ fn main() -> anyhow::Result<()> {
             };
             let now = stamp.secs_f64();
             let gtb = gt.people_in_base();
-            let people = rig.robot.perception.people(stamp);
+            let people = rig.robot.people(stamp);
             let tracks = rig
                 .robot
-                .perception
                 .tracker()
                 .map(|tr| tr.all_tracks())
                 .unwrap_or_default();
-            let imp = rig.robot.perception.improved();
+            let imp = rig.robot.improved();
             let near = |x: f64, y: f64| {
                 gtb.iter()
                     .map(|g| ((g.2 - x).hypot(g.3 - y), g.1))

@@ -7,10 +7,10 @@
 //! the anonymous tracker swaps ids.
 mod common;
 use common::{exp_and_method, truth_and_scan, Rig};
-use idtrack_experiments::pipeline::Pipeline;
+use idtrack_experiments::pipeline::pipeline;
 use idtrack_experiments::runner::{follow_mode, scenario, RunSettings};
 use idtrack_experiments::Method;
-use idtrack_fusion::Perception;
+use idtrack_pipeline::Pipeline;
 use idtrack_sim::{FaceSet, Simulator};
 use std::sync::Arc;
 
@@ -34,8 +34,9 @@ fn main() -> anyhow::Result<()> {
     let fallback = idtrack_fusion::FollowMode::FollowTarget(target.clone());
     let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
     let mut sim = Simulator::with_faces(&sc, seed, face_set)?;
-    let pipeline = Pipeline::new(method, sim.laser_mount(), sim.camera_mount())?;
-    let mut rig = Rig::new(&sc, &sim, pipeline, mode, fallback, target.clone(), seed)?;
+    let drive = mode.is_some();
+    let p = pipeline(method, &sim, Some(&mode.unwrap_or(fallback)))?;
+    let mut rig = Rig::new(&sc, &sim, p, drive, target.clone(), seed)?;
     let window: Option<(f64, f64)> = std::env::var("TRACE_WINDOW").ok().and_then(|w| {
         let (a, b) = w.split_once(',')?;
         Some((a.parse().ok()?, b.parse().ok()?))
@@ -51,7 +52,7 @@ fn main() -> anyhow::Result<()> {
         let scanned = scan.is_some();
         if let (Some((a, b)), true) = (window, scanned) {
             if t >= a && t <= b {
-                print_scan(t, gt, &rig.robot.perception);
+                print_scan(t, gt, &rig.robot);
             }
         }
         if t < next {
@@ -61,7 +62,7 @@ fn main() -> anyhow::Result<()> {
         let gtp = gt.people.iter().find(|p| p.name == target);
         let gtb = gt.people_in_base();
         let tb = gtb.iter().find(|p| p.1 == target);
-        let people = rig.robot.perception.people(gt.stamp);
+        let people = rig.robot.people(gt.stamp);
         let est = people
             .iter()
             .find(|p| p.name.as_deref() == Some(target.as_str()));
@@ -78,7 +79,7 @@ fn main() -> anyhow::Result<()> {
                 )
             })
             .collect();
-        let cmd = rig.robot.commands.last();
+        let cmd = rig.last_command.as_ref();
         println!(
             "{t:5.1} | {:4.1} {:5.0} {:5} | {} | {} | {:5.2} {:5.2} {:?}",
             tb.map_or(f64::NAN, |p| p.2.hypot(p.3)),
@@ -101,7 +102,7 @@ fn main() -> anyhow::Result<()> {
         "known faces {} of the target {}; diagnostics {:?}",
         rig.known_faces_seen,
         rig.target_faces_seen,
-        rig.robot.perception.diagnostics()
+        rig.robot.diagnostics()
     );
     Ok(())
 }

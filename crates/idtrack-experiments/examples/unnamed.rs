@@ -24,9 +24,9 @@
 //! (owned by the fusion engineer; a diagnostic).
 mod common;
 use common::{exp_and_method, improved_config_from_env, seed_list, start_run, truth_and_scan};
-use idtrack_experiments::pipeline::Pipeline;
+use idtrack_experiments::pipeline::{improved_pipeline, pipeline};
 use idtrack_experiments::Method;
-use idtrack_fusion::Perception;
+use idtrack_pipeline::Pipeline;
 use idtrack_sim::FaceSet;
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
@@ -105,13 +105,9 @@ fn main() -> anyhow::Result<()> {
             method,
             &face_set,
             fallback,
-            |sim| match method {
-                Method::Improved => Pipeline::improved_with(
-                    improved_config_from_env(),
-                    sim.laser_mount(),
-                    sim.camera_mount(),
-                ),
-                _ => Pipeline::new(method, sim.laser_mount(), sim.camera_mount()),
+            |sim, mode| match method {
+                Method::Improved => improved_pipeline(improved_config_from_env(), sim, Some(mode)),
+                _ => pipeline(method, sim, Some(mode)),
             },
         )?;
         let mut t = Tally::default();
@@ -145,11 +141,10 @@ fn main() -> anyhow::Result<()> {
                 }
             }
             let gtb = gt.people_in_base();
-            let people = rig.robot.perception.people(stamp);
-            let imp = rig.robot.perception.improved();
+            let people = rig.robot.people(stamp);
+            let imp = rig.robot.improved();
             let all_tracks = rig
                 .robot
-                .perception
                 .tracker()
                 .map(|tr| tr.all_tracks())
                 .unwrap_or_default();

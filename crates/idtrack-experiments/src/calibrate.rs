@@ -10,13 +10,11 @@
 //! how many did.
 
 use crate::face_model::{forget_hidden, BinnedView, FaceModelParams, FaceOutcome, EPISODE_LAG_S};
-use crate::runner::{run_seed, FaceSource, RunSettings};
+use crate::runner::{run_seed, RunSettings, SimFaceSource};
 use crate::Method;
-use idtrack_core::{
-    CameraInfo, ControlInput, Controller, FaceObservation, GroundTruthFrame, RgbImage,
-    SensorMessage, Twist,
-};
+use idtrack_core::{FaceObservation, GroundTruthFrame, RgbImage, SensorMessage};
 use idtrack_fusion::CameraGeometry;
+use idtrack_pipeline::FaceSource;
 use idtrack_sim::{GroundTruthController, Scenario, Simulator};
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -73,16 +71,6 @@ fn fit_identity(successes: &[Vec<u64>], trials: &[Vec<u64>]) -> (Vec<f64>, Vec<f
         }
     }
     (rates(&ratio), ratio)
-}
-
-/// Anything that recognises faces in an image (the real [`idtrack_face::FaceRecogniser`] in the
-/// CLI; a scripted one in tests).
-pub trait RecogniseFaces {
-    fn recognise(
-        &mut self,
-        img: &RgbImage,
-        camera: &CameraInfo,
-    ) -> anyhow::Result<Vec<FaceObservation>>;
 }
 
 #[derive(Default, Clone)]
@@ -498,19 +486,19 @@ impl Default for Tally {
 /// Recognises with a shared recogniser and tallies every image (the face source of a closed-loop
 /// calibration run: the method drives on the real faces, as `--faces real` does).
 struct TallySource {
-    rec: Rc<RefCell<dyn RecogniseFaces>>,
+    rec: Rc<RefCell<dyn FaceSource>>,
     tally: Rc<RefCell<Tally>>,
     errors: u64,
 }
 
-impl FaceSource for TallySource {
+impl SimFaceSource for TallySource {
     fn faces(
         &mut self,
         img: &RgbImage,
         gt: &GroundTruthFrame,
         camera: &CameraGeometry,
     ) -> Vec<FaceObservation> {
-        match self.rec.borrow_mut().recognise(img, &camera.info) {
+        match self.rec.borrow_mut().faces(img, camera) {
             Ok(f) => {
                 self.tally.borrow_mut().add(gt, camera, &f);
                 f
@@ -540,11 +528,11 @@ pub fn calibrate(
     seconds: f64,
     camera_rate_hz: f64,
     drive: &[Method],
-    rec: impl RecogniseFaces + 'static,
+    rec: impl FaceSource + 'static,
     progress: &mut dyn FnMut(&str),
 ) -> anyhow::Result<(FaceModelParams, String)> {
     let tally = Rc::new(RefCell::new(Tally::new()));
-    let rec: Rc<RefCell<dyn RecogniseFaces>> = Rc::new(RefCell::new(rec));
+    let rec: Rc<RefCell<dyn FaceSource>> = Rc::new(RefCell::new(rec));
     let face_set = std::sync::Arc::new(idtrack_sim::FaceSet::load(
         &idtrack_core::testdata::shared_dir(),
     ));
@@ -556,7 +544,7 @@ pub fn calibrate(
         };
         for exp in exps {
             for &seed in &seeds {
-                let mut make = |_seed: u64| -> anyhow::Result<Box<dyn FaceSource>> {
+                let mut make = |_seed: u64| -> anyhow::Result<Box<dyn SimFaceSource>> {
                     Ok(Box::new(TallySource {
                         rec: rec.clone(),
                         tally: tally.clone(),
@@ -585,7 +573,7 @@ pub fn calibrate(
             let mut pending: Option<RgbImage> = None;
             let mut errors = 0u64;
             while !sim.is_done() {
-                let msgs = sim.step(&mut Passthrough(&mut ctl));
+                let msgs = sim.step(&mut ctl);
                 for m in &msgs {
                     match m {
                         SensorMessage::CameraInfo { info, .. } => {
@@ -594,7 +582,7 @@ pub fn calibrate(
                         SensorMessage::Rgb(img) => pending = Some(img.clone()),
                         SensorMessage::GroundTruth(gt) => {
                             if let (Some(img), Some(cam)) = (pending.take(), camera) {
-                                match rec.recognise(&img, &cam.info) {
+                                match rec.faces(&img, &cam) {
                                     Ok(faces) => tally.add(gt, &cam, &faces),
                                     Err(e) => {
                                         errors += 1;
@@ -632,13 +620,6 @@ pub fn calibrate(
     let (mut p, report) = tally.params(source);
     p.persistence_interval_s = 1.0 / camera_rate_hz;
     Ok((p, report))
-}
-
-struct Passthrough<'a>(&'a mut GroundTruthController);
-impl Controller for Passthrough<'_> {
-    fn on_message(&mut self, input: &ControlInput<'_>) -> Option<Twist> {
-        self.0.on_message(input)
-    }
 }
 
 #[cfg(test)]

@@ -8,11 +8,10 @@
 //! not visible, as many of these as one frame has (the earliest of the best).
 
 use crate::face_model::FaceModelParams;
-use crate::pipeline::Pipeline;
+use crate::pipeline::pipeline;
 use crate::runner::{follow_mode, gallery_names, scenario, Rig, RunSettings};
 use crate::Method;
 use idtrack_core::{FaceObservation, GroundTruthFrame, IdentifiedPerson, Pose2D, SensorMessage};
-use idtrack_fusion::{FollowConfig, FollowController, FollowingRobot, Perception};
 use idtrack_sim::{FaceSet, Simulator};
 use nalgebra::Point2;
 use plotters::prelude::*;
@@ -112,13 +111,10 @@ pub fn find(
     let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
     let mut sim = Simulator::with_faces(&sc, seed, face_set)?;
     let mut faces = crate::runner::ModelFaces::new(params, gallery_names(&sc), seed);
-    let driver = FollowingRobot::new(
-        Pipeline::new(Method::Improved, sim.laser_mount(), sim.camera_mount())?,
-        FollowController::new(FollowConfig::with_mode(mode))?,
-        sim.laser_mount(),
-    );
-    let snnts = Pipeline::new(Method::Snnts, sim.laser_mount(), sim.camera_mount())?;
-    let mut rig = Rig::new(&mut faces, vec![snnts], Some(driver), sim.camera_mount());
+    // SNNTS sees each message first, then the improved fusion, which drives.
+    let snnts = pipeline(Method::Snnts, &sim, None)?;
+    let driver = pipeline(Method::Improved, &sim, Some(&mode))?;
+    let mut rig = Rig::new(&mut faces, vec![snnts, driver], sim.camera_mount());
     let mut best: Option<(Moment, usize)> = None;
     let mut history: Vec<GroundTruthFrame> = Vec::new();
     while !sim.is_done() {
@@ -136,11 +132,10 @@ pub fn find(
             continue;
         };
         history.push(gt.clone());
-        let improved = &rig.driver.as_ref().expect("driver").perception;
         let mut m = Moment {
             t: stamp.secs_f64(),
-            snnts: to_world(&gt.robot, &rig.passive[0].people(stamp)),
-            improved: to_world(&gt.robot, &improved.people(stamp)),
+            snnts: to_world(&gt.robot, &rig.pipelines[0].people(stamp)),
+            improved: to_world(&gt.robot, &rig.pipelines[1].people(stamp)),
             faces: rig
                 .last_faces
                 .iter()

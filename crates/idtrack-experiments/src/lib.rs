@@ -60,6 +60,17 @@ impl Method {
     pub fn from_key(s: &str) -> Option<Method> {
         Method::ALL.into_iter().find(|m| m.key() == s)
     }
+
+    /// The runtime's fusion of this method.
+    pub fn fusion(self) -> idtrack_pipeline::FusionMethod {
+        use idtrack_pipeline::FusionMethod as F;
+        match self {
+            Method::FaceDepth => F::FaceDepth,
+            Method::FirstFrameIds => F::FirstFrameIds,
+            Method::Snnts => F::Snnts,
+            Method::Improved => F::Improved,
+        }
+    }
 }
 
 pub mod pipeline;

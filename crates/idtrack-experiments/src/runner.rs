@@ -11,7 +11,6 @@
 //! the one-time hand labelling of the first-frame baseline (the paper's operator).
 
 use crate::face_model::{FaceModel, FaceModelParams};
-use crate::pipeline::Pipeline;
 use crate::report::{FollowOutcome, SeedResult};
 use crate::scoring::RunScorer;
 use crate::Method;
@@ -19,17 +18,18 @@ use idtrack_core::{
     ControlInput, Controller, FaceObservation, GroundTruthFrame, RgbImage, SensorMessage,
     SensorMount, StopReason, Twist,
 };
-use idtrack_fusion::{
-    CameraGeometry, FollowConfig, FollowController, FollowMode, FollowingRobot, Perception,
-};
+use idtrack_fusion::{CameraGeometry, FollowMode};
+use idtrack_pipeline::Pipeline;
 use idtrack_sim::{ControllerKind, FaceSet, Scenario, Simulator};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Where recognised faces come from.
-pub trait FaceSource {
-    /// The faces in the image taken at `img.stamp`; `gt` is the ground truth at that stamp (only
-    /// the statistical model reads it).
+/// Where the experiments' recognised faces come from. The runner hands every source the
+/// simulator's ground truth at the image's stamp, because the statistical model (and the
+/// calibration's tally) stand in for rendering plus networks and must know where faces are; a
+/// runtime [`idtrack_pipeline::FaceSource`] (the real networks) sees only the image.
+pub trait SimFaceSource {
+    /// The faces in the image taken at `img.stamp`; `gt` is the ground truth at that stamp.
     fn faces(
         &mut self,
         img: &RgbImage,
@@ -54,7 +54,7 @@ impl ModelFaces {
     }
 }
 
-impl FaceSource for ModelFaces {
+impl SimFaceSource for ModelFaces {
     fn faces(
         &mut self,
         img: &RgbImage,
@@ -137,48 +137,36 @@ pub fn follow_mode(sc: &Scenario) -> anyhow::Result<Option<FollowMode>> {
     })
 }
 
-/// The controller the simulator calls: perception for every method, faces from the face source,
-/// and (closed loop) one method driving.
-pub(crate) struct Rig<'a> {
-    pub(crate) faces: &'a mut dyn FaceSource,
-    pub(crate) passive: Vec<Pipeline>,
-    pub(crate) driver: Option<FollowingRobot<Pipeline>>,
-    pub(crate) camera_mount: SensorMount,
-    pub(crate) camera: Option<CameraGeometry>,
-    pub(crate) face_time: Duration,
-    pub(crate) face_frames: u64,
+/// The controller the simulator calls: one runtime pipeline per method, faces from the face
+/// source, and (closed loop) the one pipeline that follows drives.
+pub struct Rig<'a> {
+    pub faces: &'a mut dyn SimFaceSource,
+    /// Every method's pipeline, in the order they see each message. At most one has its
+    /// follower on; its commands drive the robot.
+    pub pipelines: Vec<Pipeline>,
+    pub camera_mount: SensorMount,
+    pub camera: Option<CameraGeometry>,
+    pub face_time: Duration,
+    pub face_frames: u64,
     /// The faces of the last image (for pictures).
-    pub(crate) last_faces: Vec<FaceObservation>,
+    pub last_faces: Vec<FaceObservation>,
 }
 
 impl<'a> Rig<'a> {
-    pub(crate) fn new(
-        faces: &'a mut dyn FaceSource,
-        passive: Vec<Pipeline>,
-        driver: Option<FollowingRobot<Pipeline>>,
+    pub fn new(
+        faces: &'a mut dyn SimFaceSource,
+        pipelines: Vec<Pipeline>,
         camera_mount: SensorMount,
     ) -> Self {
         Rig {
             faces,
-            passive,
-            driver,
+            pipelines,
             camera_mount,
             camera: None,
             face_time: Duration::ZERO,
             face_frames: 0,
             last_faces: Vec::new(),
         }
-    }
-
-    pub(crate) fn pipelines(&self) -> impl Iterator<Item = &Pipeline> {
-        self.passive
-            .iter()
-            .chain(self.driver.iter().map(|d| &d.perception))
-    }
-    fn pipelines_mut(&mut self) -> impl Iterator<Item = &mut Pipeline> {
-        self.passive
-            .iter_mut()
-            .chain(self.driver.iter_mut().map(|d| &mut d.perception))
     }
 }
 
@@ -191,16 +179,18 @@ impl Controller for Rig<'_> {
         if matches!(msg, SensorMessage::GroundTruth(_)) {
             return None;
         }
-        for p in &mut self.passive {
-            p.on_message(msg);
+        let mut cmd = None;
+        for p in &mut self.pipelines {
+            if let Some(c) = p.on_message(msg) {
+                cmd = Some(c.twist);
+            }
         }
-        let cmd = self.driver.as_mut().and_then(|d| d.step(msg));
         if let (SensorMessage::Rgb(img), Some(cam)) = (msg, self.camera) {
             let t = Instant::now();
             let faces = self.faces.faces(img, input.ground_truth, &cam);
             self.face_time += t.elapsed();
             self.face_frames += 1;
-            for p in self.pipelines_mut() {
+            for p in &mut self.pipelines {
                 p.on_faces(img.stamp, &faces);
             }
             self.last_faces = faces;
@@ -269,17 +259,15 @@ impl EndWatch {
         ok >= 0.8
     }
 
-    fn outcome(&self, robot: &FollowingRobot<Pipeline>) -> FollowOutcome {
-        let n = robot.commands.len().max(1) as f64;
-        let share =
-            |r: StopReason| robot.commands.iter().filter(|c| c.stop == Some(r)).count() as f64 / n;
+    fn outcome(&self, robot: &Pipeline) -> FollowOutcome {
+        let stats = robot.follower().map(|f| f.stats).unwrap_or_default();
         FollowOutcome {
             final_target_distance_m: self.samples.last().map(|s| s.2).unwrap_or(f64::NAN),
             following_at_end: self.following_at_end(),
-            min_clearance_m: robot.closest_return_seen_m,
-            stopped_target_lost: share(StopReason::TargetLost),
-            stopped_identity_uncertain: share(StopReason::IdentityUncertain),
-            stopped_safety: share(StopReason::SafetyStop),
+            min_clearance_m: stats.closest_return_seen_m,
+            stopped_target_lost: stats.share(StopReason::TargetLost),
+            stopped_identity_uncertain: stats.share(StopReason::IdentityUncertain),
+            stopped_safety: stats.share(StopReason::SafetyStop),
         }
     }
 }
@@ -289,7 +277,7 @@ pub fn run_seed(
     exp: &str,
     seed: u64,
     settings: &RunSettings,
-    faces: &mut dyn FnMut(u64) -> anyhow::Result<Box<dyn FaceSource>>,
+    faces: &mut dyn FnMut(u64) -> anyhow::Result<Box<dyn SimFaceSource>>,
     face_set: &Arc<FaceSet>,
     progress: &mut dyn FnMut(&str),
 ) -> anyhow::Result<Vec<(Method, SeedResult)>> {
@@ -304,9 +292,9 @@ pub fn run_seed(
             let passive = settings
                 .methods
                 .iter()
-                .map(|m| Pipeline::new(*m, sim.laser_mount(), sim.camera_mount()))
+                .map(|m| crate::pipeline::pipeline(*m, &sim, None))
                 .collect::<anyhow::Result<Vec<_>>>()?;
-            let mut rig = Rig::new(source.as_mut(), passive, None, sim.camera_mount());
+            let mut rig = Rig::new(source.as_mut(), passive, sim.camera_mount());
             let mut scorers = settings
                 .methods
                 .iter()
@@ -319,9 +307,9 @@ pub fn run_seed(
                 sim.time(),
                 wall
             ));
-            for (p, s) in rig.passive.iter().zip(&scorers) {
+            for ((m, p), s) in settings.methods.iter().zip(&rig.pipelines).zip(&scorers) {
                 out.push((
-                    p.method,
+                    *m,
                     SeedResult {
                         seed,
                         metrics: s.metrics(),
@@ -337,15 +325,13 @@ pub fn run_seed(
                 let t0 = Instant::now();
                 let mut sim = Simulator::with_faces(&sc, seed, face_set.clone())?;
                 let mut source = faces(seed)?;
-                let ctl = FollowController::new(FollowConfig::with_mode(mode.clone()))?;
-                let pipeline = Pipeline::new(m, sim.laser_mount(), sim.camera_mount())?;
-                let driver = FollowingRobot::new(pipeline, ctl, sim.laser_mount());
-                let mut rig = Rig::new(source.as_mut(), vec![], Some(driver), sim.camera_mount());
+                let driver = crate::pipeline::pipeline(m, &sim, Some(&mode))?;
+                let mut rig = Rig::new(source.as_mut(), vec![driver], sim.camera_mount());
                 let mut scorers = vec![RunScorer::new(sc.target.clone())?];
                 let mut watch = EndWatch::new(mode.clone());
                 drive(&mut sim, &mut rig, &mut scorers, Some(&mut watch))?;
                 let wall = t0.elapsed().as_secs_f64();
-                let robot = rig.driver.as_ref().expect("driver");
+                let robot = &rig.pipelines[0];
                 let follow = watch.outcome(robot);
                 progress(&format!(
                     "{exp} seed {seed} {}: {:.0} s simulated in closed loop, {:.1} s; end: {:.2} m from target, following={}",
@@ -362,7 +348,7 @@ pub fn run_seed(
                         metrics: scorers[0].metrics(),
                         follow: Some(follow),
                         wall_s: wall,
-                        diagnostics: robot.perception.diagnostics(),
+                        diagnostics: robot.diagnostics(),
                     },
                 ));
             }
@@ -392,14 +378,13 @@ fn drive(
         };
         let Some(stamp) = scan else { continue };
         // The operator's one-time labelling of the first-frame baseline.
-        for p in rig.pipelines_mut() {
-            if let Some(f) = p.first_frame_ids() {
-                if f.wants_labels() {
-                    f.label_from_ground_truth(gt);
-                }
+        for p in &mut rig.pipelines {
+            let f = p.fusion_mut();
+            if f.wants_labels() {
+                f.label(&operator_labels(gt));
             }
         }
-        for (p, s) in rig.pipelines().zip(scorers.iter_mut()) {
+        for (p, s) in rig.pipelines.iter().zip(scorers.iter_mut()) {
             s.update(gt, &p.people(stamp))?;
         }
         if let Some(w) = watch.as_deref_mut() {
@@ -407,6 +392,16 @@ fn drive(
         }
     }
     Ok(())
+}
+
+/// The operator's one-time labelling of the first-frame baseline, read from ground truth (the
+/// simulator's "Vicon" stands in for the operator): every person's name at its base-frame
+/// position.
+pub fn operator_labels(gt: &GroundTruthFrame) -> Vec<(String, f64, f64)> {
+    gt.people_in_base()
+        .into_iter()
+        .map(|(_, n, x, y)| (n.to_string(), x, y))
+        .collect()
 }
 
 /// Everything `idtrack experiments` runs.
@@ -458,17 +453,17 @@ impl Plan {
 /// `make_faces` for `--faces model`: a [`ModelFaces`] per simulation, seeded by its seed.
 pub fn model_faces(
     params: FaceModelParams,
-) -> impl Fn(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> + Sync {
+) -> impl Fn(&Scenario, u64) -> anyhow::Result<Box<dyn SimFaceSource>> + Sync {
     move |sc, seed| {
         Ok(
             Box::new(ModelFaces::new(params.clone(), gallery_names(sc), seed))
-                as Box<dyn FaceSource>,
+                as Box<dyn SimFaceSource>,
         )
     }
 }
 
 /// Builds the face source of one simulation from its scenario and seed.
-pub type MakeFaces<'a> = dyn FnMut(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> + 'a;
+pub type MakeFaces<'a> = dyn FnMut(&Scenario, u64) -> anyhow::Result<Box<dyn SimFaceSource>> + 'a;
 
 /// Share of simulated time done and an estimate of the time left, for progress lines.
 struct Progress {
@@ -536,7 +531,7 @@ pub fn run_plan(
 
 /// Builds face sources from any thread.
 pub type MakeFacesSync<'a> =
-    dyn Fn(&Scenario, u64) -> anyhow::Result<Box<dyn FaceSource>> + Sync + 'a;
+    dyn Fn(&Scenario, u64) -> anyhow::Result<Box<dyn SimFaceSource>> + Sync + 'a;
 
 /// [`run_plan`] with the (experiment, seed) simulations spread over `jobs` threads. The results
 /// are the same as [`run_plan`]'s (each simulation is deterministic for its seed) and in the same

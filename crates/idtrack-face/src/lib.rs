@@ -13,6 +13,7 @@ pub mod backend;
 pub mod depthwise;
 pub mod draw;
 pub mod embed;
+pub mod enrol;
 pub mod gallery;
 pub mod imgproc;
 pub mod models;

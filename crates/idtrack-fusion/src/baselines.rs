@@ -8,9 +8,7 @@
 use crate::geometry::CameraGeometry;
 use crate::snnts::positive;
 use crate::IdentityFusion;
-use idtrack_core::{
-    DepthImage, FaceObservation, GroundTruthFrame, IdentifiedPerson, InputError, Stamp, Track,
-};
+use idtrack_core::{DepthImage, FaceObservation, IdentifiedPerson, InputError, Stamp, Track};
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -216,6 +214,81 @@ impl FaceDepth {
     }
 }
 
+/// [`FaceDepth`] in a stream of messages: each image's faces are placed with the depth image of
+/// the same stamp, which usually comes right after the colour image. Faces wait for it; a laser
+/// scan with faces still waiting means it never came, and they are placed without depth (counted
+/// as `no_depth_image`).
+#[derive(Debug, Clone)]
+pub struct FaceDepthFusion {
+    pub inner: FaceDepth,
+    last_depth: Option<DepthImage>,
+    /// Faces waiting for the depth image of their stamp.
+    pending: Option<(Stamp, Vec<FaceObservation>)>,
+    camera: Option<CameraGeometry>,
+}
+
+impl FaceDepthFusion {
+    pub fn new(cfg: FaceDepthConfig) -> Result<Self, InputError> {
+        Ok(FaceDepthFusion {
+            inner: FaceDepth::new(cfg)?,
+            last_depth: None,
+            pending: None,
+            camera: None,
+        })
+    }
+
+    fn flush(&mut self, force: bool) {
+        let Some(camera) = self.camera else { return };
+        if let Some((stamp, faces)) = self.pending.take() {
+            let depth = self.last_depth.as_ref();
+            if force || depth.is_some_and(|d| d.stamp >= stamp) {
+                self.inner.on_frame(stamp, &faces, depth, &camera);
+            } else {
+                self.pending = Some((stamp, faces));
+            }
+        }
+    }
+}
+
+impl IdentityFusion for FaceDepthFusion {
+    fn on_tracks(&mut self, _: Stamp, _: &[Track]) {}
+    fn on_faces(&mut self, stamp: Stamp, faces: &[FaceObservation], camera: &CameraGeometry) {
+        self.camera = Some(*camera);
+        let near = self
+            .last_depth
+            .as_ref()
+            .filter(|d| d.stamp.secs_since(stamp).abs() < 1e-6);
+        if let Some(d) = near {
+            self.inner.on_frame(stamp, faces, Some(d), camera);
+        } else {
+            self.pending = Some((stamp, faces.to_vec()));
+        }
+    }
+    /// The people of the last image, as of its stamp.
+    fn people(&self) -> Vec<IdentifiedPerson> {
+        match self.inner.latest_stamp {
+            Some(s) => self.inner.people(s),
+            None => Vec::new(),
+        }
+    }
+    fn people_at(&self, now: Stamp) -> Vec<IdentifiedPerson> {
+        self.inner.people(now)
+    }
+    fn uses_tracker(&self) -> bool {
+        false
+    }
+    fn on_scan(&mut self, _: Stamp) {
+        self.flush(true);
+    }
+    fn on_depth(&mut self, depth: &DepthImage) {
+        self.last_depth = Some(depth.clone());
+        self.flush(false);
+    }
+    fn stats(&self) -> std::collections::BTreeMap<String, f64> {
+        crate::stats_map(&self.inner.stats)
+    }
+}
+
 /// Median of the cluster around the nearest depth mode; `None` when there are too few pixels.
 fn nearest_mode_median(d: &mut [f64], cfg: &FaceDepthConfig) -> Option<f64> {
     if d.len() < cfg.min_pixels.max(1) {
@@ -342,19 +415,15 @@ impl FirstFrameIds {
             self.names.insert(id, people[pi].0.clone());
         }
     }
-
-    /// The operator's labelling taken from a ground-truth frame (the simulator's "Vicon").
-    pub fn label_from_ground_truth(&mut self, gt: &GroundTruthFrame) {
-        let people: Vec<(String, f64, f64)> = gt
-            .people_in_base()
-            .into_iter()
-            .map(|(_, n, x, y)| (n.to_string(), x, y))
-            .collect();
-        self.label(&people);
-    }
 }
 
 impl IdentityFusion for FirstFrameIds {
+    fn wants_labels(&self) -> bool {
+        FirstFrameIds::wants_labels(self)
+    }
+    fn label(&mut self, people: &[(String, f64, f64)]) {
+        FirstFrameIds::label(self, people)
+    }
     fn on_tracks(&mut self, stamp: Stamp, tracks: &[Track]) {
         if self.first_output.is_none() && !tracks.is_empty() {
             self.first_output = Some(stamp);

@@ -1464,6 +1464,26 @@ impl ImprovedFusion {
 }
 
 impl IdentityFusion for ImprovedFusion {
+    fn on_odometry(&mut self, pose: Pose2D) {
+        self.set_odometry(pose);
+    }
+    fn wants_images(&self) -> bool {
+        self.cfg.appearance
+    }
+    fn on_images(
+        &mut self,
+        rgb: &RgbImage,
+        depth: &DepthImage,
+        camera: &CameraGeometry,
+    ) -> Result<(), InputError> {
+        ImprovedFusion::on_images(self, rgb, depth, camera)
+    }
+    fn stats(&self) -> std::collections::BTreeMap<String, f64> {
+        crate::stats_map(&self.stats)
+    }
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
     fn on_tracks(&mut self, stamp: Stamp, tracks: &[Track]) {
         let before: Vec<Track> = self
             .history

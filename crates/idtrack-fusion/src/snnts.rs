@@ -194,4 +194,8 @@ impl IdentityFusion for Snnts {
         };
         crate::named_tracks(stamp, tracks, &self.names, self.cfg.require_confirmed)
     }
+
+    fn stats(&self) -> std::collections::BTreeMap<String, f64> {
+        crate::stats_map(&self.stats)
+    }
 }

@@ -1,7 +1,7 @@
 //! The paper's baselines: faces placed by depth, and tracks named once at the first frame.
 mod common;
 use common::*;
-use idtrack_core::{DepthData, DepthImage, GroundTruthFrame, GroundTruthPerson, Pose2D, Stamp};
+use idtrack_core::{DepthData, DepthImage, Stamp};
 use idtrack_fusion::{FaceDepth, FaceDepthConfig, FirstFrameConfig, FirstFrameIds, IdentityFusion};
 use nalgebra::Point3;
 
@@ -137,31 +137,6 @@ fn face_depth_keeps_one_person_per_name() {
     assert_eq!(base.stats.duplicate_names, 1);
 }
 
-fn gt(stamp: Stamp, people: &[(&str, f64, f64)]) -> GroundTruthFrame {
-    GroundTruthFrame {
-        stamp,
-        // The robot at (1, 2) facing +y: base x is world +y.
-        robot: Pose2D::new(1.0, 2.0, std::f64::consts::FRAC_PI_2),
-        people: people
-            .iter()
-            .enumerate()
-            .map(|(i, (n, bx, by))| GroundTruthPerson {
-                id: i as u32,
-                name: n.to_string(),
-                // base (bx, by) -> world (1 - by, 2 + bx)
-                x: 1.0 - by,
-                y: 2.0 + bx,
-                z: 1.6,
-                body_yaw: 0.0,
-                head_yaw: 0.0,
-                visible_to_laser: true,
-                visible_to_camera: true,
-                face_visible: true,
-            })
-            .collect(),
-    }
-}
-
 #[test]
 fn first_frame_ids_are_given_once_and_never_corrected() {
     let mut b = FirstFrameIds::new(FirstFrameConfig::default()).unwrap();
@@ -173,7 +148,7 @@ fn first_frame_ids_are_given_once_and_never_corrected() {
         &[tr(1, 1.0, l), tr(2, 1.0, r), tr(3, 1.0, (6.0, 0.0))],
     );
     assert!(b.wants_labels());
-    b.label_from_ground_truth(&gt(s(1.0), &[("alice", 2.1, 0.9), ("bob", 1.9, -1.1)]));
+    b.label(&[("alice".into(), 2.1, 0.9), ("bob".into(), 1.9, -1.1)]);
     assert!(!b.wants_labels());
     let name = |b: &FirstFrameIds, id| {
         b.people()

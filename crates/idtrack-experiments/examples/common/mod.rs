@@ -3,16 +3,20 @@
 //! simulator step. Not an example itself (Cargo builds only `examples/*.rs` and `*/main.rs`).
 #![allow(dead_code)]
 
-use idtrack_core::{ControlInput, Controller, GroundTruthFrame, SensorMessage, Stamp, Twist};
+use idtrack_core::{
+    ControlInput, Controller, FollowCommand, GroundTruthFrame, SensorMessage, Stamp, Twist,
+};
 use idtrack_experiments::face_model::FaceModelParams;
-use idtrack_experiments::pipeline::Pipeline;
-use idtrack_experiments::runner::{gallery_names, FaceSource, ModelFaces};
-use idtrack_fusion::{CameraGeometry, FollowConfig, FollowController, FollowMode, FollowingRobot};
+use idtrack_experiments::runner::{gallery_names, ModelFaces, SimFaceSource};
+use idtrack_fusion::{CameraGeometry, FollowMode};
+use idtrack_pipeline::Pipeline;
 use idtrack_sim::{Scenario, Simulator};
 
-/// The robot of one run: perception, follower, faces from the model.
+/// The robot of one run: the runtime pipeline (following), faces from the model.
 pub struct Rig {
-    pub robot: FollowingRobot<Pipeline>,
+    pub robot: Pipeline,
+    /// The follower's last command.
+    pub last_command: Option<FollowCommand>,
     pub faces: ModelFaces,
     pub camera: Option<CameraGeometry>,
     pub mount: idtrack_core::SensorMount,
@@ -26,21 +30,19 @@ pub struct Rig {
 }
 
 impl Rig {
-    /// `mode`: the scenario's follow mode, or `None` for a stationary experiment (the follower
-    /// then runs with `fallback` and its commands are dropped).
+    /// `pipeline` follows in the scenario's mode, or for a stationary experiment (`drive`
+    /// false) in a fallback mode whose commands are dropped.
     pub fn new(
         sc: &Scenario,
         sim: &Simulator,
         pipeline: Pipeline,
-        mode: Option<FollowMode>,
-        fallback: FollowMode,
+        drive: bool,
         target: String,
         seed: u64,
     ) -> anyhow::Result<Self> {
-        let drive = mode.is_some();
-        let ctl = FollowController::new(FollowConfig::with_mode(mode.unwrap_or(fallback)))?;
         Ok(Rig {
-            robot: FollowingRobot::new(pipeline, ctl, sim.laser_mount()),
+            robot: pipeline,
+            last_command: None,
             faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(sc), seed),
             camera: None,
             mount: sim.camera_mount(),
@@ -59,7 +61,13 @@ impl Controller for Rig {
         if let SensorMessage::CameraInfo { info, .. } = msg {
             self.camera = Some(CameraGeometry::new(*info, self.mount));
         }
-        let cmd = self.robot.step(msg);
+        if matches!(msg, SensorMessage::GroundTruth(_)) {
+            return None;
+        }
+        let cmd = self.robot.on_message(msg);
+        if cmd.is_some() {
+            self.last_command = cmd;
+        }
         if let (SensorMessage::Rgb(img), Some(cam)) = (msg, self.camera) {
             let f = self.faces.faces(img, input.ground_truth, &cam);
             for x in &f {
@@ -71,9 +79,9 @@ impl Controller for Rig {
                     }
                 }
             }
-            self.robot.perception.on_faces(img.stamp, &f);
+            self.robot.on_faces(img.stamp, &f);
         }
-        cmd.filter(|_| self.drive)
+        cmd.map(|c| c.twist).filter(|_| self.drive)
     }
 }
 
@@ -112,8 +120,8 @@ pub fn seed_list(arg: Option<&String>) -> Vec<u64> {
 }
 
 /// One seed of a diagnostic run: the simulator of `exp` (cut to `duration_s`) and the rig
-/// driving it with the pipeline `make` builds for it. Stationary experiments run the follower
-/// in `fallback` mode and drop its commands.
+/// driving it with the pipeline `make(sim, mode)` builds for it. Stationary experiments run the
+/// follower in `fallback` mode and drop its commands.
 pub fn start_run(
     exp: &str,
     seed: u64,
@@ -121,7 +129,7 @@ pub fn start_run(
     method: idtrack_experiments::Method,
     face_set: &std::sync::Arc<idtrack_sim::FaceSet>,
     fallback: impl FnOnce(&str) -> FollowMode,
-    make: impl FnOnce(&Simulator) -> anyhow::Result<Pipeline>,
+    make: impl FnOnce(&Simulator, &FollowMode) -> anyhow::Result<Pipeline>,
 ) -> anyhow::Result<(Scenario, Simulator, Rig)> {
     use idtrack_experiments::runner::{follow_mode, scenario, RunSettings};
     let settings = RunSettings {
@@ -132,9 +140,10 @@ pub fn start_run(
     let sc = scenario(exp, &settings)?;
     let mode = follow_mode(&sc)?;
     let sim = Simulator::with_faces(&sc, seed, face_set.clone())?;
-    let pipeline = make(&sim)?;
     let target = sc.target.clone().unwrap_or_default();
-    let rig = Rig::new(&sc, &sim, pipeline, mode, fallback(&target), target, seed)?;
+    let drive = mode.is_some();
+    let pipeline = make(&sim, &mode.unwrap_or_else(|| fallback(&target)))?;
+    let rig = Rig::new(&sc, &sim, pipeline, drive, target, seed)?;
     Ok((sc, sim, rig))
 }
 

@@ -1,0 +1,443 @@
+//! The one configuration of a pipeline, as a TOML file or built in code.
+//!
+//! Every field has a default, so a file names only what it changes; a field the pipeline does not
+//! know is an error naming the file and the field's path (a misspelt knob must not be silently
+//! ignored). Where the defaults come from:
+//!
+//! * `tracker`: [`TrackerConfig::new`] (the leg detector, Kalman filter and track lifecycle of
+//!   the leg_tracker / SPENCER lineage the paper builds on), with global-nearest-neighbour
+//!   (Hungarian) association, as SPENCER's tracker, the paper's, associates globally.
+//! * `fusion.method`: `improved`; `fusion.snnts.theta_thres_deg` = 15 deg, the paper's
+//!   theta_thres (Sec. III-C).
+//! * `faces.rate_hz`: none, every colour image goes through the face networks (the paper runs
+//!   them on every frame).
+//! * `follow.mode`: `off`; `follow.controller.follow_distance_m` = 1.0 m, the paper's "about
+//!   1 m"; speed limits a Pioneer P3DX's comfortable indoor values ([`FollowConfig`]).
+//! * `mounts`: the robot of the paper's setup as the simulator builds it (laser 0.12 m ahead of
+//!   the base at 0.25 m, camera 0.05 m ahead at 1.2 m, both looking forward).
+
+use idtrack_core::{InputError, SensorMount};
+use idtrack_fusion::{
+    FaceDepthConfig, FirstFrameConfig, FollowConfig, FollowMode, ImprovedConfig, SnntsConfig,
+};
+use idtrack_track::{AssociationMethod, TrackerConfig};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Why a configuration cannot be used. Every variant names the file (or "built-in config").
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{file}: {message}")]
+    Read { file: String, message: String },
+    #[error("{file}: not a pipeline config: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}: unknown field `{field}`")]
+    UnknownField { file: String, field: String },
+    #[error("{file}: [{section}]: {error}")]
+    Invalid {
+        file: String,
+        section: &'static str,
+        error: InputError,
+    },
+}
+
+/// Which identity fusion runs behind the tracker.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FusionMethod {
+    /// Baseline (a), the paper's "FaceNet": recognised faces placed by depth, no tracker.
+    FaceDepth,
+    /// Baseline (b), the paper's "SPENCER": tracks named once by an operator.
+    FirstFrameIds,
+    /// The paper's SNNTS.
+    Snnts,
+    /// The improved fusion.
+    #[default]
+    Improved,
+}
+
+impl FusionMethod {
+    pub const ALL: [FusionMethod; 4] = [
+        FusionMethod::FaceDepth,
+        FusionMethod::FirstFrameIds,
+        FusionMethod::Snnts,
+        FusionMethod::Improved,
+    ];
+
+    /// The name in config files and on the command line.
+    pub fn key(self) -> &'static str {
+        match self {
+            FusionMethod::FaceDepth => "face_depth",
+            FusionMethod::FirstFrameIds => "first_frame_ids",
+            FusionMethod::Snnts => "snnts",
+            FusionMethod::Improved => "improved",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<FusionMethod> {
+        FusionMethod::ALL.into_iter().find(|m| m.key() == s)
+    }
+}
+
+/// The fusion and the parameters of each method (only the chosen one's are used).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FusionSettings {
+    pub method: FusionMethod,
+    pub snnts: SnntsConfig,
+    pub improved: ImprovedConfig,
+    pub face_depth: FaceDepthConfig,
+    pub first_frame: FirstFrameConfig,
+}
+
+/// The face source's schedule.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FaceSettings {
+    /// Run the face networks on at most this many images per second (they cost 0.06-0.2 s of
+    /// CPU an image on a laptop core); none: every image.
+    pub rate_hz: Option<f64>,
+}
+
+/// Whom the robot follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FollowKind {
+    /// Perceive only: no command.
+    #[default]
+    Off,
+    /// Follow the closest tracked person, whoever it is (the paper's Exp 4).
+    Closest,
+    /// Follow the person named `target` (Exp 5).
+    Target,
+    /// Turn in place to face the person named `target` (Exp 3).
+    Face,
+}
+
+/// The follower: the mode, the target's name and the controller's gains and limits.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FollowSettings {
+    pub mode: FollowKind,
+    pub target: Option<String>,
+    /// The controller (its own `mode` is set from `mode` and `target`; do not give it).
+    pub controller: FollowConfig,
+}
+
+impl FollowSettings {
+    /// The controller's mode, `None` when following is off.
+    pub fn follow_mode(&self) -> Result<Option<FollowMode>, InputError> {
+        let target = || {
+            self.target
+                .clone()
+                .filter(|t| !t.is_empty())
+                .ok_or_else(|| InputError::bad_field("follow", "target", "needed by this mode"))
+        };
+        Ok(match self.mode {
+            FollowKind::Off => None,
+            FollowKind::Closest => Some(FollowMode::FollowClosest),
+            FollowKind::Target => Some(FollowMode::FollowTarget(target()?)),
+            FollowKind::Face => Some(FollowMode::FaceTarget(target()?)),
+        })
+    }
+
+    /// The settings that make the controller run in `mode`.
+    pub fn with_mode(mode: &FollowMode) -> Self {
+        let (kind, target) = match mode {
+            FollowMode::FollowClosest => (FollowKind::Closest, None),
+            FollowMode::FollowTarget(n) => (FollowKind::Target, Some(n.clone())),
+            FollowMode::FaceTarget(n) => (FollowKind::Face, Some(n.clone())),
+        };
+        FollowSettings {
+            mode: kind,
+            target,
+            controller: FollowConfig::default(),
+        }
+    }
+}
+
+/// Where the laser and the camera sit on the robot (base frame: x forward, y left, z up).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Mounts {
+    pub laser: SensorMount,
+    pub camera: SensorMount,
+}
+
+impl Default for Mounts {
+    fn default() -> Self {
+        Mounts {
+            laser: SensorMount {
+                x: 0.12,
+                y: 0.0,
+                z: 0.25,
+                yaw: 0.0,
+                pitch: 0.0,
+            },
+            camera: SensorMount {
+                x: 0.05,
+                y: 0.0,
+                z: 1.2,
+                yaw: 0.0,
+                pitch: 0.0,
+            },
+        }
+    }
+}
+
+/// Everything a [`crate::Pipeline`] is built from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PipelineConfig {
+    pub tracker: TrackerConfig,
+    pub fusion: FusionSettings,
+    pub faces: FaceSettings,
+    pub follow: FollowSettings,
+    pub mounts: Mounts,
+}
+
+impl Default for PipelineConfig {
+    fn default() -> Self {
+        PipelineConfig {
+            tracker: default_tracker(),
+            fusion: FusionSettings::default(),
+            faces: FaceSettings::default(),
+            follow: FollowSettings::default(),
+            mounts: Mounts::default(),
+        }
+    }
+}
+
+/// The tracker every entry point runs: [`TrackerConfig::new`] with Hungarian association.
+pub fn default_tracker() -> TrackerConfig {
+    let mut cfg = TrackerConfig::new();
+    cfg.association.method = AssociationMethod::Hungarian;
+    cfg
+}
+
+const BUILT_IN: &str = "built-in config";
+
+impl PipelineConfig {
+    /// The defaults with the given fusion.
+    pub fn with_fusion(method: FusionMethod) -> Self {
+        let mut c = PipelineConfig::default();
+        c.fusion.method = method;
+        c
+    }
+
+    /// A config from TOML text; `file` names it in errors. Validated.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ConfigError> {
+        let parse = |message: String| ConfigError::Parse {
+            file: file.to_string(),
+            message,
+        };
+        // `follow.controller.mode` would be silently replaced by `follow.mode`: refuse it.
+        let value: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| parse(e.to_string()))?;
+        let controller_mode = value
+            .get("follow")
+            .and_then(|f| f.get("controller"))
+            .and_then(|c| c.get("mode"));
+        if controller_mode.is_some() {
+            return Err(ConfigError::Invalid {
+                file: file.to_string(),
+                section: "follow.controller",
+                error: InputError::bad_field(
+                    "follow.controller",
+                    "mode",
+                    "set the mode with follow.mode and follow.target",
+                ),
+            });
+        }
+        let mut unknown = Vec::new();
+        let de = toml::Deserializer::new(text);
+        let cfg: PipelineConfig =
+            serde_ignored::deserialize(de, |path| unknown.push(path.to_string()))
+                .map_err(|e| parse(e.to_string()))?;
+        if let Some(field) = unknown.into_iter().next() {
+            return Err(ConfigError::UnknownField {
+                file: file.to_string(),
+                field,
+            });
+        }
+        cfg.validate_as(file)?;
+        Ok(cfg)
+    }
+
+    /// A config file (TOML).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        PipelineConfig::from_toml_str(&text, &file)
+    }
+
+    /// The config as TOML (every field, defaults included).
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        let mut t = toml::Table::try_from(self)?;
+        // The controller's mode is written as `follow.mode` and `follow.target`.
+        if let Some(toml::Value::Table(c)) = t
+            .get_mut("follow")
+            .and_then(|f| f.as_table_mut())
+            .and_then(|f| f.get_mut("controller"))
+        {
+            c.remove("mode");
+        }
+        toml::to_string(&t)
+    }
+
+    /// Check every section (a config built in code).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.validate_as(BUILT_IN)
+    }
+
+    fn validate_as(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |section: &'static str| {
+            move |error: InputError| ConfigError::Invalid {
+                file: file.to_string(),
+                section,
+                error,
+            }
+        };
+        self.tracker.validate("tracker").map_err(bad("tracker"))?;
+        let f = &self.fusion;
+        match f.method {
+            FusionMethod::Snnts => f.snnts.validate().map_err(bad("fusion.snnts"))?,
+            FusionMethod::Improved => f.improved.validate().map_err(bad("fusion.improved"))?,
+            FusionMethod::FaceDepth => {
+                idtrack_fusion::FaceDepth::new(f.face_depth.clone())
+                    .map(drop)
+                    .map_err(bad("fusion.face_depth"))?;
+            }
+            FusionMethod::FirstFrameIds => {
+                idtrack_fusion::FirstFrameIds::new(f.first_frame.clone())
+                    .map(drop)
+                    .map_err(bad("fusion.first_frame"))?;
+            }
+        }
+        if let Some(r) = self.faces.rate_hz {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(bad("faces")(InputError::bad_field(
+                    "faces",
+                    "rate_hz",
+                    format!("expected a positive number of images per second, got {r}"),
+                )));
+            }
+        }
+        if let Some(mode) = self.follow.follow_mode().map_err(bad("follow"))? {
+            FollowConfig {
+                mode,
+                ..self.follow.controller.clone()
+            }
+            .validate()
+            .map_err(bad("follow.controller"))?;
+        }
+        for (field, m) in [
+            ("laser", &self.mounts.laser),
+            ("camera", &self.mounts.camera),
+        ] {
+            if ![m.x, m.y, m.z, m.yaw, m.pitch]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Err(bad("mounts")(InputError::bad_field(
+                    "mounts",
+                    field,
+                    format!("every number must be finite, got {m:?}"),
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers_and_round_trip_through_toml() {
+        let c = PipelineConfig::default();
+        assert_eq!(c.fusion.snnts.theta_thres_deg, 15.0);
+        assert_eq!(c.follow.controller.follow_distance_m, 1.0);
+        assert_eq!(c.tracker.association.method, AssociationMethod::Hungarian);
+        assert_eq!(c.follow.mode, FollowKind::Off);
+        let text = c.to_toml().unwrap();
+        assert_eq!(PipelineConfig::from_toml_str(&text, "x.toml").unwrap(), c);
+        assert_eq!(PipelineConfig::from_toml_str("", "x.toml").unwrap(), c);
+    }
+
+    #[test]
+    fn a_file_changes_only_what_it_names() {
+        let c = PipelineConfig::from_toml_str(
+            "[fusion]\nmethod = \"snnts\"\nsnnts.theta_thres_deg = 10.0\n\
+             [faces]\nrate_hz = 5.0\n\
+             [follow]\nmode = \"target\"\ntarget = \"alice\"\ncontroller.follow_distance_m = 1.5\n\
+             [tracker.association]\nmethod = \"greedy\"\n",
+            "robot.toml",
+        )
+        .unwrap();
+        assert_eq!(c.fusion.method, FusionMethod::Snnts);
+        assert_eq!(c.fusion.snnts.theta_thres_deg, 10.0);
+        assert_eq!(c.fusion.snnts.history_s, SnntsConfig::default().history_s);
+        assert_eq!(c.faces.rate_hz, Some(5.0));
+        assert_eq!(
+            c.follow.follow_mode().unwrap(),
+            Some(FollowMode::FollowTarget("alice".into()))
+        );
+        assert_eq!(c.follow.controller.follow_distance_m, 1.5);
+        assert_eq!(c.tracker.association.method, AssociationMethod::Greedy);
+    }
+
+    #[test]
+    fn unknown_fields_are_rejected_with_file_and_path() {
+        for (text, field) in [
+            (
+                "[fusion.snnts]\ntheta_thres = 10.0\n",
+                "fusion.snnts.theta_thres",
+            ),
+            ("[folow]\nmode = \"closest\"\n", "folow"),
+            (
+                "[tracker.association]\ngate = 3.0\n",
+                "tracker.association.gate",
+            ),
+        ] {
+            let e = PipelineConfig::from_toml_str(text, "robot.toml").unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                format!("robot.toml: unknown field `{field}`")
+            );
+        }
+    }
+
+    #[test]
+    fn bad_values_name_file_section_and_field() {
+        let cases = [
+            (
+                "[fusion]\nmethod = \"snnts\"\nsnnts.theta_thres_deg = -1.0\n",
+                "theta_thres_deg",
+            ),
+            ("[faces]\nrate_hz = 0.0\n", "rate_hz"),
+            ("[follow]\nmode = \"target\"\n", "target"),
+            ("[follow.controller]\nmode = \"follow_closest\"\n", "mode"),
+            (
+                "[mounts.laser]\nx = nan\ny = 0.0\nz = 0.3\nyaw = 0.0\n",
+                "laser",
+            ),
+        ];
+        for (text, field) in cases {
+            let e = PipelineConfig::from_toml_str(text, "robot.toml").unwrap_err();
+            let msg = e.to_string();
+            assert!(msg.starts_with("robot.toml: ["), "{msg}");
+            assert!(msg.contains(&format!("`{field}`")), "{msg}");
+        }
+        let e = PipelineConfig::from_toml_str("[fusion]\nmethod = \"best\"\n", "robot.toml");
+        assert!(e
+            .unwrap_err()
+            .to_string()
+            .starts_with("robot.toml: not a pipeline config"));
+    }
+}
