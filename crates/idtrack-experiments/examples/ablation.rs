@@ -101,7 +101,7 @@ fn variants() -> Vec<(&'static str, Option<ImprovedConfig>)> {
 fn distances(exps: &[String], seeds: &[u64]) -> anyhow::Result<()> {
     use idtrack_fusion::appearance::extract;
     use idtrack_fusion::{AppearanceConfig, AppearanceDescriptor, AppearanceMean};
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let cfg = AppearanceConfig::default();
     // (run, name, time, descriptor)
     let mut all: Vec<(usize, String, f64, AppearanceDescriptor)> = Vec::new();
@@ -118,7 +118,7 @@ fn distances(exps: &[String], seeds: &[u64]) -> anyhow::Result<()> {
                 None => vec![],
             };
             let mut faces =
-                ModelFaces::new(FaceModelParams::default_params(), gallery_names(&sc), seed);
+                ModelFaces::new(FaceModelParams::default_params(), gallery_names(), seed);
             let mut rig = Rig::new(&mut faces, driver, cm);
             while !sim.is_done() {
                 let msgs = sim.step(&mut rig);
@@ -298,7 +298,7 @@ fn main() -> anyhow::Result<()> {
         "face model: {}; driver: appearance {}",
         params.source, driver_cfg.appearance
     );
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     // rows: variant -> per exp -> per seed (mota, strict, incorrect, target correct)
     let mut table: Vec<Vec<Vec<[f64; 4]>>> = vec![vec![Vec::new(); exps.len()]; vs.len()];
     // per exp: following at the end, per seed (closed loop only)
@@ -324,7 +324,7 @@ fn main() -> anyhow::Result<()> {
             if let Some(m) = &mode {
                 pipelines.push(improved_pipeline(driver_cfg.clone(), &sim, Some(m))?);
             }
-            let mut faces = ModelFaces::new(params.clone(), gallery_names(&sc), seed);
+            let mut faces = ModelFaces::new(params.clone(), gallery_names(), seed);
             let mut rig = Rig::new(&mut faces, pipelines, sim.camera_mount());
             let mut scorers = vs
                 .iter()

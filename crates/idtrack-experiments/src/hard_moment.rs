@@ -108,9 +108,9 @@ pub fn find(
         .target
         .clone()
         .ok_or_else(|| anyhow::anyhow!("scenario {exp}: field `target` is needed"))?;
-    let face_set = Arc::new(FaceSet::load(&idtrack_core::testdata::shared_dir()));
+    let face_set = Arc::new(FaceSet::embedded()?);
     let mut sim = Simulator::with_faces(&sc, seed, face_set)?;
-    let mut faces = crate::runner::ModelFaces::new(params, gallery_names(&sc), seed);
+    let mut faces = crate::runner::ModelFaces::new(params, gallery_names(), seed);
     // SNNTS sees each message first, then the improved fusion, which drives.
     let snnts = pipeline(Method::Snnts, &sim, None)?;
     let driver = pipeline(Method::Improved, &sim, Some(&mode))?;

@@ -1,7 +1,8 @@
 //! The real face networks as a face source (`--faces real`, `calibrate-faces`).
 
 use crate::runner::SimFaceSource;
-use idtrack_core::{FaceObservation, GroundTruthFrame, RgbImage};
+use anyhow::Context;
+use idtrack_core::{FaceObservation, GroundTruthFrame, RgbImage, Stamp};
 use idtrack_face::{
     EmbedderKind, FaceModels, FacePipeline, FaceRecogniser, FaceRecogniserConfig, Gallery,
     ModelStore, MtcnnConfig, TractBackend,
@@ -13,7 +14,8 @@ use std::path::Path;
 use std::rc::Rc;
 
 /// A recogniser with `gallery` (a file from `idtrack face enroll`) or, without one, a gallery
-/// enrolled now from the shared face set's `knn_examples/train/` (largest face of each photo).
+/// enrolled now from the built-in enrolment photos (the repository's `knn_examples/train/`,
+/// largest face of each photo).
 pub fn recogniser(
     gallery: Option<&Path>,
     models_dir: Option<&Path>,
@@ -24,9 +26,27 @@ pub fn recogniser(
             let kind = EmbedderKind::default();
             let models = FaceModels::from_store(&ModelStore::new(models_dir), kind)?;
             let mut pipe = FacePipeline::load(&models, MtcnnConfig::default(), &TractBackend)?;
-            let dir = idtrack_core::testdata::shared_dir().join("data/faces/knn_examples/train");
             let mut g = Gallery::new(kind, idtrack_face::enrol::embedding_dim(kind));
-            idtrack_face::enrol::enrol_folder(&mut pipe, &mut g, &dir)?;
+            let photos = idtrack_sim::faces::enrolment_photos()?;
+            for name in idtrack_sim::faces::enrolled_names() {
+                let mut embs = Vec::new();
+                for p in photos.iter().filter(|p| p.name == name) {
+                    let (width, height) = p.image.dimensions();
+                    let img = RgbImage {
+                        stamp: Stamp::ZERO,
+                        width,
+                        height,
+                        data: p.image.as_raw().clone(),
+                    };
+                    let e = idtrack_face::enrol::largest_face_embedding(&mut pipe, &img)
+                        .with_context(|| format!("built-in enrolment photo {name}/{}", p.file))?;
+                    embs.extend(e);
+                }
+                if embs.is_empty() {
+                    anyhow::bail!("no face found in the built-in enrolment photos of `{name}`");
+                }
+                g.add(&name, embs)?;
+            }
             g
         }
     };

@@ -72,6 +72,18 @@ pub struct Enrolled {
     pub no_face: Vec<PathBuf>,
 }
 
+/// The embedding of the largest face in `img`, or `None` when it shows no face.
+pub fn largest_face_embedding(
+    pipe: &mut FacePipeline,
+    img: &idtrack_core::RgbImage,
+) -> Result<Option<Vec<f32>>> {
+    Ok(pipe
+        .analyse(img)?
+        .into_iter()
+        .max_by(|a, b| a.0.bbox.area().total_cmp(&b.0.bbox.area()))
+        .map(|(_, e)| e))
+}
+
 /// The embedding of the largest face of each of `images`, and the images without a face.
 pub fn embed_largest(
     pipe: &mut FacePipeline,
@@ -81,12 +93,8 @@ pub fn embed_largest(
     let mut no_face = Vec::new();
     for p in images {
         let img = crate::imgproc::load_rgb(p, Stamp::ZERO)?;
-        let largest = pipe
-            .analyse(&img)?
-            .into_iter()
-            .max_by(|a, b| a.0.bbox.area().total_cmp(&b.0.bbox.area()));
-        match largest {
-            Some((_, e)) => embeddings.push(e),
+        match largest_face_embedding(pipe, &img)? {
+            Some(e) => embeddings.push(e),
             None => no_face.push(p.clone()),
         }
     }

@@ -43,7 +43,7 @@ impl Rig {
         Ok(Rig {
             robot: pipeline,
             last_command: None,
-            faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(sc), seed),
+            faces: ModelFaces::new(FaceModelParams::default_params(), gallery_names(), seed),
             camera: None,
             mount: sim.camera_mount(),
             known_faces_seen: 0,
