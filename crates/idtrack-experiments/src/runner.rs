@@ -442,7 +442,7 @@ impl Plan {
 pub fn model_faces(
     params: FaceModelParams,
 ) -> impl Fn(&Scenario, u64) -> anyhow::Result<Box<dyn SimFaceSource>> + Sync {
-    move |sc, seed| {
+    move |_sc, seed| {
         Ok(
             Box::new(ModelFaces::new(params.clone(), gallery_names(), seed))
                 as Box<dyn SimFaceSource>,
