@@ -268,7 +268,8 @@ pub(crate) mod tests {
             assert_eq!((img.stamp, img.width, img.height), (t, 2, 1));
             assert_eq!(img.data, [3, 2, 1, 6, 5, 4]);
             let mm = 1500u16.to_le_bytes();
-            let depth = decode_image(&image(t, "16UC1", 1, 1, &mm, be)).unwrap();
+            let raw = image(t, "16UC1", 1, 1, &mm, be);
+            let depth = decode_image(&raw).unwrap();
             let d = depth.to_depth().unwrap();
             assert_eq!((d.width, d.height, d.stamp), (1, 1, t));
         }

@@ -18,6 +18,8 @@ pub mod bag;
 pub mod cdr;
 pub mod cdr_msgs;
 pub mod error;
+pub mod limits;
+mod mcap_file;
 pub mod reader;
 pub mod ros1;
 pub mod run;

@@ -33,7 +33,7 @@ impl Rig {
     /// `pipeline` follows in the scenario's mode, or for a stationary experiment (`drive`
     /// false) in a fallback mode whose commands are dropped.
     pub fn new(
-        sc: &Scenario,
+        _sc: &Scenario,
         sim: &Simulator,
         pipeline: Pipeline,
         drive: bool,
