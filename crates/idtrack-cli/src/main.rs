@@ -2,6 +2,7 @@
 //!
 //! Each subcommand lives in its own module; this file only wires them up.
 
+mod config;
 mod eval;
 mod experiments;
 mod face;
@@ -46,6 +47,9 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Reproduce the paper's five experiments with every method.
     Experiments(experiments::ExperimentsArgs),
+    /// The pipeline's configuration file: print the defaults, or check a file.
+    #[command(subcommand)]
+    Config(config::ConfigCommand),
     /// Who is where: tracker, face networks and identity fusion over a recording (MCAP or ROS1 bag).
     #[cfg(feature = "face")]
     Identify(identify::IdentifyArgs),
@@ -63,6 +67,7 @@ fn main() {
         Command::Face(c) => face::face(c),
         Command::Eval(a) => eval::run(a),
         Command::Experiments(a) => experiments::run(a),
+        Command::Config(c) => config::run(c),
         #[cfg(feature = "face")]
         Command::Identify(a) => identify::identify(a),
     };

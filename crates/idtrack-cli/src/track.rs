@@ -1135,7 +1135,6 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     })
     .with_context(|| format!("reading {src}"))?;
     release(&mut held, None, &odom, &camera_info)?;
-    drop(release);
     if read.idtrack_run && a.camera.is_some() && camera_info.is_none() {
         eprintln!("warning: {src}: no camera info: depth frames skipped");
     }

@@ -9,9 +9,8 @@
 //! build (see `common::improved_config_from_env`). (Owned by the fusion engineer; a diagnostic.)
 mod common;
 use common::{improved_config_from_env, seed_list, start_run, truth_and_scan};
-use idtrack_experiments::pipeline::{improved_pipeline, pipeline};
+use idtrack_experiments::pipeline::improved_pipeline;
 use idtrack_experiments::Method;
-use idtrack_pipeline::Pipeline;
 use idtrack_sim::FaceSet;
 use std::collections::BTreeMap;
 use std::sync::Arc;

@@ -26,7 +26,6 @@ mod common;
 use common::{exp_and_method, improved_config_from_env, seed_list, start_run, truth_and_scan};
 use idtrack_experiments::pipeline::{improved_pipeline, pipeline};
 use idtrack_experiments::Method;
-use idtrack_pipeline::Pipeline;
 use idtrack_sim::FaceSet;
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;

@@ -13,8 +13,8 @@
 
 use crate::bag::{Bag, BagItem, BagMessage};
 use crate::error::IoError;
-use crate::ros1::{Ros1Header, Ros1Image};
 use crate::mcap_file::McapFile;
+use crate::ros1::{Ros1Header, Ros1Image};
 use crate::run::RunReader;
 use crate::{cdr, cdr_msgs, file_kind, ros1, FileKind};
 use idtrack_core::{RobotState, SensorMessage, Stamp};

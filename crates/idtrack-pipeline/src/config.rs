@@ -6,13 +6,15 @@
 //!
 //! * `tracker`: [`TrackerConfig::new`] (the leg detector, Kalman filter and track lifecycle of
 //!   the leg_tracker / SPENCER lineage the paper builds on), with global-nearest-neighbour
-//!   (Hungarian) association, as SPENCER's tracker, the paper's, associates globally.
+//!   (Hungarian) association: our choice (the paper says nearest neighbour without saying
+//!   greedy or global); one association for every entry point.
 //! * `fusion.method`: `improved`; `fusion.snnts.theta_thres_deg` = 15 deg, the paper's
 //!   theta_thres (Sec. III-C).
 //! * `faces.rate_hz`: none, every colour image goes through the face networks (the paper runs
 //!   them on every frame).
-//! * `follow.mode`: `off`; `follow.controller.follow_distance_m` = 1.0 m, the paper's "about
-//!   1 m"; speed limits a Pioneer P3DX's comfortable indoor values ([`FollowConfig`]).
+//! * `follow.mode`: `off`; `follow.controller.follow_distance_m` = 1.0 m, our choice (the
+//!   paper states no follow distance); speed limits a Pioneer P3DX's comfortable indoor values
+//!   ([`FollowConfig`]).
 //! * `mounts`: the robot of the paper's setup as the simulator builds it (laser 0.12 m ahead of
 //!   the base at 0.25 m, camera 0.05 m ahead at 1.2 m, both looking forward).
 
@@ -405,10 +407,17 @@ mod tests {
                 "tracker.association.gate",
             ),
         ] {
-            let e = PipelineConfig::from_toml_str(text, "robot.toml").unwrap_err();
-            assert_eq!(
-                e.to_string(),
-                format!("robot.toml: unknown field `{field}`")
+            // Stage configs reject unknown fields themselves (the parser then names the line and
+            // the fields it expected); other sections are caught with their whole path.
+            let e = PipelineConfig::from_toml_str(text, "robot.toml")
+                .unwrap_err()
+                .to_string();
+            let last = field.rsplit('.').next().unwrap();
+            assert!(
+                e.starts_with("robot.toml: ")
+                    && (e.contains(&format!("unknown field `{field}`"))
+                        || e.contains(&format!("unknown field `{last}`"))),
+                "{field}: {e}"
             );
         }
     }

@@ -382,7 +382,7 @@ mod tests {
             _: &CameraGeometry,
         ) -> anyhow::Result<Vec<FaceObservation>> {
             self.0 += 1;
-            if self.0 % 3 == 0 {
+            if self.0.is_multiple_of(3) {
                 anyhow::bail!("network failed");
             }
             Ok(vec![])
