@@ -312,8 +312,7 @@ fn real_faces(
     Ok(Box::new(move |_sc, _seed| {
         Ok(Box::new(idtrack_experiments::real_faces::RealFaces::shared(
             rec.clone(),
-        ))
-            as Box<dyn idtrack_experiments::runner::FaceSource>)
+        )) as Box<dyn idtrack_experiments::runner::SimFaceSource>)
     }))
 }
 

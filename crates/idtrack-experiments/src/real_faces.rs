@@ -1,14 +1,14 @@
 //! The real face networks as a face source (`--faces real`, `calibrate-faces`).
 
-use crate::calibrate::RecogniseFaces;
-use crate::runner::FaceSource;
+use crate::runner::SimFaceSource;
 use anyhow::Context;
-use idtrack_core::{CameraInfo, FaceObservation, GroundTruthFrame, RgbImage, Stamp};
+use idtrack_core::{FaceObservation, GroundTruthFrame, RgbImage, Stamp};
 use idtrack_face::{
     EmbedderKind, FaceModels, FacePipeline, FaceRecogniser, FaceRecogniserConfig, Gallery,
     ModelStore, MtcnnConfig, TractBackend,
 };
 use idtrack_fusion::CameraGeometry;
+use idtrack_pipeline::FaceSource;
 use std::cell::RefCell;
 use std::path::Path;
 use std::rc::Rc;
@@ -26,7 +26,7 @@ pub fn recogniser(
             let kind = EmbedderKind::default();
             let models = FaceModels::from_store(&ModelStore::new(models_dir), kind)?;
             let mut pipe = FacePipeline::load(&models, MtcnnConfig::default(), &TractBackend)?;
-            let mut g = Gallery::new(kind, pipe_dim(kind));
+            let mut g = Gallery::new(kind, idtrack_face::enrol::embedding_dim(kind));
             let photos = idtrack_sim::faces::enrolment_photos()?;
             for name in idtrack_sim::faces::enrolled_names() {
                 let mut embs = Vec::new();
@@ -38,15 +38,9 @@ pub fn recogniser(
                         height,
                         data: p.image.as_raw().clone(),
                     };
-                    let faces = pipe
-                        .analyse(&img)
+                    let e = idtrack_face::enrol::largest_face_embedding(&mut pipe, &img)
                         .with_context(|| format!("built-in enrolment photo {name}/{}", p.file))?;
-                    if let Some((_, e)) = faces
-                        .into_iter()
-                        .max_by(|a, b| a.0.bbox.area().total_cmp(&b.0.bbox.area()))
-                    {
-                        embs.push(e);
-                    }
+                    embs.extend(e);
                 }
                 if embs.is_empty() {
                     anyhow::bail!("no face found in the built-in enrolment photos of `{name}`");
@@ -59,24 +53,8 @@ pub fn recogniser(
     FaceRecogniser::new(FaceRecogniserConfig::default(), models_dir, gallery)
 }
 
-fn pipe_dim(kind: EmbedderKind) -> usize {
-    match kind {
-        EmbedderKind::MobileFaceNet => idtrack_face::MobileFaceNet::DIM,
-        EmbedderKind::FaceNet => idtrack_face::FaceNet::DIM,
-    }
-}
-
-impl RecogniseFaces for FaceRecogniser {
-    fn recognise(
-        &mut self,
-        img: &RgbImage,
-        camera: &CameraInfo,
-    ) -> anyhow::Result<Vec<FaceObservation>> {
-        FaceRecogniser::recognise(self, img, camera)
-    }
-}
-
-/// `--faces real`: one recogniser shared by the runs (loading models takes seconds).
+/// `--faces real`: one recogniser shared by the runs (loading models takes seconds). It never
+/// reads the ground truth the runner hands it.
 pub struct RealFaces {
     rec: Rc<RefCell<FaceRecogniser>>,
     pub failures: u64,
@@ -88,14 +66,14 @@ impl RealFaces {
     }
 }
 
-impl FaceSource for RealFaces {
+impl SimFaceSource for RealFaces {
     fn faces(
         &mut self,
         img: &RgbImage,
         _gt: &GroundTruthFrame,
         camera: &CameraGeometry,
     ) -> Vec<FaceObservation> {
-        match self.rec.borrow_mut().recognise(img, &camera.info) {
+        match self.rec.borrow_mut().faces(img, camera) {
             Ok(f) => f,
             Err(e) => {
                 self.failures += 1;

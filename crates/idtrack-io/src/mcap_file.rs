@@ -148,6 +148,14 @@ impl McapFile {
         })
     }
 
+    /// Whether the file was written by `RunWriter` (has our metadata record).
+    pub(crate) fn is_idtrack_run(&self) -> bool {
+        self.summary
+            .metadata_indexes
+            .iter()
+            .any(|m| m.name == crate::run::METADATA_NAME)
+    }
+
     pub(crate) fn topics(&self) -> Vec<TopicInfo> {
         let counts = self
             .summary

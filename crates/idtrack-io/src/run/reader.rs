@@ -1,6 +1,6 @@
 //! [`RunReader`]: replays a recorded run as [`SensorMessage`]s.
 
-use super::{topics, METADATA_NAME};
+use super::topics;
 use crate::bag::TopicInfo;
 use crate::error::{DecodeError, IoError};
 use crate::mcap_file::McapFile;
@@ -81,7 +81,10 @@ pub struct RunReader {
 impl RunReader {
     /// Opens a recording; a truncated, unfinished or non-MCAP file is an error naming it.
     pub fn open(path: impl AsRef<Path>) -> Result<RunReader, IoError> {
-        let file = McapFile::open(path.as_ref())?;
+        RunReader::from_file(McapFile::open(path.as_ref())?)
+    }
+
+    pub(crate) fn from_file(file: McapFile) -> Result<RunReader, IoError> {
         let decoders: HashMap<u16, Decoder> = file
             .summary
             .channels
@@ -115,11 +118,7 @@ impl RunReader {
 
     /// Whether the file was written by [`RunWriter`] (has our metadata record).
     pub fn is_idtrack_run(&self) -> bool {
-        self.file
-            .summary
-            .metadata_indexes
-            .iter()
-            .any(|m| m.name == METADATA_NAME)
+        self.file.is_idtrack_run()
     }
 
     /// Reads the whole run into memory.
