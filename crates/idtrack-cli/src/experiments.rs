@@ -312,7 +312,8 @@ fn real_faces(
     Ok(Box::new(move |_sc, _seed| {
         Ok(Box::new(idtrack_experiments::real_faces::RealFaces::shared(
             rec.clone(),
-        )) as Box<dyn idtrack_experiments::runner::SimFaceSource>)
+        ))
+            as Box<dyn idtrack_experiments::runner::SimFaceSource>)
     }))
 }
 

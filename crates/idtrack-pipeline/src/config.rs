@@ -159,11 +159,48 @@ impl FollowSettings {
 }
 
 /// Where the laser and the camera sit on the robot (base frame: x forward, y left, z up).
+///
+/// A mount given in a file is the whole mount: its missing fields are 0 (a level sensor on the
+/// base's axis), not the default robot's values, so `[mounts.laser] x = 0.2` means exactly that.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Mounts {
+    #[serde(deserialize_with = "mount_zero_default")]
     pub laser: SensorMount,
+    #[serde(deserialize_with = "mount_zero_default")]
     pub camera: SensorMount,
+}
+
+/// A [`SensorMount`] whose missing fields are 0 (metres, radians).
+fn mount_zero_default<'de, D: serde::Deserializer<'de>>(d: D) -> Result<SensorMount, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    struct Given {
+        x: f64,
+        y: f64,
+        z: f64,
+        yaw: f64,
+        pitch: f64,
+    }
+    impl Default for Given {
+        fn default() -> Self {
+            Given {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                yaw: 0.0,
+                pitch: 0.0,
+            }
+        }
+    }
+    let g = Given::deserialize(d)?;
+    Ok(SensorMount {
+        x: g.x,
+        y: g.y,
+        z: g.z,
+        yaw: g.yaw,
+        pitch: g.pitch,
+    })
 }
 
 impl Default for Mounts {
@@ -392,6 +429,27 @@ mod tests {
         );
         assert_eq!(c.follow.controller.follow_distance_m, 1.5);
         assert_eq!(c.tracker.association.method, AssociationMethod::Greedy);
+    }
+
+    #[test]
+    fn a_mount_names_only_its_non_zero_fields() {
+        let c = PipelineConfig::from_toml_str("[mounts.laser]\nx = 0.2\nz = 0.3\n", "robot.toml")
+            .unwrap();
+        assert_eq!(
+            c.mounts.laser,
+            SensorMount {
+                x: 0.2,
+                y: 0.0,
+                z: 0.3,
+                yaw: 0.0,
+                pitch: 0.0
+            }
+        );
+        assert_eq!(c.mounts.camera, Mounts::default().camera);
+        let e = PipelineConfig::from_toml_str("[mounts.camera]\nroll = 0.1\n", "robot.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("robot.toml") && e.contains("roll"), "{e}");
     }
 
     #[test]

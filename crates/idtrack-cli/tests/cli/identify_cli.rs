@@ -110,6 +110,43 @@ fn a_simulated_recording_is_identified_and_scored() {
     }
 }
 
+/// A configuration file reaches the same knobs as the flags: `[fusion] method` as `--fusion`,
+/// `snnts.theta_thres_deg` as `--theta-thres`, to the byte of the output.
+#[test]
+fn a_config_file_sets_what_the_flags_set() {
+    if setup().is_none() {
+        return;
+    }
+    let dir = tmp("config");
+    let run = record(&dir, "exp1", "4");
+    let cfg = dir.join("robot.toml");
+    std::fs::write(
+        &cfg,
+        "[fusion]\nmethod = \"snnts\"\nsnnts.theta_thres_deg = 5.0\n",
+    )
+    .unwrap();
+    let csv = |name: &str, args: &[&str]| -> String {
+        let out = dir.join(name);
+        succeeded(
+            idtrack()
+                .arg("identify")
+                .arg(&run)
+                .args(args)
+                .arg("--out")
+                .arg(&out)
+                .output()
+                .unwrap(),
+            "idtrack identify",
+        );
+        std::fs::read_to_string(out).unwrap()
+    };
+    let cfg_arg = cfg.to_str().unwrap();
+    let from_file = csv("file.csv", &["--config", cfg_arg]);
+    let from_flags = csv("flags.csv", &["--fusion", "snnts", "--theta-thres", "5"]);
+    assert!(from_file.lines().count() > 20, "{from_file}");
+    assert_eq!(from_file, from_flags);
+}
+
 /// A recording replayed through `identify` gives exactly what `idtrack experiments --faces real`
 /// gives on the same scenario live: the same pipeline, on bit-identical messages. Exp 2's first
 /// seconds (people walking round the robot), where SNNTS misnames people and the two differ.

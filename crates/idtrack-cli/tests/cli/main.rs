@@ -1,6 +1,7 @@
 //! The `idtrack` binary's integration tests, in one test binary (one link instead of one per file).
 
 mod common;
+mod config_cli;
 mod data_cli;
 mod experiments_cli;
 mod face_cli;
