@@ -9,7 +9,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use idtrack_core::{IdentifiedPerson, SensorMessage, SensorMount};
+use idtrack_core::{IdentifiedPerson, RunMessage, SensorMessage, SensorMount};
 use idtrack_experiments::scoring::RunScorer;
 use idtrack_io::{StreamKind, StreamSpec};
 use idtrack_pipeline::{FusionMethod, Pipeline, PipelineConfig, ScanOutput};
@@ -199,20 +199,25 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
     // Each scan's people are read once every message of its stamp is in (as the experiments do
     // at the end of a simulator step), and scored with its ground truth.
     let read = idtrack_io::for_each_message(&a.input, &streams(&a), |msg| -> Result<()> {
-        if let SensorMessage::GroundTruth(gt) = &msg {
-            n.ground_truth_frames += 1;
-            if let Some(o) = pipeline.flush_before(gt.stamp) {
-                n.rows += write_rows(&mut out, &o.people)?;
-            }
-            if pipeline.pending_scan() == Some(gt.stamp) {
-                if let Some(ScanOutput { people, .. }) = pipeline.flush() {
-                    n.rows += write_rows(&mut out, &people)?;
-                    scorer.update(gt, &people)?;
-                    n.scored_frames += 1;
+        let msg = match msg {
+            RunMessage::Sensor(m) => m,
+            RunMessage::Command { .. } => return Ok(()),
+            RunMessage::GroundTruth(gt) => {
+                let gt = &gt;
+                n.ground_truth_frames += 1;
+                if let Some(o) = pipeline.flush_before(gt.stamp) {
+                    n.rows += write_rows(&mut out, &o.people)?;
                 }
+                if pipeline.pending_scan() == Some(gt.stamp) {
+                    if let Some(ScanOutput { people, .. }) = pipeline.flush() {
+                        n.rows += write_rows(&mut out, &people)?;
+                        scorer.update(gt, &people)?;
+                        n.scored_frames += 1;
+                    }
+                }
+                return Ok(());
             }
-            return Ok(());
-        }
+        };
         if matches!(msg, SensorMessage::Scan(_)) {
             n.scans += 1;
         }

@@ -1,7 +1,7 @@
 //! `idtrack sim` (run a scenario, record it, take snapshots) and `idtrack bench sim`.
 use anyhow::{bail, Context};
 use clap::Args;
-use idtrack_core::SensorMessage;
+use idtrack_core::{RunMessage, SensorMessage};
 use idtrack_sim::{FaceSet, GroundTruthController, Scenario, Simulator};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -191,8 +191,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         }
         for m in msgs {
             match m {
-                SensorMessage::Rgb(i) => last_rgb = Some(i),
-                SensorMessage::Depth(d) => last_depth = Some(d),
+                RunMessage::Sensor(SensorMessage::Rgb(i)) => last_rgb = Some(i),
+                RunMessage::Sensor(SensorMessage::Depth(d)) => last_depth = Some(d),
                 _ => {}
             }
         }
@@ -250,15 +250,15 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn kind_index(m: &SensorMessage) -> usize {
+fn kind_index(m: &RunMessage) -> usize {
     match m {
-        SensorMessage::Scan(_) => 0,
-        SensorMessage::Rgb(_) => 1,
-        SensorMessage::Depth(_) => 2,
-        SensorMessage::CameraInfo { .. } => 3,
-        SensorMessage::Robot(_) => 4,
-        SensorMessage::GroundTruth(_) => 5,
-        SensorMessage::Command { .. } => 6,
+        RunMessage::Sensor(SensorMessage::Scan(_)) => 0,
+        RunMessage::Sensor(SensorMessage::Rgb(_)) => 1,
+        RunMessage::Sensor(SensorMessage::Depth(_)) => 2,
+        RunMessage::Sensor(SensorMessage::CameraInfo { .. }) => 3,
+        RunMessage::Sensor(SensorMessage::Odometry(_)) => 4,
+        RunMessage::GroundTruth(_) => 5,
+        RunMessage::Command { .. } => 6,
     }
 }
 
@@ -335,8 +335,8 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
             let (mut n_scans, mut n_frames) = (0u64, 0u64);
             sim.run_to_end(&mut ctrl, |m| {
                 match m {
-                    SensorMessage::Scan(_) => n_scans += 1,
-                    SensorMessage::Rgb(_) => n_frames += 1,
+                    RunMessage::Sensor(SensorMessage::Scan(_)) => n_scans += 1,
+                    RunMessage::Sensor(SensorMessage::Rgb(_)) => n_frames += 1,
                     _ => {}
                 }
                 std::hint::black_box(m);

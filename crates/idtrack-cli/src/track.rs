@@ -2,7 +2,7 @@
 //! (the anonymous person tracker over a recorded bag, CSV and a top-down PNG).
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use idtrack_core::{LaserScan, SensorMessage, SensorMount, Stamp, Track};
+use idtrack_core::{LaserScan, RunMessage, SensorMessage, SensorMount, Stamp, Track};
 use idtrack_io::{Bag, StreamKind, StreamSpec};
 use idtrack_track::{
     BinaryScores, ForestParams, LegDetector, LegDetectorConfig, LegFeatures, PersonTracker,
@@ -484,7 +484,10 @@ fn sim_samples(
         let (mut npos, mut nneg) = (0, 0);
         while !sim.is_done() && sim.time() < seconds {
             let msgs = sim.step(&mut ctrl);
-            if !msgs.iter().any(|m| matches!(m, SensorMessage::Scan(_))) {
+            if !msgs
+                .iter()
+                .any(|m| matches!(m, RunMessage::Sensor(SensorMessage::Scan(_))))
+            {
                 continue;
             }
             let Some((scan, pose)) = sim.last_scan() else {
@@ -1115,8 +1118,11 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     };
     let read = idtrack_io::for_each_message(&a.bag, &specs, |m| -> Result<()> {
         let stamp = m.stamp();
+        let RunMessage::Sensor(m) = m else {
+            return Ok(());
+        };
         match m {
-            SensorMessage::Robot(r) if !a.no_odom => {
+            SensorMessage::Odometry(r) if !a.no_odom => {
                 if !use_odom {
                     use_odom = true;
                     eprintln!("{src}: an idtrack run: using its odometry (--no-odom to ignore it)");
@@ -1525,8 +1531,18 @@ pub fn track_sim(a: TrackSimArgs) -> Result<()> {
         let limit = a.seconds.unwrap_or(f64::INFINITY);
         while !sim.is_done() && sim.time() < limit {
             for m in sim.step(&mut ctrl) {
+                let m = match m {
+                    RunMessage::Sensor(m) => m,
+                    RunMessage::GroundTruth(gt) => {
+                        laser.score(&gt, true, false, &mut dump)?;
+                        depth.score(&gt, false, true, &mut dump)?;
+                        fused.score(&gt, true, true, &mut dump)?;
+                        continue;
+                    }
+                    RunMessage::Command { .. } => continue,
+                };
                 match &m {
-                    SensorMessage::Robot(r) => {
+                    SensorMessage::Odometry(r) => {
                         odom_buf.push(r.stamp, r.odom);
                         last_odom = Some(r.odom);
                     }
@@ -1544,12 +1560,7 @@ pub fn track_sim(a: TrackSimArgs) -> Result<()> {
                         depth.pending = Some((d.stamp, t));
                         fused.tracker.add_depth(d, &info, &camera_mount, odom)?;
                     }
-                    SensorMessage::GroundTruth(gt) => {
-                        laser.score(gt, true, false, &mut dump)?;
-                        depth.score(gt, false, true, &mut dump)?;
-                        fused.score(gt, true, true, &mut dump)?;
-                    }
-                    _ => {}
+                    SensorMessage::Rgb(_) => {}
                 }
             }
         }

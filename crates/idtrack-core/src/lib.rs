@@ -10,7 +10,6 @@ pub mod error;
 pub mod geometry;
 pub mod sensor;
 pub mod stream;
-pub mod testdata;
 pub mod time;
 pub mod world;
 

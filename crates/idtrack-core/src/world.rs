@@ -1,6 +1,6 @@
 //! Ground truth: what the simulator (our Vicon room) knows exactly.
 
-use crate::geometry::{Pose2D, Twist};
+use crate::geometry::Pose2D;
 use crate::time::Stamp;
 use serde::{Deserialize, Serialize};
 
@@ -27,35 +27,6 @@ pub struct GroundTruthPerson {
     /// Whether the face is pasted into the RGB image this frame (facing, unoccluded, in view).
     #[serde(default)]
     pub face_visible: bool,
-}
-
-/// The robot's true state.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct RobotState {
-    pub stamp: Stamp,
-    /// True pose in the world.
-    pub pose: Pose2D,
-    /// Odometry pose (may drift from the true one).
-    pub odom: Pose2D,
-    /// Current velocity.
-    pub twist: Twist,
-}
-
-impl RobotState {
-    /// Every number of the state (pose, odometry, twist) in a fixed order, for checks that must
-    /// cover all of them at once (finiteness before recording, bit-exact round trips).
-    pub fn values(&self) -> [f64; 8] {
-        [
-            self.pose.x,
-            self.pose.y,
-            self.pose.theta,
-            self.odom.x,
-            self.odom.y,
-            self.odom.theta,
-            self.twist.linear,
-            self.twist.angular,
-        ]
-    }
 }
 
 /// Ground truth at one instant: the robot and all people.

@@ -151,7 +151,8 @@ pub struct IdentityScorer {
     all_correct: u64,
     incorrect: u64,
     missed: u64,
-    people: HashMap<String, Acc>,
+    /// Ordered, so that sums over people run in one order and a run scores to the same bits.
+    people: BTreeMap<String, Acc>,
     named_while_absent: u64,
 }
 
@@ -182,7 +183,7 @@ impl IdentityScorer {
             all_correct: 0,
             incorrect: 0,
             missed: 0,
-            people: HashMap::new(),
+            people: BTreeMap::new(),
             named_while_absent: 0,
         })
     }

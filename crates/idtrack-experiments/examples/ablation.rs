@@ -7,7 +7,7 @@
 //! `ABLATION_DRIVER=appearance` (the appearance variant drives Exp 3-5). `ablation -- distances
 //! EXPS SEEDS`: the appearance descriptor's distance distributions (see `distances`).
 //! (owned by the fusion engineer; a diagnostic, not part of the experiments).
-use idtrack_core::SensorMessage;
+use idtrack_core::{RunMessage, SensorMessage};
 use idtrack_experiments::face_model::FaceModelParams;
 use idtrack_experiments::pipeline::{improved_pipeline, pipeline};
 use idtrack_experiments::runner::{
@@ -122,15 +122,15 @@ fn distances(exps: &[String], seeds: &[u64]) -> anyhow::Result<()> {
             let mut rig = Rig::new(&mut faces, driver, cm);
             while !sim.is_done() {
                 let msgs = sim.step(&mut rig);
-                let find = |f: &dyn Fn(&SensorMessage) -> bool| msgs.iter().find(|m| f(m));
+                let find = |f: &dyn Fn(&RunMessage) -> bool| msgs.iter().find(|m| f(m));
                 let (
-                    Some(SensorMessage::Rgb(rgb)),
-                    Some(SensorMessage::Depth(depth)),
-                    Some(SensorMessage::GroundTruth(gt)),
+                    Some(RunMessage::Sensor(SensorMessage::Rgb(rgb))),
+                    Some(RunMessage::Sensor(SensorMessage::Depth(depth))),
+                    Some(RunMessage::GroundTruth(gt)),
                 ) = (
-                    find(&|m| matches!(m, SensorMessage::Rgb(_))),
-                    find(&|m| matches!(m, SensorMessage::Depth(_))),
-                    find(&|m| matches!(m, SensorMessage::GroundTruth(_))),
+                    find(&|m| matches!(m, RunMessage::Sensor(SensorMessage::Rgb(_)))),
+                    find(&|m| matches!(m, RunMessage::Sensor(SensorMessage::Depth(_)))),
+                    find(&|m| matches!(m, RunMessage::GroundTruth(_))),
                 )
                 else {
                     continue;
@@ -336,11 +336,11 @@ fn main() -> anyhow::Result<()> {
             while !sim.is_done() {
                 let msgs = sim.step(&mut rig);
                 let scan = msgs.iter().find_map(|m| match m {
-                    SensorMessage::Scan(s) => Some(s.stamp),
+                    RunMessage::Sensor(SensorMessage::Scan(s)) => Some(s.stamp),
                     _ => None,
                 });
                 let gt = msgs.iter().find_map(|m| match m {
-                    SensorMessage::GroundTruth(g) => Some(g),
+                    RunMessage::GroundTruth(g) => Some(g),
                     _ => None,
                 });
                 if let (Some(w), Some(gt)) = (watch.as_mut(), gt) {

@@ -12,7 +12,7 @@
 use crate::face_model::{forget_hidden, BinnedView, FaceModelParams, FaceOutcome, EPISODE_LAG_S};
 use crate::runner::{run_seed, RunSettings, SimFaceSource};
 use crate::Method;
-use idtrack_core::{FaceObservation, GroundTruthFrame, RgbImage, SensorMessage};
+use idtrack_core::{FaceObservation, GroundTruthFrame, RgbImage, RunMessage, SensorMessage};
 use idtrack_fusion::CameraGeometry;
 use idtrack_pipeline::FaceSource;
 use idtrack_sim::{GroundTruthController, Scenario, Simulator};
@@ -574,11 +574,11 @@ pub fn calibrate(
                 let msgs = sim.step(&mut ctl);
                 for m in &msgs {
                     match m {
-                        SensorMessage::CameraInfo { info, .. } => {
+                        RunMessage::Sensor(SensorMessage::CameraInfo { info, .. }) => {
                             camera = Some(CameraGeometry::new(*info, sim.camera_mount()))
                         }
-                        SensorMessage::Rgb(img) => pending = Some(img.clone()),
-                        SensorMessage::GroundTruth(gt) => {
+                        RunMessage::Sensor(SensorMessage::Rgb(img)) => pending = Some(img.clone()),
+                        RunMessage::GroundTruth(gt) => {
                             if let (Some(img), Some(cam)) = (pending.take(), camera) {
                                 match rec.faces(&img, &cam) {
                                     Ok(faces) => tally.add(gt, &cam, &faces),

@@ -11,7 +11,9 @@ use crate::face_model::FaceModelParams;
 use crate::pipeline::pipeline;
 use crate::runner::{follow_mode, gallery_names, scenario, Rig, RunSettings};
 use crate::Method;
-use idtrack_core::{FaceObservation, GroundTruthFrame, IdentifiedPerson, Pose2D, SensorMessage};
+use idtrack_core::{
+    FaceObservation, GroundTruthFrame, IdentifiedPerson, Pose2D, RunMessage, SensorMessage,
+};
 use idtrack_sim::{FaceSet, Simulator};
 use nalgebra::Point2;
 use plotters::prelude::*;
@@ -120,13 +122,13 @@ pub fn find(
     while !sim.is_done() {
         let msgs = sim.step(&mut rig);
         let Some(stamp) = msgs.iter().find_map(|m| match m {
-            SensorMessage::Scan(s) => Some(s.stamp),
+            RunMessage::Sensor(SensorMessage::Scan(s)) => Some(s.stamp),
             _ => None,
         }) else {
             continue;
         };
         let Some(gt) = msgs.iter().find_map(|m| match m {
-            SensorMessage::GroundTruth(g) => Some(g.clone()),
+            RunMessage::GroundTruth(g) => Some(g.clone()),
             _ => None,
         }) else {
             continue;

@@ -15,8 +15,8 @@ use crate::report::{FollowOutcome, SeedResult};
 use crate::scoring::RunScorer;
 use crate::Method;
 use idtrack_core::{
-    ControlInput, Controller, FaceObservation, GroundTruthFrame, RgbImage, SensorMessage,
-    SensorMount, StopReason, Twist,
+    ControlInput, Controller, FaceObservation, GroundTruthFrame, RgbImage, RunMessage,
+    SensorMessage, SensorMount, StopReason, Twist,
 };
 use idtrack_fusion::{CameraGeometry, FollowMode};
 use idtrack_pipeline::Pipeline;
@@ -163,9 +163,6 @@ impl Controller for Rig<'_> {
         let msg = input.message;
         if let SensorMessage::CameraInfo { info, .. } = msg {
             self.camera = Some(CameraGeometry::new(*info, self.camera_mount));
-        }
-        if matches!(msg, SensorMessage::GroundTruth(_)) {
-            return None;
         }
         let mut cmd = None;
         for p in &mut self.pipelines {
@@ -355,11 +352,11 @@ fn drive(
     while !sim.is_done() {
         let msgs = sim.step(rig);
         let scan = msgs.iter().find_map(|m| match m {
-            SensorMessage::Scan(s) => Some(s.stamp),
+            RunMessage::Sensor(SensorMessage::Scan(s)) => Some(s.stamp),
             _ => None,
         });
         let Some(gt) = msgs.iter().find_map(|m| match m {
-            SensorMessage::GroundTruth(g) => Some(g),
+            RunMessage::GroundTruth(g) => Some(g),
             _ => None,
         }) else {
             continue;

@@ -180,7 +180,7 @@ fn main() -> Result<()> {
             _ => anyhow::bail!("unknown argument {a}"),
         }
     }
-    let faces = idtrack_core::testdata::data_dir().join("faces");
+    let faces = idtrack_testdata::data_dir().join("faces");
     let frames = frames(&faces)?;
     if let Some(d) = &out {
         std::fs::create_dir_all(d)?;

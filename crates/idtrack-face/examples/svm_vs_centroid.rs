@@ -111,7 +111,7 @@ fn largest(p: &mut FacePipeline, path: &Path) -> Result<Vec<f32>> {
 }
 
 fn main() -> Result<()> {
-    let root = idtrack_core::testdata::data_dir().join("faces");
+    let root = idtrack_testdata::data_dir().join("faces");
     let models = FaceModels::from_store(&ModelStore::new(None), EmbedderKind::MobileFaceNet)?;
     let mut p = FacePipeline::load(&models, MtcnnConfig::default(), &TractBackend)?;
     let mut train: BTreeMap<String, Vec<Vec<f32>>> = BTreeMap::new();

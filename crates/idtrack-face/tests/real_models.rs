@@ -2,7 +2,6 @@
 //! does) and the shared face photos. Outside CI a missing model or photo skips with a message; with
 //! `CI=true` it fails. The models are loaded once per test binary.
 
-use idtrack_core::testdata::data_file;
 use idtrack_core::{CameraInfo, RgbImage, Stamp, UNKNOWN};
 use idtrack_face::embed::cosine;
 use idtrack_face::imgproc::load_rgb;
@@ -10,6 +9,7 @@ use idtrack_face::{
     EmbedderKind, FaceModels, FacePipeline, FaceRecogniser, FaceRecogniserConfig, Gallery,
     ModelStore, MtcnnConfig, TractBackend,
 };
+use idtrack_testdata::data_file;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard, OnceLock};

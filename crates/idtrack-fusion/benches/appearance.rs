@@ -3,7 +3,8 @@
 //! `cargo bench -p idtrack-fusion --bench appearance`.
 use criterion::{criterion_group, criterion_main, Criterion};
 use idtrack_core::{
-    ControlInput, Controller, DepthImage, GroundTruthFrame, RgbImage, SensorMessage, Twist,
+    ControlInput, Controller, DepthImage, GroundTruthFrame, RgbImage, RunMessage, SensorMessage,
+    Twist,
 };
 use idtrack_fusion::appearance::extract;
 use idtrack_fusion::history::track;
@@ -27,9 +28,9 @@ fn frame(exp: &str, at: f64) -> (RgbImage, DepthImage, GroundTruthFrame, CameraG
         let (mut rgb, mut depth, mut gt) = (None, None, None);
         for m in msgs {
             match m {
-                SensorMessage::Rgb(i) => rgb = Some(i),
-                SensorMessage::Depth(d) => depth = Some(d),
-                SensorMessage::GroundTruth(g) => gt = Some(g),
+                RunMessage::Sensor(SensorMessage::Rgb(i)) => rgb = Some(i),
+                RunMessage::Sensor(SensorMessage::Depth(d)) => depth = Some(d),
+                RunMessage::GroundTruth(g) => gt = Some(g),
                 _ => {}
             }
         }

@@ -2,8 +2,8 @@
 //! with ground-truth positions standing in for the tracker (the extraction takes tracks; here
 //! they are exact so that what is tested is the extraction). Fast: a few frames of Exp 1.
 use idtrack_core::{
-    ControlInput, Controller, DepthData, DepthImage, GroundTruthFrame, RgbImage, SensorMessage,
-    Stamp, Twist,
+    ControlInput, Controller, DepthData, DepthImage, GroundTruthFrame, RgbImage, RunMessage,
+    SensorMessage, Stamp, Twist,
 };
 use idtrack_fusion::appearance::extract;
 use idtrack_fusion::history::track;
@@ -34,15 +34,15 @@ fn frames(sc: &Scenario, at: &[f64]) -> (Vec<Frame>, CameraGeometry) {
     while !sim.is_done() && next < at.len() {
         let msgs = sim.step(&mut Still);
         let rgb = msgs.iter().find_map(|m| match m {
-            SensorMessage::Rgb(i) => Some(i.clone()),
+            RunMessage::Sensor(SensorMessage::Rgb(i)) => Some(i.clone()),
             _ => None,
         });
         let depth = msgs.iter().find_map(|m| match m {
-            SensorMessage::Depth(d) => Some(d.clone()),
+            RunMessage::Sensor(SensorMessage::Depth(d)) => Some(d.clone()),
             _ => None,
         });
         let gt = msgs.iter().find_map(|m| match m {
-            SensorMessage::GroundTruth(g) => Some(g.clone()),
+            RunMessage::GroundTruth(g) => Some(g.clone()),
             _ => None,
         });
         if let (Some(rgb), Some(depth), Some(gt)) = (rgb, depth, gt) {

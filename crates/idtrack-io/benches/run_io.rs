@@ -15,7 +15,7 @@
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use idtrack_core::{
     CameraInfo, DepthData, DepthImage, Frame, GroundTruthFrame, GroundTruthPerson, LaserScan,
-    Pose2D, RgbImage, RobotState, SensorMessage, Stamp, Twist,
+    Odometry, Pose2D, RgbImage, RunMessage, SensorMessage, Stamp, Twist,
 };
 use idtrack_io::{ChunkCompression, RunReader, RunWriter, RunWriterOptions};
 use std::time::Duration;
@@ -115,27 +115,30 @@ fn scan(k: u32, rng: &mut Rng) -> LaserScan {
 }
 
 /// One simulated second of messages, in stamp order, and its raw payload size in bytes.
-fn one_second() -> (Vec<SensorMessage>, u64) {
+fn one_second() -> (Vec<RunMessage>, u64) {
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
-    let mut msgs = vec![SensorMessage::CameraInfo {
+    let mut msgs: Vec<RunMessage> = vec![SensorMessage::CameraInfo {
         stamp: Stamp::ZERO,
         info: CameraInfo::d435_640x480(),
-    }];
+    }
+    .into()];
     for k in 0..12 {
-        msgs.push(SensorMessage::Scan(scan(k, &mut rng)));
+        msgs.push(SensorMessage::Scan(scan(k, &mut rng)).into());
     }
     for k in 0..30 {
         let (rgb, depth) = frame(k, &mut rng);
         let stamp = rgb.stamp;
-        msgs.push(SensorMessage::Rgb(rgb));
-        msgs.push(SensorMessage::Depth(depth));
-        msgs.push(SensorMessage::Robot(RobotState {
-            stamp,
-            pose: Pose2D::new(k as f64 * 0.01, 0.0, 0.1),
-            odom: Pose2D::new(k as f64 * 0.0101, 0.0, 0.1),
-            twist: Twist::new(0.3, 0.0),
-        }));
-        msgs.push(SensorMessage::GroundTruth(GroundTruthFrame {
+        msgs.push(SensorMessage::Rgb(rgb).into());
+        msgs.push(SensorMessage::Depth(depth).into());
+        msgs.push(
+            SensorMessage::Odometry(Odometry {
+                stamp,
+                odom: Pose2D::new(k as f64 * 0.0101, 0.0, 0.1),
+                twist: Twist::new(0.3, 0.0),
+            })
+            .into(),
+        );
+        msgs.push(RunMessage::GroundTruth(GroundTruthFrame {
             stamp,
             robot: Pose2D::new(k as f64 * 0.01, 0.0, 0.1),
             people: (0..3)
@@ -157,10 +160,10 @@ fn one_second() -> (Vec<SensorMessage>, u64) {
     msgs.sort_by_key(|m| m.stamp());
     let raw = msgs
         .iter()
-        .map(|m| match m {
-            SensorMessage::Rgb(i) => i.data.len() as u64,
-            SensorMessage::Depth(d) => d.width as u64 * d.height as u64 * 2,
-            SensorMessage::Scan(s) => s.ranges.len() as u64 * 4,
+        .map(|m| match m.sensor() {
+            Some(SensorMessage::Rgb(i)) => i.data.len() as u64,
+            Some(SensorMessage::Depth(d)) => d.width as u64 * d.height as u64 * 2,
+            Some(SensorMessage::Scan(s)) => s.ranges.len() as u64 * 4,
             _ => 100,
         })
         .sum();

@@ -1,15 +1,16 @@
 //! One reader for every recording: the messages of its sensor topics as one stream in stamp order.
 //!
 //! * An idtrack run (an MCAP file [`crate::RunWriter`] wrote) is read whole, in log-time order:
-//!   its messages include what only a simulator knows (ground truth, the true pose).
+//!   besides the sensor messages it holds what only a simulator knows (ground truth) and the
+//!   commands sent.
 //! * A ROS1 bag, or any other MCAP file with ROS1-encoded or CDR-encoded (rosbag2) channels:
 //!   each requested topic is decoded on its own and the topics are merged by header stamp
 //!   (a zero stamp, which some drivers leave, takes the record time). Of one stamp, the topic
 //!   listed first comes first, so camera info listed before images precedes the images it
 //!   describes.
 //!
-//! Odometry becomes [`SensorMessage::Robot`] with the odometry pose standing in for the true
-//! pose (a recording has no true pose; perception reads only the odometry).
+//! Every message comes as a [`RunMessage`]; those of a bag or a foreign MCAP file are all
+//! [`RunMessage::Sensor`].
 
 use crate::bag::{Bag, BagItem, BagMessage};
 use crate::error::IoError;
@@ -17,7 +18,7 @@ use crate::mcap_file::McapFile;
 use crate::ros1::{Ros1Header, Ros1Image};
 use crate::run::RunReader;
 use crate::{cdr, cdr_msgs, file_kind, ros1, FileKind};
-use idtrack_core::{RobotState, SensorMessage, Stamp};
+use idtrack_core::{Odometry, RunMessage, SensorMessage, Stamp};
 use std::path::Path;
 
 /// A sensor stream of a recording.
@@ -94,7 +95,7 @@ type Stream<'b> =
 pub fn for_each_message<E: From<IoError>>(
     path: &Path,
     specs: &[StreamSpec],
-    mut f: impl FnMut(SensorMessage) -> Result<(), E>,
+    mut f: impl FnMut(RunMessage) -> Result<(), E>,
 ) -> Result<ReadSummary, E> {
     let mut summary = ReadSummary::default();
     match file_kind(path)? {
@@ -136,7 +137,7 @@ pub fn for_each_message<E: From<IoError>>(
 fn merge<E: From<IoError>>(
     mut streams: Vec<Stream<'_>>,
     summary: &mut ReadSummary,
-    f: &mut impl FnMut(SensorMessage) -> Result<(), E>,
+    f: &mut impl FnMut(RunMessage) -> Result<(), E>,
 ) -> Result<(), E> {
     loop {
         let mut best: Option<(usize, Stamp)> = None;
@@ -155,7 +156,7 @@ fn merge<E: From<IoError>>(
         };
         if let Some(m) = streams[i].next() {
             summary.messages += 1;
-            f(m?)?;
+            f(RunMessage::Sensor(m?))?;
         }
     }
 }
@@ -212,9 +213,8 @@ fn bag_stream<'b>(bag: &'b Bag, spec: &StreamSpec) -> Result<Option<Stream<'b>>,
         }),
         StreamKind::Odometry => boxed(bag.odometry(t)?, |m| {
             let (odom, twist) = m.value;
-            SensorMessage::Robot(RobotState {
+            SensorMessage::Odometry(Odometry {
                 stamp: stamp_or(&m.header, m.record_time),
-                pose: odom,
                 odom,
                 twist,
             })
@@ -278,9 +278,8 @@ fn decode(
                 Encoding::Ros1 => ros1::decode_odometry(data)?,
                 Encoding::Cdr => cdr_msgs::decode_odometry(data)?,
             };
-            SensorMessage::Robot(RobotState {
+            SensorMessage::Odometry(Odometry {
                 stamp: stamp_or(&h, record_time),
-                pose: odom,
                 odom,
                 twist,
             })

@@ -1,10 +1,10 @@
 //! `read_scans_any` on a real ROS1 bag and on our own recordings.
 
-use idtrack_core::testdata::data_file;
-use idtrack_core::{Frame, LaserScan, SensorMessage, Stamp, Twist};
+use idtrack_core::{Frame, LaserScan, RunMessage, SensorMessage, Stamp, Twist};
 use idtrack_io::{
     file_kind, list_topics_any, read_laser_scans, read_scans_any, FileKind, RunWriter,
 };
+use idtrack_testdata::data_file;
 
 #[test]
 fn bag_and_recording_give_the_same_scans() {
@@ -33,8 +33,8 @@ fn bag_and_recording_give_the_same_scans() {
     let p = dir.path().join("demo.bag"); // the name lies; the magic bytes decide
     let mut w = RunWriter::create(&p).unwrap();
     for s in &from_bag {
-        w.write(&SensorMessage::Scan(s.clone())).unwrap();
-        w.write(&SensorMessage::Command {
+        w.write_sensor(&SensorMessage::Scan(s.clone())).unwrap();
+        w.write(&RunMessage::Command {
             stamp: s.stamp,
             twist: Twist::ZERO,
         })
@@ -68,7 +68,7 @@ fn unknown_files_are_named() {
     // An idtrack recording without scans on the topic.
     let q = dir.path().join("empty.mcap");
     let mut w = RunWriter::create(&q).unwrap();
-    w.write(&SensorMessage::Command {
+    w.write(&RunMessage::Command {
         stamp: Stamp::ZERO,
         twist: Twist::ZERO,
     })

@@ -1,7 +1,7 @@
 //! ROS1 bag reading on the real leg_tracker bags in `data/leg_tracker/`.
 
-use idtrack_core::testdata::data_file;
 use idtrack_io::{bag::LASER_SCAN, list_topics, read_laser_scans, read_pose_arrays, Bag, IoError};
+use idtrack_testdata::data_file;
 use std::path::Path;
 
 fn bag(name: &str) -> std::path::PathBuf {

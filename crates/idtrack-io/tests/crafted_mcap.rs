@@ -32,7 +32,7 @@ fn recording(path: &Path, compression: ChunkCompression) -> Vec<u8> {
     };
     let mut w = RunWriter::create_with(path, opts).unwrap();
     for i in 0..10 {
-        w.write(&scan(i)).unwrap();
+        w.write(&scan(i).into()).unwrap();
     }
     w.finish().unwrap();
     std::fs::read(path).unwrap()

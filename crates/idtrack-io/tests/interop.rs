@@ -6,7 +6,7 @@
 
 use idtrack_core::{
     CameraInfo, DepthData, DepthImage, Frame, GroundTruthFrame, GroundTruthPerson, LaserScan,
-    Pose2D, RgbImage, RobotState, SensorMessage, SensorMount, Stamp, Twist,
+    Odometry, Pose2D, RgbImage, RunMessage, SensorMessage, SensorMount, Stamp, Twist,
 };
 use idtrack_io::RunWriter;
 use serde_json::json;
@@ -30,10 +30,11 @@ fn reference_reader_decodes_our_recording() {
         return;
     }
     let t = |ms: i64| Stamp::from_nanos(1_000_000_000 + ms * 1_000_000 + 3);
-    let mut msgs = vec![SensorMessage::CameraInfo {
+    let mut msgs: Vec<RunMessage> = vec![SensorMessage::CameraInfo {
         stamp: t(0),
         info: CameraInfo::d435_640x480(),
-    }];
+    }
+    .into()];
     let mut expected = serde_json::Map::new();
     let mut scans = vec![];
     let mut images = vec![];
@@ -65,12 +66,12 @@ fn reference_reader_decodes_our_recording() {
         };
         scans.push(json!({"stamp": s.stamp.nanos(), "angle_min": s.angle_min,
             "ranges": ranges.iter().map(|r| if r.is_finite() { json!(r) } else { serde_json::Value::Null }).collect::<Vec<_>>()}));
-        msgs.push(SensorMessage::Scan(s));
+        msgs.push(SensorMessage::Scan(s).into());
         let rgb = RgbImage::new(t(k * 33), 32, 24);
         images.push(
             json!({"stamp": rgb.stamp.nanos(), "width": 32, "height": 24, "encoding": "rgb8"}),
         );
-        msgs.push(SensorMessage::Rgb(rgb));
+        msgs.push(SensorMessage::Rgb(rgb).into());
         let data = if k % 2 == 0 {
             DepthData::U16Mm(vec![1234; 32 * 24])
         } else {
@@ -79,28 +80,33 @@ fn reference_reader_decodes_our_recording() {
         let enc = if k % 2 == 0 { "16UC1" } else { "32FC1" };
         depths
             .push(json!({"stamp": t(k * 33).nanos(), "width": 32, "height": 24, "encoding": enc}));
-        msgs.push(SensorMessage::Depth(DepthImage {
-            stamp: t(k * 33),
-            width: 32,
-            height: 24,
-            data,
-        }));
+        msgs.push(
+            SensorMessage::Depth(DepthImage {
+                stamp: t(k * 33),
+                width: 32,
+                height: 24,
+                data,
+            })
+            .into(),
+        );
         let tw = Twist::new(0.1 * k as f64, -0.2);
         cmds.push(json!({"linear": tw.linear, "angular": tw.angular}));
-        msgs.push(SensorMessage::Command {
+        msgs.push(RunMessage::Command {
             stamp: t(k * 20),
             twist: tw,
         });
         let o = Pose2D::new(0.5 * k as f64, 0.25, 2.5 - k as f64);
         odom.push(json!({"x": o.x, "theta": o.theta}));
-        msgs.push(SensorMessage::Robot(RobotState {
-            stamp: t(k * 20),
-            pose: o,
-            odom: o,
-            twist: tw,
-        }));
+        msgs.push(
+            SensorMessage::Odometry(Odometry {
+                stamp: t(k * 20),
+                odom: o,
+                twist: tw,
+            })
+            .into(),
+        );
         gts.push(json!({}));
-        msgs.push(SensorMessage::GroundTruth(GroundTruthFrame {
+        msgs.push(RunMessage::GroundTruth(GroundTruthFrame {
             stamp: t(k * 33),
             robot: o,
             people: vec![GroundTruthPerson {
@@ -189,6 +195,6 @@ fn reference_reader_decodes_our_recording() {
         "{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    // + 4 /odom and 4 /tf copies of the robot state, + 1 /tf_static.
+    // + 4 /odom copies of the odometry, 4 /tf of the ground truth's robot pose, + 1 /tf_static.
     assert_eq!(stdout.trim(), format!("ok {}", msgs.len() + 9), "{stdout}");
 }

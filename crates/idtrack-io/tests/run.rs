@@ -2,13 +2,13 @@
 
 use idtrack_core::{
     CameraInfo, DepthData, DepthImage, Frame, GroundTruthFrame, GroundTruthPerson, LaserScan,
-    Pose2D, RgbImage, RobotState, SensorMessage, Stamp, Twist,
+    Odometry, Pose2D, RgbImage, RunMessage, SensorMessage, Stamp, Twist,
 };
 use idtrack_io::{topics, IoError, RunReader, RunWriter, RunWriterOptions};
 use std::path::Path;
 
-fn scan(stamp: Stamp, ranges: Vec<f32>, intensities: Vec<f32>) -> SensorMessage {
-    SensorMessage::Scan(LaserScan {
+fn scan(stamp: Stamp, ranges: Vec<f32>, intensities: Vec<f32>) -> RunMessage {
+    RunMessage::Sensor(SensorMessage::Scan(LaserScan {
         stamp,
         frame: Frame::Laser,
         angle_min: -std::f32::consts::PI,
@@ -19,7 +19,7 @@ fn scan(stamp: Stamp, ranges: Vec<f32>, intensities: Vec<f32>) -> SensorMessage 
         range_max: 25.0,
         ranges,
         intensities,
-    })
+    }))
 }
 
 /// Deterministic pseudo-random bytes (no RNG dependency).
@@ -53,19 +53,19 @@ fn person(id: u32, name: &str, x: f64) -> GroundTruthPerson {
 }
 
 /// A short run with every message kind and awkward values.
-fn synthetic_run() -> Vec<SensorMessage> {
+fn synthetic_run() -> Vec<RunMessage> {
     let t = |ms: i64| Stamp::from_nanos(1_000_000_000 + ms * 1_000_000 + 7);
     let (w, h) = (64u32, 48u32);
     let info = CameraInfo::d435_640x480();
     let odd_nan = f32::from_bits(0x7fc0_0001);
     let mut v = vec![
-        SensorMessage::CameraInfo { stamp: t(0), info },
-        SensorMessage::Robot(RobotState {
+        SensorMessage::CameraInfo { stamp: t(0), info }.into(),
+        SensorMessage::Odometry(Odometry {
             stamp: t(0),
-            pose: Pose2D::new(0.1 + 0.2, 1e-300, -std::f64::consts::FRAC_PI_3),
             odom: Pose2D::new(-0.0, 123456.789, 3.0),
             twist: Twist::new(1.2, -5.0e-7),
-        }),
+        })
+        .into(),
         scan(
             t(0),
             vec![
@@ -81,7 +81,7 @@ fn synthetic_run() -> Vec<SensorMessage> {
             ],
             vec![],
         ),
-        SensorMessage::GroundTruth(GroundTruthFrame {
+        RunMessage::GroundTruth(GroundTruthFrame {
             stamp: t(0),
             robot: Pose2D::new(0.3, 0.0, 0.0),
             people: vec![
@@ -89,13 +89,13 @@ fn synthetic_run() -> Vec<SensorMessage> {
                 person(1, "Zoë \"Q\" Ünïcode", 1e-17),
             ],
         }),
-        SensorMessage::Rgb(RgbImage {
+        RunMessage::Sensor(SensorMessage::Rgb(RgbImage {
             stamp: t(33),
             width: w,
             height: h,
             data: bytes((w * h * 3) as usize, 1),
-        }),
-        SensorMessage::Depth(DepthImage {
+        })),
+        RunMessage::Sensor(SensorMessage::Depth(DepthImage {
             stamp: t(33),
             width: w,
             height: h,
@@ -105,8 +105,8 @@ fn synthetic_run() -> Vec<SensorMessage> {
                     .map(|c| u16::from_le_bytes([c[0], c[1]]))
                     .collect(),
             ),
-        }),
-        SensorMessage::Command {
+        })),
+        RunMessage::Command {
             stamp: t(50),
             twist: Twist::new(0.25, -0.1),
         },
@@ -115,20 +115,20 @@ fn synthetic_run() -> Vec<SensorMessage> {
             vec![2.0; 1600],
             (0..1600).map(|i| i as f32).collect(),
         ),
-        SensorMessage::Depth(DepthImage {
+        RunMessage::Sensor(SensorMessage::Depth(DepthImage {
             stamp: t(66),
             width: 3,
             height: 2,
             data: DepthData::F32(vec![1.5, f32::NAN, 0.0, f32::INFINITY, 7.999, odd_nan]),
-        }),
-        SensorMessage::GroundTruth(GroundTruthFrame {
+        })),
+        RunMessage::GroundTruth(GroundTruthFrame {
             stamp: t(83),
             robot: Pose2D::default(),
             people: vec![],
         }),
     ];
     // Two messages with the same stamp as others: order among equals must be kept.
-    v.push(SensorMessage::Command {
+    v.push(RunMessage::Command {
         stamp: t(83),
         twist: Twist::ZERO,
     });
@@ -136,7 +136,21 @@ fn synthetic_run() -> Vec<SensorMessage> {
 }
 
 /// Equality that treats floats by their bits (NaN payloads, -0.0).
-fn same(a: &SensorMessage, b: &SensorMessage) -> bool {
+fn same(a: &RunMessage, b: &RunMessage) -> bool {
+    match (a, b) {
+        (RunMessage::Sensor(x), RunMessage::Sensor(y)) => same_sensor(x, y),
+        (RunMessage::GroundTruth(x), RunMessage::GroundTruth(y)) => {
+            x == y
+                && x.people
+                    .iter()
+                    .zip(&y.people)
+                    .all(|(p, q)| p.head_yaw.to_bits() == q.head_yaw.to_bits())
+        }
+        _ => a == b,
+    }
+}
+
+fn same_sensor(a: &SensorMessage, b: &SensorMessage) -> bool {
     let bits32 = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     match (a, b) {
         (SensorMessage::Scan(x), SensorMessage::Scan(y)) => {
@@ -159,22 +173,15 @@ fn same(a: &SensorMessage, b: &SensorMessage) -> bool {
             }
             _ => a == b,
         },
-        (SensorMessage::Robot(x), SensorMessage::Robot(y)) => {
-            let f = |r: &RobotState| r.values().map(f64::to_bits);
+        (SensorMessage::Odometry(x), SensorMessage::Odometry(y)) => {
+            let f = |r: &Odometry| r.values().map(f64::to_bits);
             x.stamp == y.stamp && f(x) == f(y)
-        }
-        (SensorMessage::GroundTruth(x), SensorMessage::GroundTruth(y)) => {
-            x == y
-                && x.people
-                    .iter()
-                    .zip(&y.people)
-                    .all(|(p, q)| p.head_yaw.to_bits() == q.head_yaw.to_bits())
         }
         _ => a == b,
     }
 }
 
-fn write(path: &Path, msgs: &[SensorMessage], opts: RunWriterOptions) {
+fn write(path: &Path, msgs: &[RunMessage], opts: RunWriterOptions) {
     let mut w = RunWriter::create_with(path, opts).unwrap();
     for m in msgs {
         w.write(m).unwrap();
@@ -255,7 +262,7 @@ fn same_messages_give_same_bytes() {
     );
     // The zstd thread count (>= 1) does not change the bytes, so files match across machines.
     // Full-size frames so that zstd splits chunks into several jobs.
-    let frames: Vec<SensorMessage> = (0..8)
+    let frames: Vec<RunMessage> = (0..8)
         .map(|k| {
             let data = (0..640 * 480 * 3)
                 .map(|i| ((i / 7 + k * 13) % 200) as u8)
@@ -266,6 +273,7 @@ fn same_messages_give_same_bytes() {
                 height: 480,
                 data,
             })
+            .into()
         })
         .collect();
     let files: Vec<Vec<u8>> = [1, 3]
@@ -335,7 +343,7 @@ fn unrecordable_messages_are_refused_with_reason() {
     let p = dir.path().join("r.mcap");
     let mut w = RunWriter::create(&p).unwrap();
     let e = w
-        .write(&SensorMessage::Command {
+        .write(&RunMessage::Command {
             stamp: Stamp::from_nanos(-5),
             twist: Twist::ZERO,
         })
@@ -351,12 +359,12 @@ fn unrecordable_messages_are_refused_with_reason() {
     };
     gt.people[0].z = f64::NAN;
     let e = w
-        .write(&SensorMessage::GroundTruth(gt))
+        .write(&RunMessage::GroundTruth(gt))
         .unwrap_err()
         .to_string();
     assert!(e.contains("people[0].z"), "{e}");
     let e = w
-        .write(&SensorMessage::Rgb(RgbImage {
+        .write_sensor(&SensorMessage::Rgb(RgbImage {
             stamp: Stamp::ZERO,
             width: 4,
             height: 4,
@@ -376,19 +384,21 @@ fn full_size_frames_round_trip() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("big.mcap");
     let (w, h) = (640, 480);
-    let msgs = vec![
+    let msgs: Vec<RunMessage> = vec![
         SensorMessage::Rgb(RgbImage {
             stamp: Stamp::ZERO,
             width: w,
             height: h,
             data: bytes((w * h * 3) as usize, 9),
-        }),
+        })
+        .into(),
         SensorMessage::Depth(DepthImage {
             stamp: Stamp::ZERO,
             width: w,
             height: h,
             data: DepthData::F32((0..w * h).map(|i| i as f32 * 0.001).collect()),
-        }),
+        })
+        .into(),
     ];
     write(&p, &msgs, RunWriterOptions::default());
     assert_eq!(RunReader::read_all(&p).unwrap(), msgs);
@@ -439,12 +449,12 @@ fn json_schemas_describe_the_serialised_fields() {
     }
     for m in synthetic_run() {
         match m {
-            SensorMessage::Robot(r) => check(
+            RunMessage::Sensor(SensorMessage::Odometry(r)) => check(
                 &idtrack_io::run::robot_state_schema(),
                 &serde_json::to_value(r).unwrap(),
                 "robot",
             ),
-            SensorMessage::GroundTruth(g) => check(
+            RunMessage::GroundTruth(g) => check(
                 &idtrack_io::run::ground_truth_schema(),
                 &serde_json::to_value(g).unwrap(),
                 "gt",
@@ -461,7 +471,7 @@ fn write_errors_surface_with_the_file_name() {
     if !p.exists() {
         return;
     }
-    let img = SensorMessage::Rgb(RgbImage::new(Stamp::ZERO, 320, 240));
+    let img = RunMessage::Sensor(SensorMessage::Rgb(RgbImage::new(Stamp::ZERO, 320, 240)));
     // The failure may show at create, at a write or at finish, depending on buffering.
     let run = || -> Result<(), IoError> {
         let mut w = RunWriter::create(p)?;

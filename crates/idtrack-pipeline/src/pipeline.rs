@@ -202,7 +202,7 @@ impl Pipeline {
     pub fn on_message(&mut self, msg: &SensorMessage) -> Option<FollowCommand> {
         match msg {
             SensorMessage::CameraInfo { info, .. } => self.set_camera_info(*info),
-            SensorMessage::Robot(r) => {
+            SensorMessage::Odometry(r) => {
                 if !r.values().iter().all(|v| v.is_finite()) {
                     self.errors.bad_odometry += 1;
                     return None;
@@ -255,7 +255,6 @@ impl Pipeline {
                     }
                 }
             }
-            SensorMessage::GroundTruth(_) | SensorMessage::Command { .. } => {}
         }
         None
     }
@@ -332,7 +331,7 @@ impl Pipeline {
 mod tests {
     use super::*;
     use crate::config::{FollowKind, FusionMethod};
-    use idtrack_core::{Frame, LaserScan, RobotState};
+    use idtrack_core::{Frame, LaserScan, Odometry};
 
     /// A scan of 360 beams all at `range` metres (a round room, nobody in it).
     fn scan(t: f64, range: f32) -> SensorMessage {
@@ -398,7 +397,7 @@ mod tests {
         let mut outputs = Vec::new();
         for k in 0..10 {
             let t = k as f64 * 0.1;
-            let odom = SensorMessage::Robot(RobotState {
+            let odom = SensorMessage::Odometry(Odometry {
                 stamp: Stamp::from_secs_f64(t),
                 ..Default::default()
             });
@@ -426,7 +425,7 @@ mod tests {
     fn following_off_gives_no_command_and_bad_odometry_is_counted() {
         let mut p = Pipeline::new(&PipelineConfig::default()).unwrap();
         assert!(p.follower().is_none());
-        let bad = SensorMessage::Robot(RobotState {
+        let bad = SensorMessage::Odometry(Odometry {
             stamp: Stamp::ZERO,
             odom: idtrack_core::Pose2D::new(f64::NAN, 0.0, 0.0),
             ..Default::default()

@@ -1,6 +1,6 @@
 //! Developer tool: per-stream hashes of a run and a raw dump of a few frames, to compare two
 //! builds of the simulator byte for byte.
-use idtrack_core::{DepthData, SensorMessage};
+use idtrack_core::{DepthData, RunMessage, SensorMessage};
 use idtrack_sim::{GroundTruthController, Scenario, Simulator};
 use std::collections::hash_map::DefaultHasher;
 use std::hash::{Hash, Hasher};
@@ -24,8 +24,10 @@ fn main() {
     let mut k = 0;
     let mut f = out.map(|p| std::fs::File::create(p).unwrap());
     sim.run_to_end(&mut ctrl, |m| match m {
-        SensorMessage::Scan(s) => s.ranges.iter().for_each(|r| r.to_bits().hash(&mut hs)),
-        SensorMessage::Rgb(i) => {
+        RunMessage::Sensor(SensorMessage::Scan(s)) => {
+            s.ranges.iter().for_each(|r| r.to_bits().hash(&mut hs))
+        }
+        RunMessage::Sensor(SensorMessage::Rgb(i)) => {
             i.data.hash(&mut hr);
             if let Some(f) = f.as_mut() {
                 if k % 15 == 0 {
@@ -33,7 +35,7 @@ fn main() {
                 }
             }
         }
-        SensorMessage::Depth(d) => {
+        RunMessage::Sensor(SensorMessage::Depth(d)) => {
             if let DepthData::U16Mm(v) = &d.data {
                 v.hash(&mut hd);
                 if let Some(f) = f.as_mut() {
@@ -46,7 +48,7 @@ fn main() {
             }
             k += 1;
         }
-        SensorMessage::GroundTruth(g) => format!("{:?}", g).hash(&mut hg),
+        RunMessage::GroundTruth(g) => format!("{:?}", g).hash(&mut hg),
         _ => {}
     });
     println!(

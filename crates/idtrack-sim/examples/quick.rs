@@ -1,6 +1,6 @@
 //! Developer tool without the CLI's dependencies: run a scenario, print speed, write snapshots.
 //! `cargo run --release -p idtrack-sim --example quick -- exp2 [seconds] [snapshot_dir] [t1,t2,..]`
-use idtrack_core::SensorMessage;
+use idtrack_core::{RunMessage, SensorMessage};
 use idtrack_sim::{GroundTruthController, Scenario, Simulator};
 
 fn main() {
@@ -24,9 +24,9 @@ fn main() {
     while !sim.is_done() {
         for m in sim.step(&mut ctrl) {
             match m {
-                SensorMessage::Rgb(i) => rgb = Some(i),
-                SensorMessage::Depth(d) => depth = Some(d),
-                SensorMessage::GroundTruth(g) => {
+                RunMessage::Sensor(SensorMessage::Rgb(i)) => rgb = Some(i),
+                RunMessage::Sensor(SensorMessage::Depth(d)) => depth = Some(d),
+                RunMessage::GroundTruth(g) => {
                     faces += g.people.iter().filter(|p| p.face_visible).count();
                     if std::env::var("LIST").is_ok() && (g.stamp.secs_f64() * 2.0).fract() < 0.01 {
                         let f: Vec<String> = g

@@ -4,7 +4,7 @@
 //! still (to spot people jammed in a doorway rather than waiting as planned).
 //!
 //! `cargo run --release -p idtrack-sim --example visibility -- exp3 [seeds]` (default seeds 1..=3).
-use idtrack_core::SensorMessage;
+use idtrack_core::RunMessage;
 use idtrack_sim::{GroundTruthController, Scenario, Simulator};
 
 /// Hidden stretches shorter than this are occlusions by passers-by, not leaving the view.
@@ -42,7 +42,7 @@ fn main() {
         let mut t_end = 0.0;
         while !sim.is_done() {
             for m in sim.step(&mut ctrl) {
-                let SensorMessage::GroundTruth(g) = m else {
+                let RunMessage::GroundTruth(g) = m else {
                     continue;
                 };
                 let t = g.stamp.secs_f64();

@@ -58,7 +58,7 @@ impl GroundTruthController {
 
 impl Controller for GroundTruthController {
     fn on_message(&mut self, input: &ControlInput<'_>) -> Option<Twist> {
-        if !matches!(input.message, SensorMessage::Robot(_)) {
+        if !matches!(input.message, SensorMessage::Odometry(_)) {
             return None;
         }
         let people = input.ground_truth.people_in_base();

@@ -8,8 +8,8 @@ use crate::laser::LaserSim;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::world::{gauss, static_prims, Person, Robot, BODY_RADIUS};
 use idtrack_core::{
-    BoundingBox, CameraInfo, ControlInput, Controller, GroundTruthFrame, GroundTruthPerson, Pose2D,
-    RobotState, SensorMessage, SensorMount, Stamp,
+    BoundingBox, CameraInfo, ControlInput, Controller, GroundTruthFrame, GroundTruthPerson,
+    Odometry, Pose2D, RunMessage, SensorMessage, SensorMount, Stamp,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -315,10 +315,11 @@ impl Simulator {
     }
 
     /// Advance to the next stamp of any stream and return the messages at that stamp, in order:
-    /// odometry, scan, RGB, depth, then ground truth, each followed by the controller's command when
-    /// it issued one. The controller sees every message (ground truth included) in this order.
-    /// Returns an empty vector once the scenario has ended.
-    pub fn step(&mut self, ctrl: &mut dyn Controller) -> Vec<SensorMessage> {
+    /// odometry, scan, RGB, depth, each followed by the controller's command when it issued one,
+    /// then ground truth. The controller sees every sensor message in this order, with the ground
+    /// truth of the stamp beside it (for oracles). Returns an empty vector once the scenario has
+    /// ended.
+    pub fn step(&mut self, ctrl: &mut dyn Controller) -> Vec<RunMessage> {
         if self.done {
             return vec![];
         }
@@ -352,9 +353,8 @@ impl Simulator {
         }
         if self.odom_clock.next() == Some(next) {
             self.odom_clock.k += 1;
-            out.push(SensorMessage::Robot(RobotState {
+            out.push(SensorMessage::Odometry(Odometry {
                 stamp,
-                pose: self.robot.pose,
                 odom: self.robot.odom,
                 twist: self.robot.twist,
             }));
@@ -415,7 +415,6 @@ impl Simulator {
             self.stats.camera_ms.push(t.elapsed().as_secs_f32() * 1e3);
         }
         let gt = self.ground_truth();
-        out.push(SensorMessage::GroundTruth(gt.clone()));
 
         // Close the loop: the controller sees every message in order.
         let t = Instant::now();
@@ -426,12 +425,13 @@ impl Simulator {
                 message: &m,
                 ground_truth: &gt,
             });
-            with_cmds.push(m);
+            with_cmds.push(RunMessage::Sensor(m));
             if let Some(tw) = cmd {
                 self.robot.cmd = tw;
-                with_cmds.push(SensorMessage::Command { stamp, twist: tw });
+                with_cmds.push(RunMessage::Command { stamp, twist: tw });
             }
         }
+        with_cmds.push(RunMessage::GroundTruth(gt));
         world_ms += t.elapsed().as_secs_f32() * 1e3;
         self.stats.world_ms.push(world_ms);
         self.stats.steps += 1;
@@ -439,7 +439,7 @@ impl Simulator {
     }
 
     /// Run to the end of the scenario, handing every message to `f` in stamp order.
-    pub fn run_to_end(&mut self, ctrl: &mut dyn Controller, mut f: impl FnMut(&SensorMessage)) {
+    pub fn run_to_end(&mut self, ctrl: &mut dyn Controller, mut f: impl FnMut(&RunMessage)) {
         while !self.done {
             for m in self.step(ctrl) {
                 f(&m);

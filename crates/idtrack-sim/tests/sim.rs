@@ -2,7 +2,8 @@
 //! sensor properties, missing faces.
 
 use idtrack_core::{
-    wrap_angle, Controller, DepthData, GroundTruthFrame, Pose2D, SensorMessage, Stationary,
+    wrap_angle, Controller, DepthData, GroundTruthFrame, Pose2D, RunMessage, SensorMessage,
+    Stationary,
 };
 use idtrack_sim::faces::FaceSet;
 use idtrack_sim::scenario::PersonConfig;
@@ -20,7 +21,7 @@ fn faces() -> Arc<FaceSet> {
 }
 
 /// Run `sim` to the end, collecting every message.
-fn collect(sim: &mut Simulator, ctrl: &mut dyn Controller) -> Vec<SensorMessage> {
+fn collect(sim: &mut Simulator, ctrl: &mut dyn Controller) -> Vec<RunMessage> {
     let mut out = vec![];
     sim.run_to_end(ctrl, |m| out.push(m.clone()));
     out
@@ -51,13 +52,13 @@ fn one_person(x: f64, y: f64, yaw_deg: f64) -> Scenario {
 }
 
 /// The last message `pick` selects.
-fn last<T>(msgs: &[SensorMessage], pick: impl Fn(&SensorMessage) -> Option<T>) -> T {
+fn last<T>(msgs: &[RunMessage], pick: impl Fn(&RunMessage) -> Option<T>) -> T {
     msgs.iter().rev().find_map(pick).expect("no such message")
 }
 
-fn last_depth(msgs: &[SensorMessage]) -> idtrack_core::DepthImage {
+fn last_depth(msgs: &[RunMessage]) -> idtrack_core::DepthImage {
     last(msgs, |m| match m {
-        SensorMessage::Depth(d) => Some(d.clone()),
+        RunMessage::Sensor(SensorMessage::Depth(d)) => Some(d.clone()),
         _ => None,
     })
 }
@@ -72,7 +73,7 @@ fn person_appears_at_expected_laser_bearing_and_image_column() {
     let mut sim = Simulator::with_faces(&sc, 3, faces()).unwrap();
     let msgs = collect(&mut sim, &mut Stationary);
     let scan = last(&msgs, |m| match m {
-        SensorMessage::Scan(s) => Some(s.clone()),
+        RunMessage::Sensor(SensorMessage::Scan(s)) => Some(s.clone()),
         _ => None,
     });
     let gt = sim.ground_truth();
@@ -134,21 +135,21 @@ fn person_appears_at_expected_laser_bearing_and_image_column() {
     );
 }
 
-fn digest(msgs: &[SensorMessage]) -> u64 {
+fn digest(msgs: &[RunMessage]) -> u64 {
     let mut h = DefaultHasher::new();
     for m in msgs {
         match m {
-            SensorMessage::Scan(s) => {
+            RunMessage::Sensor(SensorMessage::Scan(s)) => {
                 s.stamp.hash(&mut h);
                 for r in &s.ranges {
                     r.to_bits().hash(&mut h);
                 }
             }
-            SensorMessage::Rgb(i) => {
+            RunMessage::Sensor(SensorMessage::Rgb(i)) => {
                 i.stamp.hash(&mut h);
                 i.data.hash(&mut h);
             }
-            SensorMessage::Depth(d) => {
+            RunMessage::Sensor(SensorMessage::Depth(d)) => {
                 d.stamp.hash(&mut h);
                 match &d.data {
                     DepthData::U16Mm(v) => v.hash(&mut h),
@@ -197,7 +198,10 @@ fn streams_have_own_clocks_and_ground_truth_at_every_stamp() {
             break;
         }
         if first {
-            assert!(matches!(msgs[0], SensorMessage::CameraInfo { .. }));
+            assert!(matches!(
+                msgs[0],
+                RunMessage::Sensor(SensorMessage::CameraInfo { .. })
+            ));
             first = false;
         }
         let stamp = msgs[0].stamp();
@@ -206,11 +210,17 @@ fn streams_have_own_clocks_and_ground_truth_at_every_stamp() {
         assert!(msgs.iter().all(|m| m.stamp() == stamp));
         let has_gt = msgs
             .iter()
-            .any(|m| matches!(m, SensorMessage::GroundTruth(g) if g.stamp == stamp));
+            .any(|m| matches!(m, RunMessage::GroundTruth(g) if g.stamp == stamp));
         assert!(has_gt, "ground truth at {stamp}");
-        let s = msgs.iter().any(|m| matches!(m, SensorMessage::Scan(_)));
-        let r = msgs.iter().any(|m| matches!(m, SensorMessage::Rgb(_)));
-        let d = msgs.iter().any(|m| matches!(m, SensorMessage::Depth(_)));
+        let s = msgs
+            .iter()
+            .any(|m| matches!(m, RunMessage::Sensor(SensorMessage::Scan(_))));
+        let r = msgs
+            .iter()
+            .any(|m| matches!(m, RunMessage::Sensor(SensorMessage::Rgb(_))));
+        let d = msgs
+            .iter()
+            .any(|m| matches!(m, RunMessage::Sensor(SensorMessage::Depth(_))));
         assert_eq!(r, d, "depth is aligned with colour");
         if s {
             scans.push(stamp.secs_f64());
@@ -253,7 +263,7 @@ fn every_scenario_runs_to_the_end() {
         let mut still: Vec<((f64, f64), f64, f64)> =
             vec![((f64::NAN, f64::NAN), 0.0, 0.0); n_people];
         sim.run_to_end(&mut ctrl, |m| {
-            if let SensorMessage::GroundTruth(g) = m {
+            if let RunMessage::GroundTruth(g) = m {
                 gts += 1;
                 let t = g.stamp.secs_f64();
                 for (i, p) in g.people.iter().enumerate() {
@@ -373,7 +383,7 @@ fn laser_returns_lie_on_legs_of_every_visible_person() {
     while !sim.is_done() {
         let msgs = sim.step(&mut ctrl);
         let Some(scan) = msgs.iter().find_map(|m| match m {
-            SensorMessage::Scan(s) => Some(s),
+            RunMessage::Sensor(SensorMessage::Scan(s)) => Some(s),
             _ => None,
         }) else {
             continue;
@@ -459,7 +469,7 @@ fn faces_pasted_only_when_facing_and_depth_matches_distance() {
     while !sim.is_done() {
         let msgs = sim.step(&mut ctrl);
         let Some(rgb) = msgs.iter().find_map(|m| match m {
-            SensorMessage::Rgb(i) => Some(i),
+            RunMessage::Sensor(SensorMessage::Rgb(i)) => Some(i),
             _ => None,
         }) else {
             continue;
@@ -467,7 +477,7 @@ fn faces_pasted_only_when_facing_and_depth_matches_distance() {
         let depth = msgs
             .iter()
             .find_map(|m| match m {
-                SensorMessage::Depth(d) => Some(d),
+                RunMessage::Sensor(SensorMessage::Depth(d)) => Some(d),
                 _ => None,
             })
             .unwrap();
@@ -597,9 +607,11 @@ fn missing_face_photos_give_plain_heads_and_a_count() {
     let sc = small("exp1", 2.0);
     let mut sim = Simulator::with_faces(&sc, 1, Arc::new(FaceSet::plain_heads())).unwrap();
     let msgs = collect(&mut sim, &mut Stationary);
-    assert!(msgs.iter().any(|m| matches!(m, SensorMessage::Rgb(_))));
+    assert!(msgs
+        .iter()
+        .any(|m| matches!(m, RunMessage::Sensor(SensorMessage::Rgb(_)))));
     for m in &msgs {
-        if let SensorMessage::GroundTruth(g) = m {
+        if let RunMessage::GroundTruth(g) = m {
             assert!(g.people.iter().all(|p| !p.face_visible));
         }
     }

@@ -17,7 +17,7 @@
 //!
 //! Then the leg probability of the clean leg segments by range (how far the simulated legs are from
 //! what the forest learned), and the same for the target.
-use idtrack_core::{LegDetection, SensorMessage};
+use idtrack_core::{LegDetection, RunMessage, SensorMessage};
 use idtrack_track::{
     compute_features, pair_legs, segment_scan, LegClassifier, PersonTracker, SegmentConfig,
     TrackerConfig,
@@ -83,13 +83,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     while !sim.is_done() && sim.time() < t1 {
         let msgs = sim.step(&mut ctl);
         let Some(scan) = msgs.iter().find_map(|m| match m {
-            SensorMessage::Scan(s) => Some(s.clone()),
+            RunMessage::Sensor(SensorMessage::Scan(s)) => Some(s.clone()),
             _ => None,
         }) else {
             continue;
         };
         let Some(gt) = msgs.iter().find_map(|m| match m {
-            SensorMessage::GroundTruth(g) if g.stamp == scan.stamp => Some(g.clone()),
+            RunMessage::GroundTruth(g) if g.stamp == scan.stamp => Some(g.clone()),
             _ => None,
         }) else {
             continue;

@@ -7,7 +7,7 @@
 //! as often as a user would load them.
 #![cfg(feature = "face")]
 
-use idtrack_core::testdata::data_file;
+use idtrack_testdata::data_file;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -4,7 +4,7 @@
 //! message; with `CI=true` it fails.
 #![cfg(feature = "face")]
 
-use idtrack_core::testdata::data_file;
+use idtrack_testdata::data_file;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 

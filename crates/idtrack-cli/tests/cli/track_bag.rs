@@ -4,8 +4,7 @@ use crate::common::{failed, idtrack, succeeded};
 
 #[test]
 fn track_bag_on_the_leg_tracker_demo() {
-    let bag =
-        idtrack_core::testdata::data_file("leg_tracker/demo_stationary_simple_environment.bag");
+    let bag = idtrack_testdata::data_file("leg_tracker/demo_stationary_simple_environment.bag");
     let dir = std::env::temp_dir().join(format!("idtrack-track-bag-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("tracks.csv");
@@ -72,7 +71,7 @@ fn track_bag_on_the_leg_tracker_demo() {
 
 #[test]
 fn committed_leg_model_on_held_out_real_data() {
-    let dir = idtrack_core::testdata::data_file("leg_tracker");
+    let dir = idtrack_testdata::data_file("leg_tracker");
     let out = idtrack()
         .args(["legs", "eval", "--data"])
         .arg(&dir)
@@ -141,7 +140,7 @@ fn crop(
 /// resolutions; `track-bag` must find the people each scanner can see, using the run's odometry.
 #[test]
 fn track_bag_on_mcap_runs_of_any_field_of_view() {
-    use idtrack_core::SensorMessage;
+    use idtrack_core::{RunMessage, SensorMessage};
     let mut sc = idtrack_sim::Scenario::builtin("exp3").unwrap();
     sc.camera.enabled = false;
     let mut sim = idtrack_sim::Simulator::new(&sc, 3).unwrap();
@@ -165,10 +164,10 @@ fn track_bag_on_mcap_runs_of_any_field_of_view() {
         let mut gt_at = std::collections::BTreeMap::new();
         for m in &msgs {
             match m {
-                SensorMessage::Scan(s) => w
-                    .write(&SensorMessage::Scan(crop(s, half, step, rev)))
+                RunMessage::Sensor(SensorMessage::Scan(s)) => w
+                    .write(&SensorMessage::Scan(crop(s, half, step, rev)).into())
                     .unwrap(),
-                SensorMessage::GroundTruth(g) => {
+                RunMessage::GroundTruth(g) => {
                     gt_at.insert(g.stamp.nanos(), g.clone());
                     w.write(m).unwrap();
                 }
@@ -204,7 +203,7 @@ fn track_bag_on_mcap_runs_of_any_field_of_view() {
         for (stamp, g) in &gt_at {
             if !msgs
                 .iter()
-                .any(|m| matches!(m, SensorMessage::Scan(s) if s.stamp.nanos() == *stamp))
+                .any(|m| matches!(m, RunMessage::Sensor(SensorMessage::Scan(s)) if s.stamp.nanos() == *stamp))
             {
                 continue;
             }

@@ -4,7 +4,8 @@
 #![allow(dead_code)]
 
 use idtrack_core::{
-    ControlInput, Controller, FollowCommand, GroundTruthFrame, SensorMessage, Stamp, Twist,
+    ControlInput, Controller, FollowCommand, GroundTruthFrame, RunMessage, SensorMessage, Stamp,
+    Twist,
 };
 use idtrack_experiments::face_model::FaceModelParams;
 use idtrack_experiments::runner::{gallery_names, ModelFaces, SimFaceSource};
@@ -61,9 +62,6 @@ impl Controller for Rig {
         if let SensorMessage::CameraInfo { info, .. } = msg {
             self.camera = Some(CameraGeometry::new(*info, self.mount));
         }
-        if matches!(msg, SensorMessage::GroundTruth(_)) {
-            return None;
-        }
         let cmd = self.robot.on_message(msg);
         if cmd.is_some() {
             self.last_command = cmd;
@@ -99,13 +97,13 @@ pub fn exp_and_method(
 }
 
 /// The ground truth of a simulator step, and the stamp of its scan if it had one.
-pub fn truth_and_scan(msgs: &[SensorMessage]) -> Option<(&GroundTruthFrame, Option<Stamp>)> {
+pub fn truth_and_scan(msgs: &[RunMessage]) -> Option<(&GroundTruthFrame, Option<Stamp>)> {
     let gt = msgs.iter().find_map(|m| match m {
-        SensorMessage::GroundTruth(g) => Some(g),
+        RunMessage::GroundTruth(g) => Some(g),
         _ => None,
     })?;
     let scan = msgs.iter().find_map(|m| match m {
-        SensorMessage::Scan(s) => Some(s.stamp),
+        RunMessage::Sensor(SensorMessage::Scan(s)) => Some(s.stamp),
         _ => None,
     });
     Some((gt, scan))

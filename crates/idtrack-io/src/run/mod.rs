@@ -28,11 +28,13 @@ pub mod topics {
     pub const DEPTH: &str = "/camera/aligned_depth_to_color/image_raw";
     /// `sensor_msgs/CameraInfo` of the colour (and aligned depth) image.
     pub const CAMERA_INFO: &str = "/camera/color/camera_info";
-    /// JSON `idtrack/RobotState`: true pose, odometry pose and twist (authoritative).
+    /// JSON `idtrack/Odometry`: odometry pose and twist (authoritative; older runs also hold the
+    /// true pose here, which readers ignore: it is in `/ground_truth`).
     pub const ROBOT_STATE: &str = "/robot_state";
     /// `nav_msgs/Odometry` copy of the odometry pose and twist, for viewing only (not read back).
     pub const ODOM: &str = "/odom";
-    /// `tf2_msgs/TFMessage`: `world` -> `base_link` from the true robot pose, for viewing only.
+    /// `tf2_msgs/TFMessage`: `world` -> `base_link` from the ground truth's robot pose, for
+    /// viewing only.
     pub const TF: &str = "/tf";
     /// `tf2_msgs/TFMessage`: sensor mounts (`base_link` -> `laser`, -> `camera_color_optical_frame`),
     /// written by [`super::RunWriter::write_mounts`], for viewing only.
@@ -110,7 +112,7 @@ impl Stream {
             Stream::Tf | Stream::TfStatic => {
                 ros("tf2_msgs/TFMessage", ros1::tf_message_definition())
             }
-            Stream::RobotState => js("idtrack/RobotState", robot_state_schema()),
+            Stream::RobotState => js("idtrack/Odometry", robot_state_schema()),
             Stream::GroundTruth => js("idtrack/GroundTruthFrame", ground_truth_schema()),
         }
     }
@@ -129,15 +131,14 @@ fn pose2d_schema(what: &str) -> serde_json::Value {
     })
 }
 
-/// JSON Schema of `/robot_state` (serde form of `idtrack_core::RobotState`).
+/// JSON Schema of `/robot_state` (serde form of `idtrack_core::Odometry`).
 pub fn robot_state_schema() -> serde_json::Value {
     json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "idtrack/RobotState",
+        "title": "idtrack/Odometry",
         "type": "object",
         "properties": {
             "stamp": {"type": "integer", "description": "nanoseconds since the run's epoch"},
-            "pose": pose2d_schema("true pose in the world frame"),
             "odom": pose2d_schema("odometry pose (may drift from the true pose)"),
             "twist": {
                 "type": "object",
@@ -149,7 +150,7 @@ pub fn robot_state_schema() -> serde_json::Value {
                 "required": ["linear", "angular"]
             }
         },
-        "required": ["stamp", "pose", "odom", "twist"]
+        "required": ["stamp", "odom", "twist"]
     })
 }
 

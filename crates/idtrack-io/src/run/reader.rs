@@ -1,11 +1,11 @@
-//! [`RunReader`]: replays a recorded run as [`SensorMessage`]s.
+//! [`RunReader`]: replays a recorded run as [`RunMessage`]s.
 
 use super::topics;
 use crate::bag::TopicInfo;
 use crate::error::{DecodeError, IoError};
 use crate::mcap_file::McapFile;
 use crate::ros1;
-use idtrack_core::{GroundTruthFrame, RobotState, SensorMessage, Stamp};
+use idtrack_core::{GroundTruthFrame, Odometry, RunMessage, SensorMessage, Stamp};
 use mcap::sans_io::indexed_reader::IndexedReader;
 use std::collections::HashMap;
 use std::path::Path;
@@ -44,8 +44,8 @@ fn json_err(e: serde_json::Error) -> DecodeError {
     DecodeError::new("json", e.to_string())
 }
 
-fn decode(d: Decoder, log_time: u64, data: &[u8]) -> Result<SensorMessage, DecodeError> {
-    Ok(match d {
+fn decode(d: Decoder, log_time: u64, data: &[u8]) -> Result<RunMessage, DecodeError> {
+    let sensor = match d {
         Decoder::Scan => SensorMessage::Scan(ros1::decode_laser_scan(data)?.1),
         Decoder::Rgb => SensorMessage::Rgb(ros1::decode_image(data)?.to_rgb()?),
         Decoder::Depth => SensorMessage::Depth(ros1::decode_image(data)?.to_depth()?),
@@ -56,20 +56,26 @@ fn decode(d: Decoder, log_time: u64, data: &[u8]) -> Result<SensorMessage, Decod
                 info,
             }
         }
-        Decoder::CmdVel => SensorMessage::Command {
-            stamp: Stamp::from_nanos(log_time as i64),
-            twist: ros1::decode_twist(data)?,
-        },
+        // Older runs also stored the true pose here; it is in `/ground_truth` too, and ignored.
         Decoder::RobotState => {
-            SensorMessage::Robot(serde_json::from_slice::<RobotState>(data).map_err(json_err)?)
+            SensorMessage::Odometry(serde_json::from_slice::<Odometry>(data).map_err(json_err)?)
         }
-        Decoder::GroundTruth => SensorMessage::GroundTruth(
-            serde_json::from_slice::<GroundTruthFrame>(data).map_err(json_err)?,
-        ),
-    })
+        Decoder::CmdVel => {
+            return Ok(RunMessage::Command {
+                stamp: Stamp::from_nanos(log_time as i64),
+                twist: ros1::decode_twist(data)?,
+            })
+        }
+        Decoder::GroundTruth => {
+            return Ok(RunMessage::GroundTruth(
+                serde_json::from_slice::<GroundTruthFrame>(data).map_err(json_err)?,
+            ))
+        }
+    };
+    Ok(RunMessage::Sensor(sensor))
 }
 
-/// Reads a run back as [`SensorMessage`]s in log-time order (ties in recording order), one chunk
+/// Reads a run back as [`RunMessage`]s in log-time order (ties in recording order), one chunk
 /// in memory at a time. Channels it does not know (and `/odom`) are skipped.
 pub struct RunReader {
     file: McapFile,
@@ -122,13 +128,13 @@ impl RunReader {
     }
 
     /// Reads the whole run into memory.
-    pub fn read_all(path: impl AsRef<Path>) -> Result<Vec<SensorMessage>, IoError> {
+    pub fn read_all(path: impl AsRef<Path>) -> Result<Vec<RunMessage>, IoError> {
         RunReader::open(path)?.collect()
     }
 }
 
 impl Iterator for RunReader {
-    type Item = Result<SensorMessage, IoError>;
+    type Item = Result<RunMessage, IoError>;
 
     fn next(&mut self) -> Option<Self::Item> {
         if self.done {

@@ -4,7 +4,7 @@ use super::{Stream, FORMAT_VERSION, METADATA_NAME, STREAMS};
 use crate::error::IoError;
 use crate::mcap_file::FOOTER_LEN;
 use crate::ros1;
-use idtrack_core::{Frame, GroundTruthFrame, SensorMessage, Stamp};
+use idtrack_core::{Frame, GroundTruthFrame, RunMessage, SensorMessage, Stamp};
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
@@ -265,16 +265,48 @@ impl RunWriter {
     /// Records one message. Refuses (with an error naming the message) what could not be read back
     /// exactly: stamps outside ROS time (negative, or after 2106), images whose buffer does not
     /// match their size, non-finite poses or ground truth (JSON has no NaN).
-    pub fn write(&mut self, msg: &SensorMessage) -> Result<(), IoError> {
+    pub fn write(&mut self, msg: &RunMessage) -> Result<(), IoError> {
+        let stamp = msg.stamp();
+        match msg {
+            RunMessage::Sensor(m) => self.write_sensor(m),
+            RunMessage::GroundTruth(g) => {
+                let what = "ground truth";
+                let time = self.ros_time(what, stamp)?;
+                if let Some(field) = non_finite_ground_truth(g) {
+                    return Err(self.unrecordable(what, stamp, format!("`{field}` is not finite")));
+                }
+                let b = serde_json::to_vec(g).expect("GroundTruthFrame serialises");
+                self.put(Stream::GroundTruth, stamp, b)?;
+                if self.viewer_topics {
+                    let tf = ros1::Transform {
+                        parent: Frame::World.ros_name(),
+                        child: Frame::Base.ros_name(),
+                        iso: g.robot.iso3(),
+                    };
+                    self.put(Stream::Tf, stamp, ros1::encode_tf(&[tf], time))?;
+                }
+                Ok(())
+            }
+            RunMessage::Command { twist, .. } => {
+                self.ros_time("command", stamp)?;
+                let b = ros1::encode_twist(twist);
+                self.put(Stream::CmdVel, stamp, b)
+            }
+        }
+    }
+
+    /// The ROS time of `stamp`, or the error naming the message whose stamp ROS cannot hold.
+    fn ros_time(&self, what: &'static str, stamp: Stamp) -> Result<(u32, u32), IoError> {
+        ros1::ros_time(stamp).ok_or_else(|| {
+            self.unrecordable(what, stamp, "stamp outside ROS time (0 ..= 2^32 s)".into())
+        })
+    }
+
+    /// Records one sensor message; see [`RunWriter::write`].
+    pub fn write_sensor(&mut self, msg: &SensorMessage) -> Result<(), IoError> {
         let stamp = msg.stamp();
         let what = kind_name(msg);
-        let Some(time) = ros1::ros_time(stamp) else {
-            return Err(self.unrecordable(
-                what,
-                stamp,
-                "stamp outside ROS time (0 ..= 2^32 s)".into(),
-            ));
-        };
+        let time = self.ros_time(what, stamp)?;
         let cam = Frame::CameraOptical.ros_name();
         match msg {
             SensorMessage::Scan(s) => {
@@ -309,40 +341,22 @@ impl RunWriter {
                     ros1::encode_camera_info(info, self.next_seq(Stream::CameraInfo), time, cam);
                 self.put(Stream::CameraInfo, stamp, b)
             }
-            SensorMessage::Robot(r) => {
-                let vals = r.values();
-                if vals.iter().any(|v| !v.is_finite()) {
+            SensorMessage::Odometry(r) => {
+                if r.values().iter().any(|v| !v.is_finite()) {
                     return Err(self.unrecordable(
                         what,
                         stamp,
                         format!("non-finite value in {r:?}"),
                     ));
                 }
-                let b = serde_json::to_vec(r).expect("RobotState serialises");
+                let b = serde_json::to_vec(r).expect("Odometry serialises");
                 self.put(Stream::RobotState, stamp, b)?;
                 if self.viewer_topics {
                     let b =
                         ros1::encode_odometry(&r.odom, &r.twist, self.next_seq(Stream::Odom), time);
                     self.put(Stream::Odom, stamp, b)?;
-                    let tf = ros1::Transform {
-                        parent: Frame::World.ros_name(),
-                        child: Frame::Base.ros_name(),
-                        iso: r.pose.iso3(),
-                    };
-                    self.put(Stream::Tf, stamp, ros1::encode_tf(&[tf], time))?;
                 }
                 Ok(())
-            }
-            SensorMessage::GroundTruth(g) => {
-                if let Some(field) = non_finite_ground_truth(g) {
-                    return Err(self.unrecordable(what, stamp, format!("`{field}` is not finite")));
-                }
-                let b = serde_json::to_vec(g).expect("GroundTruthFrame serialises");
-                self.put(Stream::GroundTruth, stamp, b)
-            }
-            SensorMessage::Command { twist, .. } => {
-                let b = ros1::encode_twist(twist);
-                self.put(Stream::CmdVel, stamp, b)
             }
         }
     }
@@ -466,9 +480,7 @@ fn kind_name(m: &SensorMessage) -> &'static str {
         SensorMessage::Rgb(_) => "rgb image",
         SensorMessage::Depth(_) => "depth image",
         SensorMessage::CameraInfo { .. } => "camera info",
-        SensorMessage::Robot(_) => "robot state",
-        SensorMessage::GroundTruth(_) => "ground truth",
-        SensorMessage::Command { .. } => "command",
+        SensorMessage::Odometry(_) => "odometry",
     }
 }
 

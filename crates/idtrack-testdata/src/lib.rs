@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 /// The repository's `data/` folder (`<workspace>/data`).
 pub fn data_dir() -> PathBuf {
-    // crates/idtrack-core -> workspace root.
+    // crates/idtrack-testdata -> workspace root.
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data")
 }
 
