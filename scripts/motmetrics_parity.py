@@ -102,7 +102,7 @@ def py_positions(gt, hyp, thr):
 def rust_metrics(binary, gt, hyp, fmt, thr):
     flag = "--iou" if fmt == "motchallenge" else "--max-dist"
     out = subprocess.run(
-        [binary, "eval", "--gt", gt, "--hyp", hyp, "--format", fmt, flag, repr(thr), "--json"],
+        [binary, "eval", "--gt", gt, "--hyp", hyp, "--format", fmt, flag, repr(thr), "--json", "-"],
         capture_output=True, text=True,
     )
     if out.returncode != 0:
@@ -335,7 +335,7 @@ def cmd_py_eval(a):
 
 def cmd_bench(a):
     gt, hyp = os.path.join(a.dir, "gt.csv"), os.path.join(a.dir, "hyp.csv")
-    rust_cmd = [a.idtrack, "eval", "--gt", gt, "--hyp", hyp, "--format", "positions", "--json"]
+    rust_cmd = [a.idtrack, "eval", "--gt", gt, "--hyp", hyp, "--format", "positions", "--json", "-"]
     py_cmd = [sys.executable, os.path.abspath(__file__), "py-eval", "--gt", gt, "--hyp", hyp,
               "--format", "positions"]
 

@@ -36,9 +36,10 @@ pub struct EvalArgs {
     /// Also score this named person alone (positions files with a `name` column).
     #[arg(long)]
     pub target: Option<String>,
-    /// Print one JSON object with py-motmetrics' metric names instead of a table.
-    #[arg(long)]
-    pub json: bool,
+    /// Also write one JSON object with py-motmetrics' metric names to this file (`-`: print it
+    /// instead of the table).
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<std::path::PathBuf>,
 }
 
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
@@ -53,10 +54,12 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         target: a.target,
     };
     let report = evaluate_files(&a.gt, &a.hyp, &opts).context("idtrack eval")?;
-    if a.json {
-        println!("{}", serde_json::to_string(&report.to_json())?);
-    } else {
+    let stdout_json = a.json.as_deref().is_some_and(|j| j.as_os_str() == "-");
+    if !stdout_json {
         print!("{}", report.table());
+    }
+    if let Some(j) = &a.json {
+        crate::output::write_text(j, &(serde_json::to_string(&report.to_json())? + "\n"))?;
     }
     Ok(())
 }

@@ -85,9 +85,10 @@ pub enum FaceCommand {
         gallery: PathBuf,
         #[arg(required = true)]
         images: Vec<PathBuf>,
-        /// Print one JSON array per image: `{"name", "score", "box": [x, y, w, h], "landmarks"}`.
-        #[arg(long)]
-        json: bool,
+        /// Also write one JSON array per image and line, each face `{"name", "score", "box":
+        /// [x, y, w, h], "landmarks"}`, to this file (`-`: print them instead of the summary).
+        #[arg(long, value_name = "PATH")]
+        json: Option<PathBuf>,
         /// Write the image with boxes, names and scores (several images: `OUT_<image>.png`).
         #[arg(long)]
         draw: Option<PathBuf>,
@@ -330,10 +331,12 @@ mod imp {
                 } else {
                     None
                 };
+                let stdout_json = json.as_deref().is_some_and(|j| j.as_os_str() == "-");
+                let mut json_lines = String::new();
                 for p in &images {
                     let img = load_rgb(p, Stamp::ZERO)?;
                     let faces = rec.recognise_detailed(&img)?;
-                    if json {
+                    if json.is_some() {
                         let arr: Vec<serde_json::Value> = faces
                             .iter()
                             .map(|f| {
@@ -346,8 +349,9 @@ mod imp {
                                 })
                             })
                             .collect();
-                        println!("{}", serde_json::Value::Array(arr));
-                    } else {
+                        json_lines += &format!("{}\n", serde_json::Value::Array(arr));
+                    }
+                    if !stdout_json {
                         println!("{}: {} faces", p.display(), faces.len());
                         for f in &faces {
                             let b = f.detection.bbox;
@@ -372,6 +376,9 @@ mod imp {
                             .with_context(|| format!("{}: cannot write", out.display()))?;
                         eprintln!("wrote {}", out.display());
                     }
+                }
+                if let Some(j) = &json {
+                    crate::output::write_text(j, &json_lines)?;
                 }
                 Ok(())
             }

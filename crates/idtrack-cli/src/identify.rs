@@ -80,8 +80,9 @@ pub struct IdentifyArgs {
     /// The person to score as the target (target-correct frames), when there is ground truth.
     #[arg(long)]
     pub target: Option<String>,
-    /// Also write the counts and, with ground truth, the metrics as JSON.
-    #[arg(long)]
+    /// Also write the counts and, with ground truth, the metrics as JSON to this file (`-`:
+    /// standard output).
+    #[arg(long, value_name = "PATH")]
     pub json: Option<PathBuf>,
 }
 
@@ -314,8 +315,7 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
             "diagnostics": pipeline.diagnostics(),
             "metrics": metrics,
         });
-        std::fs::write(j, serde_json::to_string_pretty(&v)? + "\n")
-            .with_context(|| format!("writing {}", j.display()))?;
+        crate::output::write_text(j, &(serde_json::to_string_pretty(&v)? + "\n"))?;
     }
     println!("wrote {}", a.out.display());
     Ok(())

@@ -8,6 +8,7 @@ mod experiments;
 mod face;
 #[cfg(feature = "face")]
 mod identify;
+mod output;
 mod sim;
 mod track;
 

@@ -74,7 +74,7 @@ const TEST: &[(&str, &[&str])] = &[
 
 fn identify_json(gallery: &Path, images: &[PathBuf], extra: &[&str]) -> Vec<Vec<String>> {
     let out = face("identify", gallery)
-        .arg("--json")
+        .args(["--json", "-"])
         .args(extra)
         .args(images)
         .output()
@@ -266,7 +266,7 @@ fn bad_galleries_and_images_are_clear_errors() {
     let bad = dir.join("corrupt.gallery");
     std::fs::write(&bad, b"this is not a gallery at all, just text").unwrap();
     for args in [
-        vec!["face", "identify", "--json", "--gallery"],
+        vec!["face", "identify", "--json", "-", "--gallery"],
         vec!["face", "list", "--gallery"],
         vec!["face", "forget", "--gallery"],
     ] {
