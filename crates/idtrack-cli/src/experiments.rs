@@ -126,8 +126,10 @@ pub struct CalibrateArgs {
     /// ground-truth controller.
     #[arg(long, value_delimiter = ',')]
     pub drive: Vec<String>,
+    /// Face gallery from `idtrack face enroll` (default: enrol the built-in photos' people now).
     #[arg(long)]
     pub gallery: Option<PathBuf>,
+    /// Directory of the face models (default: `idtrack models install`'s).
     #[arg(long)]
     pub models_dir: Option<PathBuf>,
 }

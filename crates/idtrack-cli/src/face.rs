@@ -51,8 +51,10 @@ pub enum FaceCommand {
     /// Either `--person NAME IMAGE...` or `--folder DIR` with one `<name>/` subfolder of images per
     /// person. The largest face of each image is used.
     Enroll {
+        /// The gallery file (created if missing; enrolling a known name adds embeddings).
         #[arg(long)]
         gallery: PathBuf,
+        /// The person the images show.
         #[arg(long, conflicts_with = "folder", requires = "images")]
         person: Option<String>,
         /// A folder of `<name>/` subfolders.
@@ -70,19 +72,24 @@ pub enum FaceCommand {
     },
     /// Remove a person from a gallery.
     Forget {
+        /// The gallery file.
         #[arg(long)]
         gallery: PathBuf,
+        /// The person to remove.
         name: String,
     },
     /// Show who is enrolled.
     List {
+        /// The gallery file.
         #[arg(long)]
         gallery: PathBuf,
     },
     /// Find and name every face in images.
     Identify {
+        /// The gallery file.
         #[arg(long)]
         gallery: PathBuf,
+        /// Images (JPEG or PNG).
         #[arg(required = true)]
         images: Vec<PathBuf>,
         /// Also write one JSON array per image and line, each face `{"name", "score", "box":
@@ -105,8 +112,10 @@ pub enum FaceCommand {
     /// Without `--labelled`, leave-one-out within the gallery; with it, every face of a folder of
     /// `<name>/` subfolders (people not in the gallery count as impostors).
     Threshold {
+        /// The gallery file.
         #[arg(long)]
         gallery: PathBuf,
+        /// A folder of `<name>/` subfolders of labelled images to measure on.
         #[arg(long)]
         labelled: Option<PathBuf>,
         /// Store the chosen threshold in the gallery.
