@@ -172,9 +172,7 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
         idtrack_experiments::real_faces::recogniser(a.gallery.as_deref(), a.models_dir.as_deref())?;
     let mut pipeline = Pipeline::new(&cfg)?.with_faces(Box::new(rec));
     let mut scorer = RunScorer::new(a.target.clone())?;
-    let mut out = std::io::BufWriter::new(
-        std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?,
-    );
+    let mut out = crate::output::OutputFile::create(&a.out)?;
     writeln!(out, "stamp_ns,name,track_id,x,y,z,name_confidence")?;
     let write_rows = |out: &mut dyn Write, people: &[IdentifiedPerson]| -> Result<u64> {
         for p in people {
@@ -199,6 +197,15 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
     // Each scan's people are read once every message of its stamp is in (as the experiments do
     // at the end of a simulator step), and scored with its ground truth.
+    // The bar counts scans: an idtrack run's are on its own topic.
+    let scans_total = idtrack_io::list_topics_any(&a.input)
+        .ok()
+        .and_then(|ts| {
+            ts.into_iter()
+                .find(|t| t.topic == a.scan_topic || t.topic == idtrack_io::topics::SCAN)
+        })
+        .map_or(0, |t| t.count);
+    let bar = crate::progress::bar(scans_total, "scans", a.input.display().to_string(), false);
     let read = idtrack_io::for_each_message(&a.input, &streams(&a), |msg| -> Result<()> {
         let msg = match msg {
             RunMessage::Sensor(m) => m,
@@ -221,6 +228,7 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
         };
         if matches!(msg, SensorMessage::Scan(_)) {
             n.scans += 1;
+            bar.inc(1);
         }
         if let Some(o) = pipeline.push(&msg) {
             n.rows += write_rows(&mut out, &o.people)?;
@@ -238,7 +246,8 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
     if let Some(o) = pipeline.flush() {
         n.rows += write_rows(&mut out, &o.people)?;
     }
-    out.flush()?;
+    out.commit()?;
+    bar.finish_and_clear();
     let f = &pipeline.face_stats;
     n.images = f.images;
     n.images_recognised = f.images_recognised;

@@ -9,6 +9,7 @@ mod face;
 #[cfg(feature = "face")]
 mod identify;
 mod output;
+mod progress;
 mod sim;
 mod track;
 

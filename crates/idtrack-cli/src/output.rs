@@ -1,9 +1,52 @@
-//! Where a command's machine-readable output goes: `--json PATH` writes PATH whole or not at all
-//! (a temporary file beside it, renamed into place), `--json -` prints to standard output. Every
-//! command that has `--json` takes it this way.
+//! Where a command's output files go: each is written beside its destination and renamed into
+//! place when complete, so a failed or interrupted run leaves the old file or none, never half a
+//! file. `--json PATH` works this way in every command; `--json -` prints to standard output.
 use anyhow::Context;
-use std::io::Write;
-use std::path::Path;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// An output file being written; it appears at its path only on [`OutputFile::commit`].
+pub struct OutputFile {
+    dest: PathBuf,
+    w: BufWriter<tempfile::NamedTempFile>,
+}
+
+impl OutputFile {
+    pub fn create(dest: &Path) -> anyhow::Result<OutputFile> {
+        let dir = match dest.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let tmp = tempfile::NamedTempFile::new_in(dir)
+            .with_context(|| format!("creating {} (a temporary file beside it)", dest.display()))?;
+        Ok(OutputFile {
+            dest: dest.to_path_buf(),
+            w: BufWriter::new(tmp),
+        })
+    }
+
+    /// Flush and move the file into place.
+    pub fn commit(self) -> anyhow::Result<()> {
+        let dest = self.dest;
+        let tmp = self
+            .w
+            .into_inner()
+            .map_err(|e| e.into_error())
+            .with_context(|| format!("writing {}", dest.display()))?;
+        tmp.persist(&dest)
+            .with_context(|| format!("writing {}", dest.display()))?;
+        Ok(())
+    }
+}
+
+impl Write for OutputFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.w.write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.w.flush()
+    }
+}
 
 /// Write `text` to `dest`, or to standard output when `dest` is `-`.
 pub fn write_text(dest: &Path, text: &str) -> anyhow::Result<()> {
@@ -12,15 +55,8 @@ pub fn write_text(dest: &Path, text: &str) -> anyhow::Result<()> {
         out.write_all(text.as_bytes())?;
         return Ok(out.flush()?);
     }
-    let dir = match dest.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("creating a temporary file beside {}", dest.display()))?;
-    tmp.write_all(text.as_bytes())
+    let mut f = OutputFile::create(dest)?;
+    f.write_all(text.as_bytes())
         .with_context(|| format!("writing {}", dest.display()))?;
-    tmp.persist(dest)
-        .with_context(|| format!("writing {}", dest.display()))?;
-    Ok(())
+    f.commit()
 }

@@ -163,19 +163,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     };
     snap_times.sort_by(f64::total_cmp);
     let mut snap_i = 0usize;
-    let bar = if a.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new((sc.duration_s * 10.0) as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} {msg} [{bar:40}] {pos}/{len} (0.1 s) {elapsed} eta {eta}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b.set_message(format!("{} seed {}", sc.name, a.seed));
-        b
-    };
+    let bar = crate::progress::bar(
+        (sc.duration_s * 10.0) as u64,
+        "(0.1 s)",
+        format!("{} seed {}", sc.name, a.seed),
+        a.quiet,
+    );
     let started = Instant::now();
     let mut counts = [0u64; 7];
     let mut last_rgb = None;

@@ -261,4 +261,6 @@ fn bad_recordings_and_options_are_clear_errors() {
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
     let err = identify_fails(&cut, &[], &dir);
     assert!(err.contains("cut.mcap"), "{err}");
+    // A failed run leaves no output, not a CSV with a header and no rows.
+    assert!(!dir.join("o.csv").exists());
 }
