@@ -4,6 +4,13 @@
 //! magic `IDTKGALL`, format version (u32 LE), payload length (u64 LE), SHA-256 of the payload, then
 //! the payload as JSON. It is written to a temporary file in the same directory with owner-only
 //! permissions and renamed over the old one, so a crash never leaves half a gallery.
+//!
+//! Changes go through [`Gallery::update`], which holds an advisory lock (`flock`, on a
+//! `.<name>.lock` file beside the gallery) from the read to the rename: two enrolments at once
+//! both survive, and a `forget` is never undone by an enrolment that read the file before it.
+//!
+//! Per person the gallery keeps the enrolment time and an optional expiry; expired people are
+//! not recognised, and [`Gallery::prune`] removes them. Names follow [`validate_name`].
 
 use crate::embed::{cosine, l2_normalise, EmbedderKind};
 use anyhow::{bail, Context, Result};
@@ -50,6 +57,118 @@ pub struct Gallery {
     #[serde(default)]
     pub classifier: ClassifierKind,
     pub people: BTreeMap<String, Vec<Vec<f32>>>,
+    /// Enrolment time and expiry per person (absent in galleries written before these were kept:
+    /// such people have no known enrolment time and never expire).
+    #[serde(default)]
+    pub records: BTreeMap<String, PersonRecord>,
+}
+
+/// What the gallery keeps about a person besides the embeddings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct PersonRecord {
+    /// When the person was first enrolled, Unix seconds (UTC).
+    pub enrolled_at: Option<u64>,
+    /// From this time (Unix seconds, UTC) on the person is not recognised and [`Gallery::prune`]
+    /// removes them; `None`: never.
+    pub expires_at: Option<u64>,
+}
+
+/// Longest person name, in characters.
+pub const MAX_NAME_CHARS: usize = 64;
+
+/// Checks a person name (after trimming spaces) and returns it trimmed. The rule: 1 to
+/// [`MAX_NAME_CHARS`] characters, each a letter or digit (any script) or one of `_ - . '` and
+/// space; no `..`; not `unknown`. Names end up in CSV cells, JSON, file names and one-line
+/// listings, so separators (`,` `"` `/` `\\`), quotes and control characters are refused.
+pub fn validate_name(name: &str) -> Result<&str> {
+    let name = name.trim_matches(' ');
+    let n = name.chars().count();
+    if n == 0 {
+        bail!("person name is empty");
+    }
+    if n > MAX_NAME_CHARS {
+        bail!("person name is {n} characters long (at most {MAX_NAME_CHARS})");
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_alphanumeric() || matches!(c, '_' | '-' | '.' | '\'' | ' ')))
+    {
+        bail!("person name {name:?} contains {c:?}: use letters, digits, `_`, `-`, `.`, `'` and spaces");
+    }
+    if name.contains("..") {
+        bail!("person name {name:?} contains `..`");
+    }
+    if name == UNKNOWN {
+        bail!("person name `{UNKNOWN}` is reserved for faces the gallery does not know");
+    }
+    Ok(name)
+}
+
+/// Now, Unix seconds.
+pub fn unix_now() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0)
+}
+
+/// Days since 1970-01-01 of a proleptic Gregorian date (Howard Hinnant's `days_from_civil`).
+fn days_from_civil(y: i64, m: u32, d: u32) -> i64 {
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let mp = (m as i64 + 9) % 12;
+    let doy = (153 * mp + 2) / 5 + d as i64 - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    era * 146_097 + doe - 719_468
+}
+
+/// Parses an expiry date `YYYY-MM-DD` as the Unix time of 00:00 UTC that day.
+pub fn parse_date(s: &str) -> Result<u64> {
+    let bad = || anyhow::anyhow!("date `{s}` is not YYYY-MM-DD");
+    let mut it = s.trim().splitn(3, '-');
+    let mut part = |len: usize| -> Result<u32> {
+        let p = it.next().ok_or_else(bad)?;
+        if p.len() != len || !p.bytes().all(|b| b.is_ascii_digit()) {
+            return Err(bad());
+        }
+        p.parse().map_err(|_| bad())
+    };
+    let (y, m, d) = (part(4)?, part(2)?, part(2)?);
+    let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    let days_in = [
+        31,
+        if leap { 29 } else { 28 },
+        31,
+        30,
+        31,
+        30,
+        31,
+        31,
+        30,
+        31,
+        30,
+        31,
+    ];
+    if y < 1970 || !(1..=12).contains(&m) || d == 0 || d > days_in[m as usize - 1] {
+        return Err(bad());
+    }
+    Ok(days_from_civil(y as i64, m, d) as u64 * 86_400)
+}
+
+/// `YYYY-MM-DD` (UTC) of a Unix time, for listings.
+pub fn format_date(unix: u64) -> String {
+    // Inverse of `days_from_civil` (Hinnant's `civil_from_days`).
+    let z = (unix / 86_400) as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}")
 }
 
 /// A classification: the best person, its score, and whether it passed the threshold.
@@ -71,6 +190,7 @@ impl Gallery {
             threshold: None,
             classifier: ClassifierKind::default(),
             people: BTreeMap::new(),
+            records: BTreeMap::new(),
         }
     }
 
@@ -79,18 +199,27 @@ impl Gallery {
             .unwrap_or_else(|| default_threshold(self.embedder))
     }
 
-    /// Adds embeddings for `name` (normalised here). Names are trimmed; `unknown` and empty names
-    /// are refused, as are vectors of the wrong length or with non-finite values.
+    /// Adds embeddings for `name` (normalised here), enrolled now. Names must pass
+    /// [`validate_name`]; vectors of the wrong length or with non-finite values are refused. All
+    /// or nothing: on an error the gallery is unchanged.
     pub fn add(
         &mut self,
         name: &str,
         embeddings: impl IntoIterator<Item = Vec<f32>>,
     ) -> Result<usize> {
-        let name = name.trim();
-        if name.is_empty() || name == UNKNOWN {
-            bail!("gallery: person name `{name}` is not allowed");
-        }
-        let mut n = 0;
+        self.add_at(name, embeddings, unix_now())
+    }
+
+    /// [`Gallery::add`] with the enrolment time given (Unix seconds); a person enrolled before
+    /// keeps the first enrolment time.
+    pub fn add_at(
+        &mut self,
+        name: &str,
+        embeddings: impl IntoIterator<Item = Vec<f32>>,
+        now: u64,
+    ) -> Result<usize> {
+        let name = validate_name(name).context("gallery")?;
+        let mut new = Vec::new();
         for mut e in embeddings {
             if e.len() != self.dim {
                 bail!(
@@ -103,15 +232,70 @@ impl Gallery {
                 bail!("gallery: embedding for `{name}` has non-finite values");
             }
             l2_normalise(&mut e);
-            self.people.entry(name.to_string()).or_default().push(e);
-            n += 1;
+            new.push(e);
         }
+        let n = new.len();
+        if n == 0 {
+            return Ok(0);
+        }
+        self.people.entry(name.to_string()).or_default().extend(new);
+        let r = self.records.entry(name.to_string()).or_default();
+        r.enrolled_at.get_or_insert(now);
         Ok(n)
     }
 
-    /// Removes a person; returns how many embeddings went with them.
+    /// Sets or clears when `name` expires (Unix seconds).
+    pub fn set_expiry(&mut self, name: &str, expires_at: Option<u64>) -> Result<()> {
+        let name = name.trim();
+        if !self.people.contains_key(name) {
+            bail!("gallery: no person named `{name}`");
+        }
+        self.records.entry(name.to_string()).or_default().expires_at = expires_at;
+        Ok(())
+    }
+
+    /// The record of `name` (default for people enrolled before records were kept).
+    pub fn record(&self, name: &str) -> PersonRecord {
+        self.records.get(name).copied().unwrap_or_default()
+    }
+
+    /// Whether `name` has expired at `now` (Unix seconds).
+    pub fn is_expired(&self, name: &str, now: u64) -> bool {
+        self.record(name).expires_at.is_some_and(|t| t <= now)
+    }
+
+    /// Removes everyone expired at `now`; returns their names.
+    pub fn prune(&mut self, now: u64) -> Vec<String> {
+        let gone: Vec<String> = self
+            .people
+            .keys()
+            .filter(|n| self.is_expired(n, now))
+            .cloned()
+            .collect();
+        for n in &gone {
+            self.forget(n);
+        }
+        gone
+    }
+
+    /// Removes a person and their record; returns how many embeddings went with them.
     pub fn forget(&mut self, name: &str) -> Option<usize> {
-        self.people.remove(name.trim()).map(|v| v.len())
+        let name = name.trim();
+        self.records.remove(name);
+        self.people.remove(name).map(|v| v.len())
+    }
+
+    /// Checks that the gallery's embeddings have the length `embedder` produces: a gallery of
+    /// another length (a crafted or mismatched file) would compare vectors of different sizes.
+    pub fn check_dim(&self, embedder_dim: usize) -> Result<()> {
+        if self.dim != embedder_dim {
+            bail!(
+                "gallery field `dim` is {} but the {} embedder gives {embedder_dim}-d embeddings",
+                self.dim,
+                self.embedder.name()
+            );
+        }
+        Ok(())
     }
 
     /// Similarity of `e` to one person under the gallery's classifier.
@@ -132,11 +316,16 @@ impl Gallery {
         }
     }
 
-    /// Names a (normalised) embedding.
+    /// Names a (normalised) embedding; people expired now are left out.
     pub fn classify(&self, e: &[f32]) -> Match {
+        self.classify_at(e, unix_now())
+    }
+
+    /// [`Gallery::classify`] among the people not expired at `now` (Unix seconds).
+    pub fn classify_at(&self, e: &[f32], now: u64) -> Match {
         let mut best: Option<(&str, f32)> = None;
         for (name, samples) in &self.people {
-            if samples.is_empty() {
+            if samples.is_empty() || self.is_expired(name, now) {
                 continue;
             }
             let s = self.similarity(samples, e);
@@ -201,6 +390,9 @@ impl Gallery {
         let g: Gallery = serde_json::from_slice(payload)
             .with_context(|| format!("{source}: gallery payload is not valid"))?;
         for (name, v) in &g.people {
+            if let Err(e) = validate_name(name) {
+                bail!("{source}: field `people`: {e:#} (not a gallery written by `idtrack face enroll`)");
+            }
             if let Some(e) = v.iter().find(|e| e.len() != g.dim) {
                 bail!(
                     "{source}: field `people.{name}`: embedding has {} values, gallery dim is {}",
@@ -218,13 +410,32 @@ impl Gallery {
         Self::from_bytes(&b, &path.display().to_string())
     }
 
-    /// Writes atomically (temporary file + rename) with mode 0600.
+    /// Reads the gallery at `path` (or starts from `new` when there is none; `None`: a missing
+    /// file is an error), applies `f` and writes the result, all under an exclusive advisory lock
+    /// on `.<file name>.lock` beside it, so concurrent updates are applied one after the other and
+    /// none is lost. When `f` fails nothing is written. Readers need no lock: [`Gallery::save`]
+    /// replaces the file by a rename, so a reader sees the old or the new gallery.
+    pub fn update<T>(
+        path: &Path,
+        new: Option<Gallery>,
+        f: impl FnOnce(&mut Gallery) -> Result<T>,
+    ) -> Result<T> {
+        let _lock = lock(path)?;
+        let mut g = match (path.exists(), new) {
+            (true, _) => Gallery::load(path)?,
+            (false, Some(g)) => g,
+            (false, None) => bail!("{}: no gallery at this path", path.display()),
+        };
+        let out = f(&mut g)?;
+        g.save(path)?;
+        Ok(out)
+    }
+
+    /// Writes atomically (temporary file + rename) with mode 0600. Use [`Gallery::update`] for a
+    /// read-modify-write: `save` alone does not stop a concurrent writer's changes being lost.
     pub fn save(&self, path: &Path) -> Result<()> {
         let bytes = self.to_bytes()?;
-        let dir = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
+        let dir = dir_of(path);
         std::fs::create_dir_all(dir).with_context(|| format!("create {}", dir.display()))?;
         let mut tmp = tempfile::Builder::new()
             .prefix(".gallery")
@@ -242,6 +453,38 @@ impl Gallery {
             .with_context(|| format!("write gallery {}", path.display()))?;
         Ok(())
     }
+}
+
+/// Directory of a gallery path (`.` for a bare file name).
+fn dir_of(path: &Path) -> &Path {
+    path.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
+/// Takes the exclusive lock of the gallery at `path` (blocking until it is free); released when
+/// the returned file is dropped. The lock file is created 0600 and left in place: removing it
+/// would let two writers lock different files.
+fn lock(path: &Path) -> Result<std::fs::File> {
+    let dir = dir_of(path);
+    std::fs::create_dir_all(dir).with_context(|| format!("create {}", dir.display()))?;
+    let name = path
+        .file_name()
+        .with_context(|| format!("{}: not a file path", path.display()))?;
+    let lock_path = dir.join(format!(".{}.lock", name.to_string_lossy()));
+    let mut opts = std::fs::OpenOptions::new();
+    opts.read(true).write(true).create(true).truncate(false);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        opts.mode(0o600);
+    }
+    let file = opts
+        .open(&lock_path)
+        .with_context(|| format!("{}: cannot open the gallery lock", lock_path.display()))?;
+    file.lock()
+        .with_context(|| format!("{}: cannot lock", lock_path.display()))?;
+    Ok(file)
 }
 
 /// One point of the ROC of the unknown threshold.
@@ -388,9 +631,9 @@ mod tests {
 
     fn sample() -> Gallery {
         let mut g = Gallery::new(EmbedderKind::MobileFaceNet, 4);
-        g.add("alice", [unit(4, 0, 1, 0.0), unit(4, 0, 1, 0.2)])
+        g.add_at("alice", [unit(4, 0, 1, 0.0), unit(4, 0, 1, 0.2)], 1000)
             .unwrap();
-        g.add("bob", [unit(4, 2, 3, 0.0)]).unwrap();
+        g.add_at("bob", [unit(4, 2, 3, 0.0)], 1000).unwrap();
         g.threshold = Some(0.5);
         g
     }
@@ -425,8 +668,179 @@ mod tests {
         assert!(g.add(" ", [vec![1.0; 4]]).is_err());
         assert!(g.add("c", [vec![1.0; 3]]).is_err());
         assert!(g.add("c", [vec![f32::NAN, 0.0, 0.0, 0.0]]).is_err());
+        // One bad vector among good ones adds none of them.
+        assert!(g.add("c", [vec![1.0; 4], vec![1.0; 3]]).is_err());
+        assert!(!g.people.contains_key("c"));
         assert_eq!(g.forget("bob"), Some(1));
         assert_eq!(g.forget("bob"), None);
+    }
+
+    #[test]
+    fn names_follow_the_documented_rule() {
+        let long = "a".repeat(MAX_NAME_CHARS + 1);
+        let max = "é".repeat(MAX_NAME_CHARS);
+        for bad in [
+            "a,b",
+            "a\"b",
+            "a\nb",
+            "x\r",
+            "tab\there",
+            "../x",
+            "a/b",
+            "a\\b",
+            "..",
+            "a..b",
+            "",
+            "   ",
+            "unknown",
+            "nul\0",
+            "semi;colon",
+            "back`tick",
+            long.as_str(),
+        ] {
+            assert!(validate_name(bad).is_err(), "{bad:?} accepted");
+            let mut g = sample();
+            let e = g.add(bad, [vec![1.0; 4]]).unwrap_err();
+            assert!(format!("{e:#}").contains("name"), "{e:#}");
+            assert_eq!(g, sample(), "{bad:?} changed the gallery");
+        }
+        for good in [
+            "kit",
+            "Barack Obama",
+            "O'Neil",
+            "Jean-Luc_2.0",
+            "Zoë",
+            "李小龙",
+            &max,
+        ] {
+            assert_eq!(validate_name(good).unwrap(), good, "{good:?} refused");
+        }
+        assert_eq!(validate_name("  kit ").unwrap(), "kit");
+        // A crafted file with such a name does not load.
+        let mut g = sample();
+        g.people
+            .insert("evil\nbob: 9 embeddings".into(), vec![vec![1.0; 4]]);
+        let e = Gallery::from_bytes(&g.to_bytes().unwrap(), "crafted.gallery").unwrap_err();
+        assert!(format!("{e:#}").contains("crafted.gallery"), "{e:#}");
+    }
+
+    #[test]
+    fn dim_is_checked_against_the_embedder() {
+        let g = sample();
+        let e = g.check_dim(192).unwrap_err().to_string();
+        assert!(
+            e.contains("`dim`") && e.contains("4") && e.contains("192"),
+            "{e}"
+        );
+        assert!(g.check_dim(4).is_ok());
+    }
+
+    #[test]
+    fn enrolment_time_expiry_and_prune() {
+        let day = 86_400;
+        let t0 = parse_date("2026-12-22").unwrap();
+        assert_eq!(format_date(t0), "2026-12-22");
+        assert_eq!(parse_date("1970-01-01").unwrap(), 0);
+        assert_eq!(
+            parse_date("2000-03-01").unwrap() - parse_date("2000-02-28").unwrap(),
+            2 * day
+        );
+        for bad in [
+            "2026-13-01",
+            "2026-02-30",
+            "2025-02-29",
+            "26-01-01",
+            "2026/01/01",
+            "x",
+            "",
+        ] {
+            assert!(parse_date(bad).is_err(), "{bad}");
+        }
+        let mut g = Gallery::new(EmbedderKind::MobileFaceNet, 4);
+        g.add_at("alice", [unit(4, 0, 1, 0.0)], t0).unwrap();
+        g.add_at("bob", [unit(4, 2, 3, 0.0)], t0).unwrap();
+        g.add_at("alice", [unit(4, 0, 1, 0.1)], t0 + day).unwrap();
+        assert_eq!(
+            g.record("alice").enrolled_at,
+            Some(t0),
+            "first enrolment kept"
+        );
+        g.set_expiry("bob", Some(t0 + 10 * day)).unwrap();
+        assert!(g.set_expiry("carol", None).is_err());
+        let bob = unit(4, 2, 3, 0.05);
+        assert_eq!(g.classify_at(&bob, t0 + 9 * day).name, "bob");
+        // From the expiry on, bob is not recognised, then pruned.
+        let m = g.classify_at(&bob, t0 + 10 * day);
+        assert_eq!(
+            (m.name.as_str(), m.nearest.as_deref()),
+            (UNKNOWN, Some("alice"))
+        );
+        assert!(g.prune(t0 + 9 * day).is_empty());
+        assert_eq!(g.prune(t0 + 10 * day), vec!["bob".to_string()]);
+        assert!(!g.people.contains_key("bob") && !g.records.contains_key("bob"));
+        // Records survive the file; a gallery written without them still loads.
+        let back = Gallery::from_bytes(&g.to_bytes().unwrap(), "g").unwrap();
+        assert_eq!(back, g);
+        let mut old: serde_json::Value = serde_json::to_value(&g).unwrap();
+        old.as_object_mut().unwrap().remove("records");
+        let payload = serde_json::to_vec(&old).unwrap();
+        let mut bytes = g.to_bytes().unwrap()[..HEADER].to_vec();
+        bytes[12..20].copy_from_slice(&(payload.len() as u64).to_le_bytes());
+        bytes[20..52].copy_from_slice(&Sha256::digest(&payload));
+        bytes.extend_from_slice(&payload);
+        let old = Gallery::from_bytes(&bytes, "old.gallery").unwrap();
+        assert_eq!(old.people, g.people);
+        assert_eq!(old.record("alice"), PersonRecord::default());
+        assert!(!old.is_expired("alice", u64::MAX));
+    }
+
+    /// Concurrent enrolments and a forget, each a read-modify-write that takes a while: with the
+    /// lock every change survives (without it, most enrolments were lost).
+    #[test]
+    fn concurrent_updates_all_survive() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("g.gallery");
+        let mut g0 = Gallery::new(EmbedderKind::MobileFaceNet, 4);
+        g0.add("biden", [unit(4, 0, 1, 0.0)]).unwrap();
+        g0.save(&p).unwrap();
+        let slow = std::time::Duration::from_millis(30);
+        let mut threads = Vec::new();
+        for i in 0..6 {
+            let p = p.clone();
+            threads.push(std::thread::spawn(move || {
+                let new = Gallery::new(EmbedderKind::MobileFaceNet, 4);
+                Gallery::update(&p, Some(new), |g| {
+                    std::thread::sleep(slow);
+                    g.add(&format!("person{i}"), [unit(4, 2, 3, i as f32 * 0.1)])
+                })
+                .unwrap();
+            }));
+        }
+        let q = p.clone();
+        threads.push(std::thread::spawn(move || {
+            Gallery::update(&q, None, |g| {
+                std::thread::sleep(slow);
+                g.forget("biden").context("biden enrolled")
+            })
+            .unwrap();
+        }));
+        for t in threads {
+            t.join().unwrap();
+        }
+        let g = Gallery::load(&p).unwrap();
+        let names: Vec<&str> = g.people.keys().map(String::as_str).collect();
+        assert_eq!(
+            names,
+            ["person0", "person1", "person2", "person3", "person4", "person5"]
+        );
+        // A failed update writes nothing; a missing gallery without `new` is an error.
+        let before = std::fs::read(&p).unwrap();
+        assert!(Gallery::update(&p, None, |g| g.add("a,b", [vec![1.0; 4]])).is_err());
+        assert_eq!(std::fs::read(&p).unwrap(), before);
+        let e = Gallery::update(&dir.path().join("none.gallery"), None, |_| Ok(()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("none.gallery"), "{e}");
     }
 
     #[test]

@@ -166,15 +166,39 @@ pub fn sample_bilinear(img: &[f32], iw: usize, ih: usize, x: f64, y: f64) -> [f3
     acc
 }
 
+/// Largest photo [`load_rgb`] decodes, in pixels: a 48 Mpx phone photo passes. A compressed file
+/// can declare any size (a 400 KB PNG can hold 20000 x 20000 grey pixels), and the pipeline holds
+/// the image as RGB and as f32, so the budget is checked on the declared size before decoding.
+pub const MAX_PHOTO_PIXELS: u64 = 50_000_000;
+/// Largest width or height [`load_rgb`] accepts.
+pub const MAX_PHOTO_SIDE: u32 = 16384;
+/// Largest buffer the decoder may allocate (a 50 Mpx 16-bit RGBA photo is 400 MB).
+const MAX_DECODE_ALLOC: u64 = MAX_PHOTO_PIXELS * 8;
+
 /// Loads an image file of any colour type (grey, grey+alpha, RGBA, 16-bit) as 8-bit RGB. Alpha is
 /// dropped (composited on black would darken faces; the colour channels are kept as they are).
+/// Images over [`MAX_PHOTO_PIXELS`] or [`MAX_PHOTO_SIDE`] are an error naming the file, found
+/// from the header before any pixel is decoded.
 pub fn load_rgb(path: &Path, stamp: Stamp) -> Result<RgbImage> {
-    let img = image::ImageReader::open(path)
+    use image::ImageDecoder;
+    let mut reader = image::ImageReader::open(path)
         .with_context(|| format!("{}: cannot open", path.display()))?
         .with_guessed_format()
-        .with_context(|| format!("{}: cannot read", path.display()))?
-        .decode()
-        .with_context(|| format!("{}: not a decodable image", path.display()))?;
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_PHOTO_SIDE);
+    limits.max_image_height = Some(MAX_PHOTO_SIDE);
+    limits.max_alloc = Some(MAX_DECODE_ALLOC);
+    reader.limits(limits);
+    let decoder = reader.into_decoder().map_err(|e| too_big_or(path, e))?;
+    let (w, h) = decoder.dimensions();
+    if w as u64 * h as u64 > MAX_PHOTO_PIXELS {
+        bail!(
+            "{}: image of {w} x {h} pixels is over the limit of {MAX_PHOTO_PIXELS} pixels",
+            path.display()
+        );
+    }
+    let img = image::DynamicImage::from_decoder(decoder).map_err(|e| too_big_or(path, e))?;
     let rgb = img.to_rgb8();
     let (w, h) = rgb.dimensions();
     if w == 0 || h == 0 {
@@ -186,6 +210,17 @@ pub fn load_rgb(path: &Path, stamp: Stamp) -> Result<RgbImage> {
         height: h,
         data: rgb.into_raw(),
     })
+}
+
+/// A decoder error naming the file; for a limit, what the limits are.
+fn too_big_or(path: &Path, e: image::ImageError) -> anyhow::Error {
+    match e {
+        image::ImageError::Limits(l) => anyhow::anyhow!(
+            "{}: image is over the size limit (at most {MAX_PHOTO_SIDE} pixels a side, {MAX_PHOTO_PIXELS} pixels): {l}",
+            path.display()
+        ),
+        e => anyhow::Error::new(e).context(format!("{}: not a decodable image", path.display())),
+    }
 }
 
 #[cfg(test)]
@@ -221,5 +256,54 @@ mod tests {
         assert_eq!(out, vec![0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
         crop_f32(&img, 2, 2, 5, 5, 2, 2, &mut out);
         assert!(out.iter().all(|&v| v == 0.0));
+    }
+
+    /// A PNG that is only a header: IHDR for `w` x `h` 8-bit grey, an empty IDAT, IEND.
+    fn png_header(w: u32, h: u32) -> Vec<u8> {
+        fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
+            out.extend_from_slice(&(data.len() as u32).to_be_bytes());
+            let start = out.len();
+            out.extend_from_slice(kind);
+            out.extend_from_slice(data);
+            let crc = crc32fast::hash(&out[start..]);
+            out.extend_from_slice(&crc.to_be_bytes());
+        }
+        let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+        let mut ihdr = Vec::new();
+        ihdr.extend_from_slice(&w.to_be_bytes());
+        ihdr.extend_from_slice(&h.to_be_bytes());
+        ihdr.extend_from_slice(&[8, 0, 0, 0, 0]); // 8-bit grey, deflate, no filter, no interlace
+        chunk(&mut out, b"IHDR", &ihdr);
+        chunk(&mut out, b"IDAT", &[]);
+        chunk(&mut out, b"IEND", &[]);
+        out
+    }
+
+    #[test]
+    fn oversized_photos_are_refused_from_the_header() {
+        let dir = tempfile::tempdir().unwrap();
+        // 20000 x 20000 over a side, 12000 x 12000 (144 Mpx) under the side limit but over the
+        // pixel budget.
+        for (w, h) in [(20000, 20000), (12000, 12000), (16384, 16384)] {
+            let p = dir.path().join(format!("bomb_{w}.png"));
+            std::fs::write(&p, png_header(w, h)).unwrap();
+            let e = format!("{:#}", load_rgb(&p, Stamp::ZERO).unwrap_err());
+            assert!(
+                e.contains(&format!("bomb_{w}.png")) && e.contains("limit"),
+                "{w}x{h}: {e}"
+            );
+        }
+        // Under the limits, the same header fails as a broken image, not as a size.
+        let p = dir.path().join("small.png");
+        std::fs::write(&p, png_header(64, 64)).unwrap();
+        let e = format!("{:#}", load_rgb(&p, Stamp::ZERO).unwrap_err());
+        assert!(e.contains("small.png") && !e.contains("limit"), "{e}");
+        // A real small image loads.
+        let p = dir.path().join("ok.png");
+        image::GrayImage::from_pixel(5, 3, image::Luma([9]))
+            .save(&p)
+            .unwrap();
+        let img = load_rgb(&p, Stamp::ZERO).unwrap();
+        assert_eq!((img.width, img.height, img.data[0]), (5, 3, 9));
     }
 }

@@ -23,7 +23,9 @@ pub mod retinaface;
 
 pub use backend::{InferenceBackend, Network, TractBackend};
 pub use embed::{Embedder, EmbedderKind, FaceNet, MobileFaceNet};
-pub use gallery::{choose_threshold, ClassifierKind, Gallery, Match, ThresholdReport};
+pub use gallery::{
+    choose_threshold, validate_name, ClassifierKind, Gallery, Match, PersonRecord, ThresholdReport,
+};
 pub use models::{ModelStore, INSTALL_COMMAND};
 pub use mtcnn::{Mtcnn, MtcnnConfig};
 pub use retinaface::{RetinaFace, RetinaFaceConfig};
@@ -309,6 +311,7 @@ impl FaceRecogniser {
             );
         }
         let pipeline = FacePipeline::load_with(models, &config.detector_config(), backend)?;
+        gallery.check_dim(pipeline.embedder.dim())?;
         Ok(FaceRecogniser {
             config,
             pipeline,

@@ -6,6 +6,11 @@
 //! checks its SHA-256 against the pin below and copies it into the cache directory. Nothing is
 //! fetched at run time: every loader goes through [`ModelStore::require`], which fails with one
 //! message naming the install command.
+//!
+//! Installed files are mode 0644 (only the owner may change a network), and `require` re-hashes
+//! each file against its pin the first time a process loads it (again if its size or
+//! modification time changes): a swapped or corrupted model is an error naming the file, not a
+//! silently different detector.
 
 use anyhow::{bail, Context, Result};
 use sha2::{Digest, Sha256};
@@ -176,6 +181,46 @@ pub fn sha256_file(path: &Path) -> Result<String> {
     Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
 
+/// Model files verified in this process: path -> (size, modification time) when hashed.
+fn verified(
+) -> &'static std::sync::Mutex<std::collections::HashMap<PathBuf, (u64, std::time::SystemTime)>> {
+    static V: std::sync::OnceLock<
+        std::sync::Mutex<std::collections::HashMap<PathBuf, (u64, std::time::SystemTime)>>,
+    > = std::sync::OnceLock::new();
+    V.get_or_init(Default::default)
+}
+
+/// Moves a verified `part` file to `dst` with mode 0644: the package's own mode (0666 in some
+/// sdists) must not make an installed network writable by other users.
+fn place(part: &Path, dst: &Path) -> Result<()> {
+    make_0644(part)?;
+    std::fs::rename(part, dst).with_context(|| format!("rename to {}", dst.display()))
+}
+
+fn make_0644(path: &Path) -> Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o644))
+            .with_context(|| format!("chmod {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// Whether others than the owner may write `path`.
+fn writable_by_others(path: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::metadata(path).is_ok_and(|m| m.permissions().mode() & 0o022 != 0)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        false
+    }
+}
+
 /// State of one model in a directory.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ModelState {
@@ -215,18 +260,42 @@ impl ModelStore {
         self.dir.join(m.file)
     }
 
-    /// The path of a model that must exist, or the one clear error that names the install command.
+    /// The path of a model that must exist with its pinned SHA-256, or one clear error: a
+    /// missing file names the install command, a different one names the file and both digests.
+    /// A file verified earlier in this process with the same size and modification time is not
+    /// hashed again.
     pub fn require(&self, m: &ModelFile) -> Result<PathBuf> {
         let p = self.path(m);
-        if p.is_file() {
-            Ok(p)
-        } else {
+        if !p.is_file() {
             bail!(
                 "face model `{}` not found at {} (models directory from --models-dir, ${MODELS_ENV} or ~/.cache/idtrack/models): run `{INSTALL_COMMAND}`",
                 m.file,
                 p.display()
             )
         }
+        let stamp = |p: &Path| -> Result<(u64, std::time::SystemTime)> {
+            let md =
+                std::fs::metadata(p).with_context(|| format!("{}: cannot stat", p.display()))?;
+            Ok((md.len(), md.modified().unwrap_or(std::time::UNIX_EPOCH)))
+        };
+        let before = stamp(&p)?;
+        let mut seen = verified().lock().unwrap_or_else(|e| e.into_inner());
+        if seen.get(&p) == Some(&before) {
+            return Ok(p);
+        }
+        let d = sha256_file(&p)?;
+        if d != m.sha256 {
+            bail!(
+                "face model {}: SHA-256 {d} differs from the pinned {} (the file was changed after install); run `{INSTALL_COMMAND}` to restore it",
+                p.display(),
+                m.sha256
+            );
+        }
+        // Only remember the stamp if the file did not change while it was hashed.
+        if stamp(&p)? == before {
+            seen.insert(p.clone(), before);
+        }
+        Ok(p)
     }
 
     pub fn state(&self, m: &ModelFile) -> Result<ModelState> {
@@ -257,6 +326,14 @@ impl ModelStore {
         for m in models {
             match self.state(m)? {
                 ModelState::Verified => {
+                    let p = self.path(m);
+                    if writable_by_others(&p) {
+                        make_0644(&p)?;
+                        log(&format!(
+                            "{}: was writable by others; now mode 0644",
+                            m.file
+                        ));
+                    }
                     log(&format!("{}: present, SHA-256 verified", m.file));
                     out.push((*m, InstallAction::AlreadyPresent));
                 }
@@ -312,9 +389,7 @@ impl ModelStore {
                         m.sha256
                     );
                 }
-                let dst = self.path(m);
-                std::fs::rename(&part, &dst)
-                    .with_context(|| format!("rename to {}", dst.display()))?;
+                place(&part, &self.path(m))?;
                 log(&format!("{}: installed, SHA-256 verified", m.file));
                 out.push((*m, InstallAction::Installed));
             }
@@ -573,5 +648,47 @@ mod tests {
             s.state(&PNET).unwrap(),
             ModelState::Different { .. }
         ));
+    }
+
+    #[test]
+    fn placed_models_are_0644_and_a_swapped_file_is_refused_at_load() {
+        let tmp = tempfile::tempdir().unwrap();
+        let part = tmp.path().join(".t.onnx.part");
+        std::fs::write(&part, b"abc").unwrap();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&part, std::fs::Permissions::from_mode(0o666)).unwrap();
+        }
+        let m = ModelFile {
+            file: "t.onnx",
+            sha256: "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad",
+            ..PNET
+        };
+        let s = ModelStore::new(Some(tmp.path()));
+        place(&part, &s.path(&m)).unwrap();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(s.path(&m)).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, 0o644);
+        }
+        assert!(!writable_by_others(&s.path(&m)));
+        assert_eq!(s.require(&m).unwrap(), s.path(&m));
+        // Same size, other content: the changed modification time makes `require` hash again.
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        std::fs::write(s.path(&m), b"abd").unwrap();
+        let later = std::time::SystemTime::now() + std::time::Duration::from_secs(5);
+        std::fs::File::options()
+            .write(true)
+            .open(s.path(&m))
+            .unwrap()
+            .set_modified(later)
+            .unwrap();
+        let e = s.require(&m).unwrap_err().to_string();
+        assert!(
+            e.contains("t.onnx") && e.contains("differs from the pinned"),
+            "{e}"
+        );
     }
 }
