@@ -65,10 +65,20 @@ pub enum FaceCommand {
         /// Embedder for a new gallery: mobilefacenet (default) or facenet (the paper's).
         #[arg(long, default_value = "mobilefacenet")]
         embedder: String,
+        /// From this day (`YYYY-MM-DD`, 00:00 UTC) on the people enrolled now are no longer
+        /// recognised, and `face prune` erases them.
+        #[arg(long, value_name = "DATE")]
+        expires: Option<String>,
         #[command(flatten)]
         det: DetectorArgs,
         #[command(flatten)]
         dir: ModelsDir,
+    },
+    /// Erase everyone whose `--expires` date has come from a gallery.
+    Prune {
+        /// The gallery file.
+        #[arg(long)]
+        gallery: PathBuf,
     },
     /// Remove a person from a gallery.
     Forget {
@@ -248,24 +258,35 @@ mod imp {
                 folder,
                 images,
                 embedder,
+                expires,
                 det,
                 dir,
             } => {
-                let mut g = if gallery.exists() {
-                    Gallery::load(&gallery)?
+                let expires_at = expires
+                    .as_deref()
+                    .map(idtrack_face::gallery::parse_date)
+                    .transpose()
+                    .context("--expires")?;
+                // The networks run without the gallery's lock (seconds per image); the new
+                // embeddings are merged into the gallery as it is then, under its lock.
+                let kind = if gallery.exists() {
+                    Gallery::load(&gallery)?.embedder
                 } else {
-                    let k = EmbedderKind::parse(&embedder)?;
-                    Gallery::new(k, enrol::embedding_dim(k))
+                    EmbedderKind::parse(&embedder)?
                 };
+                let mut new = Gallery::new(kind, enrol::embedding_dim(kind));
                 let jobs: Vec<(String, Vec<PathBuf>)> = match (person, folder) {
                     (Some(n), None) => vec![(n, images)],
                     (None, Some(f)) => enrol::labelled_folder(&f)?,
                     _ => bail!("give either --person NAME IMAGE... or --folder DIR"),
                 };
-                let mut pipe = load_pipeline(&dir, g.embedder, &det)?;
+                for (name, _) in &jobs {
+                    idtrack_face::gallery::validate_name(name)?;
+                }
+                let mut pipe = load_pipeline(&dir, kind, &det)?;
                 let mut total = 0;
                 for (name, imgs) in jobs {
-                    let e = enrol::enrol(&mut pipe, &mut g, &name, &imgs)?;
+                    let e = enrol::enrol(&mut pipe, &mut new, &name, &imgs)?;
                     for p in &e.no_face {
                         eprintln!("warning: {}: no face found, skipped", p.display());
                     }
@@ -279,20 +300,46 @@ mod imp {
                 if total == 0 {
                     bail!("no face enrolled; {} left unchanged", gallery.display());
                 }
-                g.save(&gallery)?;
-                eprintln!("{}: {} people", gallery.display(), g.people.len());
+                let fresh = Gallery::new(kind, enrol::embedding_dim(kind));
+                let people = Gallery::update(&gallery, Some(fresh), |g| {
+                    if g.embedder != kind {
+                        bail!(
+                            "{}: the gallery's embedder is now {}, the faces were embedded with {}",
+                            gallery.display(),
+                            g.embedder.name(),
+                            kind.name()
+                        );
+                    }
+                    for (name, embs) in &new.people {
+                        g.add(name, embs.iter().cloned())?;
+                        if expires_at.is_some() {
+                            g.set_expiry(name, expires_at)?;
+                        }
+                    }
+                    Ok(g.people.len())
+                })?;
+                eprintln!("{}: {people} people", gallery.display());
+                Ok(())
+            }
+            FaceCommand::Prune { gallery } => {
+                let now = idtrack_face::gallery::unix_now();
+                let gone = Gallery::update(&gallery, None, |g| Ok(g.prune(now)))?;
+                if gone.is_empty() {
+                    eprintln!("{}: nobody has expired", gallery.display());
+                }
+                for n in gone {
+                    eprintln!("{n}: expired, erased");
+                }
                 Ok(())
             }
             FaceCommand::Forget { gallery, name } => {
-                let mut g = Gallery::load(&gallery)?;
-                match g.forget(&name) {
-                    Some(n) => {
-                        g.save(&gallery)?;
-                        eprintln!("{name}: removed ({n} embeddings)");
-                        Ok(())
-                    }
-                    None => bail!("{}: no person named `{name}`", gallery.display()),
-                }
+                let removed = Gallery::update(&gallery, None, |g| {
+                    g.forget(&name).ok_or_else(|| {
+                        anyhow::anyhow!("{}: no person named `{name}`", gallery.display())
+                    })
+                })?;
+                eprintln!("{name}: removed ({removed} embeddings)");
+                Ok(())
             }
             FaceCommand::List { gallery } => {
                 let g = Gallery::load(&gallery)?;
@@ -308,8 +355,20 @@ mod imp {
                         " (default)"
                     }
                 );
+                let now = idtrack_face::gallery::unix_now();
                 for (n, v) in &g.people {
-                    println!("{n}: {} embeddings", v.len());
+                    let r = g.record(n);
+                    let enrolled = r.enrolled_at.map_or("enrolled: unknown".to_string(), |t| {
+                        format!("enrolled {}", idtrack_face::gallery::format_date(t))
+                    });
+                    let expires = match r.expires_at {
+                        Some(t) if t <= now => {
+                            format!(", EXPIRED {}", idtrack_face::gallery::format_date(t))
+                        }
+                        Some(t) => format!(", expires {}", idtrack_face::gallery::format_date(t)),
+                        None => String::new(),
+                    };
+                    println!("{n}: {} embeddings, {enrolled}{expires}", v.len());
                 }
                 Ok(())
             }
@@ -398,7 +457,7 @@ mod imp {
                 det,
                 dir,
             } => {
-                let mut g = Gallery::load(&gallery)?;
+                let g = Gallery::load(&gallery)?;
                 let (gen, imp) = match &labelled {
                     None => g.leave_one_out_scores(),
                     Some(folder) => {
@@ -440,8 +499,10 @@ mod imp {
                     r.chosen, r.chosen_tpr, r.chosen_fpr
                 );
                 if write {
-                    g.threshold = Some(r.chosen);
-                    g.save(&gallery)?;
+                    Gallery::update(&gallery, None, |g| {
+                        g.threshold = Some(r.chosen);
+                        Ok(())
+                    })?;
                     eprintln!("{}: threshold set to {:.3}", gallery.display(), r.chosen);
                 }
                 Ok(())

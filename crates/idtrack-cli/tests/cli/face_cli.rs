@@ -331,3 +331,79 @@ fn bad_galleries_and_images_are_clear_errors() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Enrolments and erasures that run at the same time all take effect (the gallery is updated
+/// under a lock), names that would break a CSV or a listing are refused, and people enrolled with
+/// an expiry date that has come are not recognised and are erased by `face prune`.
+#[test]
+fn concurrent_changes_survive_names_are_checked_and_expired_people_pruned() {
+    let Some(root) = setup() else {
+        return;
+    };
+    let train = root.join("knn_examples/train");
+    let dir = tmp("concurrent");
+    let g = dir.join("team.gallery");
+    let enrol = |name: &str, extra: &[&str]| {
+        let mut c = face("enroll", &g);
+        c.args(["--person", name]).args(extra);
+        for p in std::fs::read_dir(train.join(name)).unwrap() {
+            c.arg(p.unwrap().path());
+        }
+        c.spawn().unwrap()
+    };
+    let listed = || ok(face("list", &g).output().unwrap(), "face list");
+    // Two enrolments at once: both people are in the gallery afterwards.
+    let (a, b) = (enrol("obama", &[]), enrol("biden", &[]));
+    for child in [a, b] {
+        succeeded(child.wait_with_output().unwrap(), "face enroll");
+    }
+    let l = listed();
+    assert!(l.contains("obama: ") && l.contains("biden: "), "{l}");
+    // An erasure while another enrolment runs: the erased person stays erased.
+    let c = enrol("kit_harington", &[]);
+    succeeded(
+        face("forget", &g).arg("biden").output().unwrap(),
+        "face forget",
+    );
+    succeeded(c.wait_with_output().unwrap(), "face enroll");
+    let l = listed();
+    assert!(
+        l.contains("obama: ") && l.contains("kit_harington: "),
+        "{l}"
+    );
+    assert!(!l.contains("biden"), "biden came back: {l}");
+    // Names with separators or control characters are refused before any work.
+    for bad in ["a,b", "x\ny", "../etc", "unknown"] {
+        let err = failed(
+            face("enroll", &g)
+                .args(["--person", bad])
+                .arg(train.join("obama/obama.jpg"))
+                .output()
+                .unwrap(),
+        );
+        assert!(err.contains("person name"), "{bad:?}: {err}");
+    }
+    // Expired people are not recognised, are marked in the listing and are erased by prune.
+    succeeded(
+        enrol("rose_leslie", &["--expires", "2000-01-01"])
+            .wait_with_output()
+            .unwrap(),
+        "face enroll --expires",
+    );
+    assert!(listed().contains("rose_leslie: ") && listed().contains("EXPIRED 2000-01-01"));
+    let rose = root.join("knn_examples/test/kit_with_rose.jpg");
+    let seen = identify_json(&g, &[rose], &[]);
+    assert!(seen[0].contains(&"kit_harington".to_string()), "{seen:?}");
+    assert!(!seen[0].contains(&"rose_leslie".to_string()), "{seen:?}");
+    let out = succeeded(face("prune", &g).output().unwrap(), "face prune");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("rose_leslie: expired, erased"));
+    assert!(!listed().contains("rose_leslie"));
+    let err = failed(
+        face("enroll", &g)
+            .args(["--person", "obama", "--expires", "2030-13-01"])
+            .arg(train.join("obama/obama.jpg"))
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("--expires"), "{err}");
+}
