@@ -14,6 +14,7 @@
 //! - [`tracker`]: [`PersonTracker`], everything above plus tracking.
 //! - [`augment`]: training-time scan augmentation (coarser beams, noisier ranges).
 //! - [`odom`]: [`OdomBuffer`], the base pose at a scan's stamp from odometry at its own rate.
+//! - [`training`]: labelling segments and fitting the leg classifier (`idtrack legs train|eval`).
 
 pub mod augment;
 pub mod boost;
@@ -26,6 +27,7 @@ pub mod odom;
 pub mod segment;
 pub mod synth;
 pub mod tracker;
+pub mod training;
 
 pub use boost::{BoostParams, BoostedStumps};
 pub use depth::{UpperBodyConfig, UpperBodyDetector};
