@@ -43,6 +43,9 @@ pub struct EvalArgs {
 }
 
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
+    if let Some(j) = &a.json {
+        crate::output::refuse_inputs(&[("--json", j.as_path())], &[&a.gt, &a.hyp])?;
+    }
     let opts = EvalOptions {
         format: a.format.map(|f| match f {
             FormatArg::Motchallenge => Format::MotChallenge,

@@ -1,7 +1,8 @@
 //! `idtrack models ...` and `idtrack face ...`: install the face models, enrol people, identify
 //! faces in images, choose the unknown threshold. Built only with the `face` feature (default on).
 use clap::{Args, Subcommand};
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 
 // Without the `face` feature the commands still parse (and then explain), so fields go unread.
 #[cfg_attr(not(feature = "face"), allow(dead_code))]
@@ -381,6 +382,45 @@ mod imp {
                 det,
                 dir,
             } => {
+                // Where each drawing goes (several images: `OUT_<image>.png`), checked before
+                // the networks load: never over an input, never two images onto one file.
+                let drawn: Vec<Option<PathBuf>> = images
+                    .iter()
+                    .map(|p| {
+                        draw.as_ref().map(|out| {
+                            if images.len() == 1 {
+                                out.clone()
+                            } else {
+                                let stem = out.file_stem().unwrap_or_default().to_string_lossy();
+                                let is = p.file_stem().unwrap_or_default().to_string_lossy();
+                                out.with_file_name(format!("{stem}_{is}.png"))
+                            }
+                        })
+                    })
+                    .collect();
+                let mut outputs: Vec<(&str, &Path)> = drawn
+                    .iter()
+                    .flatten()
+                    .map(|p| ("--draw", p.as_path()))
+                    .collect();
+                if let Some(j) = &json {
+                    outputs.push(("--json", j.as_path()));
+                }
+                let inputs: Vec<&Path> = images
+                    .iter()
+                    .map(PathBuf::as_path)
+                    .chain([gallery.as_path()])
+                    .collect();
+                crate::output::refuse_inputs(&outputs, &inputs)?;
+                let mut seen = std::collections::BTreeSet::new();
+                for (_, p) in &outputs {
+                    if !seen.insert(*p) {
+                        bail!(
+                            "--draw: two images would both be drawn to {} (images of the same name in different folders): draw them one at a time",
+                            p.display()
+                        );
+                    }
+                }
                 let g = Gallery::load(&gallery)?;
                 let d = detector_config(&det)?;
                 let cfg = FaceRecogniserConfig {
@@ -401,7 +441,7 @@ mod imp {
                 };
                 let stdout_json = json.as_deref().is_some_and(|j| j.as_os_str() == "-");
                 let mut json_lines = String::new();
-                for p in &images {
+                for (p, drawn) in images.iter().zip(&drawn) {
                     let img = load_rgb(p, Stamp::ZERO)?;
                     let faces = rec.recognise_detailed(&img)?;
                     if json.is_some() {
@@ -429,19 +469,17 @@ mod imp {
                             );
                         }
                     }
-                    if let Some(out) = &draw {
-                        let out = if images.len() == 1 {
-                            out.clone()
-                        } else {
-                            let stem = out.file_stem().unwrap_or_default().to_string_lossy();
-                            let is = p.file_stem().unwrap_or_default().to_string_lossy();
-                            out.with_file_name(format!("{stem}_{is}.png"))
-                        };
+                    if let Some(out) = drawn {
                         let d = idtrack_face::draw::draw_faces(&img, &faces, font.as_ref());
+                        let mut png = std::io::Cursor::new(Vec::new());
                         image::RgbImage::from_raw(d.width, d.height, d.data)
                             .context("image buffer")?
-                            .save(&out)
-                            .with_context(|| format!("{}: cannot write", out.display()))?;
+                            .write_to(&mut png, image::ImageFormat::Png)
+                            .with_context(|| format!("{}: cannot encode", out.display()))?;
+                        let mut f = crate::output::OutputFile::create(out)?;
+                        f.write_all(png.get_ref())
+                            .with_context(|| format!("writing {}", out.display()))?;
+                        f.commit()?;
                         eprintln!("wrote {}", out.display());
                     }
                 }

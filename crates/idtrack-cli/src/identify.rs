@@ -164,6 +164,11 @@ fn streams(a: &IdentifyArgs) -> Vec<StreamSpec> {
 }
 
 pub fn identify(a: IdentifyArgs) -> Result<()> {
+    let mut outputs = vec![("--out", a.out.as_path())];
+    if let Some(j) = &a.json {
+        outputs.push(("--json", j.as_path()));
+    }
+    crate::output::refuse_inputs(&outputs, &[&a.input])?;
     let cfg = pipeline_config(&a)?;
     let method = cfg.fusion.method;
     // Not a recording at all: say so before the face models load (seconds).

@@ -60,3 +60,25 @@ pub fn write_text(dest: &Path, text: &str) -> anyhow::Result<()> {
         .with_context(|| format!("writing {}", dest.display()))?;
     f.commit()
 }
+
+/// Refuses outputs that would overwrite an input (`track-bag x.bag --out x.bag` would destroy
+/// the recording): each `(flag, path)` in `outputs` is compared with every input, as the same
+/// file on disk when both exist, else by absolute path.
+pub fn refuse_inputs(outputs: &[(&str, &Path)], inputs: &[&Path]) -> anyhow::Result<()> {
+    let key = |p: &Path| std::fs::canonicalize(p).or_else(|_| std::path::absolute(p));
+    for (flag, out) in outputs {
+        if out.as_os_str() == "-" {
+            continue;
+        }
+        let Ok(o) = key(out) else { continue };
+        for input in inputs {
+            if key(input).is_ok_and(|i| i == o) {
+                anyhow::bail!(
+                    "{flag} {} is an input of this command: refusing to overwrite it",
+                    out.display()
+                );
+            }
+        }
+    }
+    Ok(())
+}

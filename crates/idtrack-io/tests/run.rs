@@ -487,3 +487,26 @@ fn write_errors_surface_with_the_file_name() {
         "{e}"
     );
 }
+
+#[test]
+fn a_recording_replaces_the_old_file_only_when_complete() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("run.mcap");
+    let msgs = synthetic_run();
+    write(&p, &msgs[..3], RunWriterOptions::default());
+    let old = std::fs::read(&p).unwrap();
+    let mut w = RunWriter::create(&p).unwrap();
+    for m in &msgs {
+        w.write(m).unwrap();
+    }
+    // Mid-recording (where Ctrl-C or a crash would stop it) the old recording is untouched.
+    assert_eq!(std::fs::read(&p).unwrap(), old);
+    w.finish().unwrap();
+    assert_eq!(RunReader::read_all(&p).unwrap().len(), msgs.len());
+    // Nothing is left beside it.
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["run.mcap"]);
+}

@@ -2,7 +2,7 @@
 //! `idtrack track-bag` (the anonymous person tracker over a recorded bag, CSV and a top-down PNG)
 //! and `idtrack track-sim` (the tracker scored on simulated scenarios), with what they share:
 //! the tracker configuration, the leg model and sensor mounts from the command line.
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use idtrack_core::SensorMount;
 use idtrack_track::{RandomForest, TrackerConfig};
 use std::path::PathBuf;
@@ -18,35 +18,14 @@ pub use legs::{legs, LegsCommand};
 pub use track_bag::{track_bag, TrackBagArgs};
 pub use track_sim::{track_sim, TrackSimArgs};
 
-/// A `TrackerConfig` from JSON, or the runtime's tracker (Hungarian association, the same for
-/// every entry point). Fields the file leaves out take the runtime's values.
+/// The `[tracker]` section of a pipeline config file (`--config`, the same file as `identify`'s;
+/// see `idtrack config default`), or the runtime's tracker. The whole file is validated: an
+/// unknown field or a bad value is an error naming the file and the field.
 fn read_config(p: &Option<PathBuf>) -> Result<TrackerConfig> {
-    let base = idtrack_pipeline::config::default_tracker();
-    let Some(p) = p else { return Ok(base) };
-    let s = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-    let user: serde_json::Value =
-        serde_json::from_str(&s).with_context(|| format!("{}: not JSON", p.display()))?;
-    let mut merged = serde_json::to_value(base)?;
-    overlay(&mut merged, user);
-    serde_json::from_value::<TrackerConfig>(merged)
-        .with_context(|| format!("{}: not a TrackerConfig", p.display()))
-}
-
-/// `over`'s fields written into `base`, objects merged field by field.
-fn overlay(base: &mut serde_json::Value, over: serde_json::Value) {
-    match (base, over) {
-        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
-            for (k, v) in o {
-                match b.get_mut(&k) {
-                    Some(slot) => overlay(slot, v),
-                    None => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (b, o) => *b = o,
-    }
+    Ok(match p {
+        Some(p) => idtrack_pipeline::PipelineConfig::load(p)?.tracker,
+        None => idtrack_pipeline::config::default_tracker(),
+    })
 }
 
 /// A model file (random forest or AdaBoost), or the built-in forest.

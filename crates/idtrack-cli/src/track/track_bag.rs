@@ -3,7 +3,7 @@
 use super::{association, draw::draw_png, load_model, mount_from, read_config};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use idtrack_core::{LaserScan, RunMessage, SensorMessage, SensorMount, Stamp, Track};
+use idtrack_core::{LaserScan, RunMessage, SensorMessage, Stamp, Track};
 use idtrack_io::{StreamKind, StreamSpec};
 use idtrack_track::PersonTracker;
 use std::io::Write;
@@ -13,24 +13,25 @@ use std::path::PathBuf;
 pub struct TrackBagArgs {
     /// A ROS1 bag or an MCAP file (told apart by their magic bytes). MCAP: any file whose scan
     /// topic holds `sensor_msgs/LaserScan` (ros1) or `sensor_msgs/msg/LaserScan` (cdr, rosbag2);
-    /// an idtrack run (`idtrack sim --record`) also gives odometry and depth frames.
+    /// an idtrack run (`idtrack sim --out`) also gives odometry and depth frames.
     pub bag: PathBuf,
     /// The `sensor_msgs/LaserScan` topic.
     #[arg(long, default_value = "/scan")]
     pub scan_topic: String,
-    /// Optional depth image topic (`sensor_msgs/Image`, 16UC1 mm or 32FC1 m) for the upper-body detector.
-    #[arg(long)]
+    /// Optional depth image topic (`sensor_msgs/Image`, 16UC1 mm or 32FC1 m) for the upper-body
+    /// detector.
+    #[arg(long = "depth-topic", alias = "camera")]
     pub camera: Option<String>,
-    /// Camera info topic for `--camera` (default: `<camera's parent>/camera_info`).
-    #[arg(long)]
+    /// Camera info topic for `--depth-topic` (default: `<depth topic's parent>/camera_info`).
+    #[arg(long = "camera-info-topic", alias = "camera-info")]
     pub camera_info: Option<String>,
     /// Camera mount in the base frame: x,y,z,yaw,pitch (metres, radians; pitch > 0 looks down).
     #[arg(long, value_delimiter = ',', default_value = "0,0,1.2,0,0")]
     pub camera_mount: Vec<f64>,
-    /// Laser mount in the base frame: x,y,yaw (metres, radians). The odometry of an idtrack run
-    /// is the base's, so give the mount for a moving robot (the simulator's is 0.12,0,0). Output
-    /// is in the laser frame either way.
-    #[arg(long, value_delimiter = ',', default_value = "0,0,0")]
+    /// Laser mount in the base frame: x,y,z,yaw,pitch (metres, radians), as in every command.
+    /// The odometry of an idtrack run is the base's, so give the mount for a moving robot (the
+    /// simulator's is 0.12,0,0.25,0,0). Output is in the laser frame either way.
+    #[arg(long, value_delimiter = ',', default_value = "0,0,0,0,0")]
     pub laser_mount: Vec<f64>,
     /// Ignore the odometry of an idtrack run (tracks then assume a robot that does not move).
     #[arg(long)]
@@ -38,7 +39,8 @@ pub struct TrackBagArgs {
     /// Leg model file (default: the built-in model).
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Tracker configuration (JSON of `TrackerConfig`; missing fields take the defaults).
+    /// Pipeline configuration file (TOML, as `identify --config`; see `idtrack config default`):
+    /// its `[tracker]` section is used. Fields it leaves out take the defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// The tracker's association: `hungarian` (global nearest neighbour, the default of every
@@ -76,6 +78,11 @@ impl Held {
 
 pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     let src = a.bag.display().to_string();
+    let mut outputs = vec![("--out", a.out.as_path())];
+    if let Some(p) = &a.png {
+        outputs.push(("--png", p.as_path()));
+    }
+    crate::output::refuse_inputs(&outputs, &[&a.bag])?;
     idtrack_io::file_kind(&a.bag).with_context(|| format!("opening {src}"))?;
     let topics = idtrack_io::list_topics_any(&a.bag).with_context(|| format!("opening {src}"))?;
     if !topics.iter().any(|t| t.topic == a.scan_topic) {
@@ -95,17 +102,7 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     }
     let forest = load_model(&a.model)?;
     let mut tracker = PersonTracker::with_classifier(cfg, forest)?;
-    let lm = &a.laser_mount;
-    if lm.len() != 3 || lm.iter().any(|x| !x.is_finite()) {
-        bail!("--laser-mount: expected 3 finite numbers x,y,yaw, got {lm:?}");
-    }
-    let laser_mount = SensorMount {
-        x: lm[0],
-        y: lm[1],
-        z: 0.0,
-        yaw: lm[2],
-        pitch: 0.0,
-    };
+    let laser_mount = mount_from(&a.laser_mount, "--laser-mount")?;
     let camera_mount = mount_from(&a.camera_mount, "--camera-mount")?;
 
     // The scans, with depth frames and camera info when `--camera` is given, and the odometry of
@@ -125,9 +122,7 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     let mut odom = idtrack_track::OdomBuffer::default();
     let mut use_odom = false;
 
-    let mut out = std::io::BufWriter::new(
-        std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?,
-    );
+    let mut out = crate::output::OutputFile::create(&a.out)?;
     writeln!(out, "stamp_ns,scan_index,track_id,x,y,z,occluded")?;
     let mut history: Vec<(usize, Track)> = Vec::new();
     let mut scans_for_png: Vec<(usize, LaserScan)> = Vec::new();
@@ -230,7 +225,7 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     if read.idtrack_run && a.camera.is_some() && camera_info.is_none() {
         eprintln!("warning: {src}: no camera info: depth frames skipped");
     }
-    out.flush()?;
+    out.commit()?;
     let st = tracker.stats();
     let ids: std::collections::BTreeSet<u64> = history.iter().map(|(_, t)| t.id).collect();
     let dt = t_start.elapsed().as_secs_f64();

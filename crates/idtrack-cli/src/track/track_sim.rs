@@ -33,7 +33,7 @@ pub struct TrackSimArgs {
     /// low static object) to find where false tracks come from.
     #[arg(long)]
     pub dump: Option<PathBuf>,
-    /// Tracker configuration (JSON of `TrackerConfig`; missing fields take the defaults).
+    /// Pipeline configuration file (TOML, as `identify --config`): its `[tracker]` section.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Leg model file (default: the built-in model).

@@ -407,3 +407,42 @@ fn concurrent_changes_survive_names_are_checked_and_expired_people_pruned() {
     );
     assert!(err.contains("--expires"), "{err}");
 }
+
+/// Two images of the same name in different folders would be drawn onto one file: refused.
+#[test]
+fn face_drawings_never_collide_or_overwrite_a_photo() {
+    let dir = std::env::temp_dir().join(format!("idtrack-face-draw-{}", std::process::id()));
+    for sub in ["a", "b"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+        std::fs::write(dir.join(sub).join("x.jpg"), b"not read").unwrap();
+    }
+    let g = dir.join("g.gallery");
+    let err = failed(
+        idtrack()
+            .args(["face", "identify", "--gallery"])
+            .arg(&g)
+            .arg("--draw")
+            .arg(dir.join("out.png"))
+            .arg(dir.join("a/x.jpg"))
+            .arg(dir.join("b/x.jpg"))
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("out_x.png") && err.contains("same name"),
+        "{err}"
+    );
+    let photo = dir.join("a/x.jpg");
+    let err = failed(
+        idtrack()
+            .args(["face", "identify", "--gallery"])
+            .arg(&g)
+            .arg("--draw")
+            .arg(&photo)
+            .arg(&photo)
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("--draw") && err.contains("input"), "{err}");
+    assert_eq!(std::fs::read(&photo).unwrap(), b"not read");
+}

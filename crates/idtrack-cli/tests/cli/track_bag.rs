@@ -183,7 +183,7 @@ fn track_bag_on_mcap_runs_of_any_field_of_view() {
                 "--scan-topic",
                 "/scan",
                 "--laser-mount",
-                "0.12,0,0",
+                "0.12,0,0.25,0,0",
                 "--out",
             ])
             .arg(&csv)
@@ -270,4 +270,101 @@ fn track_bag_on_mcap_runs_of_any_field_of_view() {
         "{err}"
     );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `track-bag --config` reads the same pipeline file as `identify`: its `[tracker]` section sets
+/// what the flags set (to the byte), and a misspelt field or a bad value stops the run, naming
+/// the file and the field, before any output is written.
+#[test]
+fn track_bag_config_is_the_pipeline_file() {
+    let bag = idtrack_testdata::data_file("leg_tracker/demo_stationary_simple_environment.bag");
+    let dir = std::env::temp_dir().join(format!("idtrack-track-bag-cfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |name: &str, args: &[&str]| {
+        let out = dir.join(name);
+        let o = idtrack()
+            .arg("track-bag")
+            .arg(&bag)
+            .args(args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        (o, out)
+    };
+    let cfg = dir.join("greedy.toml");
+    std::fs::write(&cfg, "[tracker.association]\nmethod = \"greedy\"\n").unwrap();
+    let (o, file_csv) = run("file.csv", &["--config", cfg.to_str().unwrap()]);
+    succeeded(o, "track-bag --config");
+    let (o, flag_csv) = run("flag.csv", &["--association", "greedy"]);
+    succeeded(o, "track-bag --association greedy");
+    let (o, default_csv) = run("default.csv", &[]);
+    succeeded(o, "track-bag");
+    let read = |p: &std::path::Path| std::fs::read_to_string(p).unwrap();
+    assert!(
+        read(&file_csv) == read(&flag_csv),
+        "--config and the flag differ"
+    );
+    // A lifecycle knob (no flag has it) reaches the tracker: tracks confirm later, fewer rows.
+    let slow = dir.join("slow.toml");
+    std::fs::write(
+        &slow,
+        "[tracker.lifecycle]\nconfirm_hits = 5\nconfirm_window = 5\n",
+    )
+    .unwrap();
+    let (o, slow_csv) = run("slow.csv", &["--config", slow.to_str().unwrap()]);
+    succeeded(o, "track-bag --config slow.toml");
+    let (n_slow, n_default) = (
+        read(&slow_csv).lines().count(),
+        read(&default_csv).lines().count(),
+    );
+    assert!(
+        n_slow < n_default,
+        "{n_slow} rows with confirm_hits 5, {n_default} by default"
+    );
+    for (name, text, field) in [
+        (
+            "typo.toml",
+            "[tracker.lifecycle]\nconfirm_hitz = 2\n",
+            "confirm_hitz",
+        ),
+        (
+            "bad.toml",
+            "[tracker.lifecycle]\nconfirm_hits = 0\n",
+            "confirm_hits",
+        ),
+    ] {
+        let f = dir.join(name);
+        std::fs::write(&f, text).unwrap();
+        let (o, out) = run(&format!("{name}.csv"), &["--config", f.to_str().unwrap()]);
+        let err = failed(o);
+        assert!(err.contains(name) && err.contains(field), "{name}: {err}");
+        assert!(!out.exists(), "{name}: output written");
+    }
+}
+
+/// An output that names an input is refused before anything is written: the recording survives.
+#[test]
+fn outputs_never_overwrite_the_recording() {
+    let src = idtrack_testdata::data_file("leg_tracker/demo_stationary_simple_environment.bag");
+    let dir = std::env::temp_dir().join(format!("idtrack-track-bag-self-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bag = dir.join("x.bag");
+    std::fs::copy(&src, &bag).unwrap();
+    let before = std::fs::read(&bag).unwrap();
+    let csv = dir.join("t.csv");
+    for (flag, out) in [("--out", &bag), ("--png", &bag)] {
+        let mut c = idtrack();
+        c.arg("track-bag").arg(&bag);
+        if flag == "--png" {
+            c.arg("--out").arg(&csv);
+        }
+        // The same file by another spelling of its path.
+        let other = dir.join(".").join("x.bag");
+        let out = if flag == "--png" { out.clone() } else { other };
+        let err = failed(c.arg(flag).arg(&out).output().unwrap());
+        assert!(err.contains(flag) && err.contains("input"), "{flag}: {err}");
+    }
+    assert!(std::fs::read(&bag).unwrap() == before, "the bag changed");
+    assert!(!csv.exists());
 }

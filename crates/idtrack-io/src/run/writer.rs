@@ -62,8 +62,15 @@ pub struct RunSummary {
 /// bounded: a writer that falls behind slows `write` down rather than filling memory). Call
 /// [`RunWriter::finish`] to see errors of the last writes; dropping the writer also finishes the
 /// file but ignores errors.
+///
+/// The recording is written to a hidden temporary file beside `path` and renamed onto `path`
+/// only once complete: an interrupted or failed run leaves the previous file at `path` as it was
+/// (and a `.<name>.*.partial` file, removed unless the process was killed). A `path` that exists
+/// and is not a regular file (a device, a pipe) is written in place.
 pub struct RunWriter {
     path: PathBuf,
+    /// The file being written, moved onto `path` when the recording is complete.
+    partial: Option<tempfile::TempPath>,
     tx: Option<std::sync::mpsc::SyncSender<(mcap::records::MessageHeader, Vec<u8>)>>,
     thread: Option<std::thread::JoinHandle<Result<RunSummary, IoError>>>,
     channels: HashMap<Stream, u16>,
@@ -166,14 +173,29 @@ impl RunWriter {
         options: RunWriterOptions,
     ) -> Result<RunWriter, IoError> {
         let path = path.as_ref().to_path_buf();
+        let special = std::fs::metadata(&path).is_ok_and(|m| !m.is_file());
         // Read access too: `finish` rewrites the summary in place.
-        let file = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(true)
-            .open(&path)
-            .map_err(|e| IoError::os(&path, e))?;
+        let (file, partial) = if special {
+            let f = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .open(&path)
+                .map_err(|e| IoError::os(&path, e))?;
+            (f, None)
+        } else {
+            let dir = match path.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            let name = path.file_name().unwrap_or_default().to_string_lossy();
+            let tmp = tempfile::Builder::new()
+                .prefix(&format!(".{name}."))
+                .suffix(".partial")
+                .tempfile_in(dir)
+                .map_err(|e| IoError::os(&path, e))?;
+            let (f, p) = tmp.into_parts();
+            (f, Some(p))
+        };
         let (compression, level) = match options.compression {
             ChunkCompression::None => (None, 0),
             ChunkCompression::Lz4 => (Some(mcap::Compression::Lz4), 0),
@@ -205,6 +227,7 @@ impl RunWriter {
             .map_err(|e| IoError::os(&path, e))?;
         Ok(RunWriter {
             path,
+            partial,
             tx: Some(tx),
             thread: Some(thread),
             channels,
@@ -392,15 +415,28 @@ impl RunWriter {
     /// Writes the queued messages, the index, summary and footer. Errors here (disk full) name
     /// the file.
     pub fn finish(mut self) -> Result<RunSummary, IoError> {
-        self.join()
+        let summary = self.join()?;
+        self.put_in_place()?;
+        Ok(summary)
+    }
+
+    /// Moves the complete recording onto its path (a no-op when written in place).
+    fn put_in_place(&mut self) -> Result<(), IoError> {
+        match self.partial.take() {
+            Some(p) => p
+                .persist(&self.path)
+                .map_err(|e| IoError::os(&self.path, e.error)),
+            None => Ok(()),
+        }
     }
 }
 
 impl Drop for RunWriter {
     fn drop(&mut self) {
-        if self.thread.is_some() {
-            let _ = self.join();
+        if self.thread.is_some() && self.join().is_ok() {
+            let _ = self.put_in_place();
         }
+        // An unfinished recording's temporary file is removed with `partial`.
     }
 }
 
