@@ -25,13 +25,13 @@ pub struct EvalArgs {
     #[arg(long, value_enum)]
     pub format: Option<FormatArg>,
     /// Boxes match when 1 - IoU <= this (py-motmetrics `max_iou`; default 0.5, i.e. IoU >= 0.5).
-    #[arg(long, conflicts_with = "max_dist")]
+    #[arg(long, conflicts_with = "max_dist", value_parser = crate::args::finite)]
     pub iou: Option<f64>,
     /// Positions match when closer than this many metres (default 0.75).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub max_dist: Option<f64>,
     /// MOTChallenge: drop rows with a lower `conf` (py-motmetrics' `min_confidence`, default -1).
-    #[arg(long, default_value_t = -1.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = -1.0, allow_negative_numbers = true, value_parser = crate::args::finite)]
     pub min_conf: f64,
     /// Also score this named person alone (positions files with a `name` column).
     #[arg(long)]

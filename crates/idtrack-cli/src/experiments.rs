@@ -36,16 +36,16 @@ pub struct HardMomentArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Cut the experiment to this many seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub duration: Option<f64>,
     /// Camera rate override, Hz.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub camera_rate: Option<f64>,
     /// Parameter file of the face model (default: the measured file shipped with idtrack).
     #[arg(long)]
     pub face_params: Option<PathBuf>,
     /// Seconds of trail drawn behind everyone.
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 4.0, value_parser = crate::args::non_negative)]
     pub trail: f64,
 }
 
@@ -87,10 +87,10 @@ pub struct RunArgs {
     #[arg(long, value_delimiter = ',')]
     pub methods: Vec<String>,
     /// Cut each experiment to this many seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub duration: Option<f64>,
     /// Camera rate override, Hz.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub camera_rate: Option<f64>,
     /// Gallery file for `--faces real` (default: enrol the shared face set's train/ folder).
     #[arg(long)]
@@ -106,10 +106,10 @@ pub struct CalibrateArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Simulated seconds per experiment measured.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, value_parser = crate::args::positive)]
     pub seconds: f64,
     /// Camera rate while measuring, Hz (every image goes through the networks).
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = crate::args::positive)]
     pub camera_rate: f64,
     /// Experiments to measure on.
     #[arg(long, value_delimiter = ',', default_value = "exp1,exp2,exp3,exp5")]

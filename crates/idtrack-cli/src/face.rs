@@ -21,7 +21,7 @@ pub struct DetectorArgs {
     #[arg(long, default_value = "mtcnn")]
     pub detector: String,
     /// Smallest face to find, pixels (default: 20 for MTCNN, 16 for RetinaFace). Larger is faster.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::finite)]
     pub min_face: Option<f64>,
 }
 
@@ -111,7 +111,7 @@ pub enum FaceCommand {
         #[arg(long)]
         draw: Option<PathBuf>,
         /// Override the gallery's unknown threshold.
-        #[arg(long)]
+        #[arg(long, value_parser = crate::args::finite_f32)]
         threshold: Option<f32>,
         #[command(flatten)]
         det: DetectorArgs,

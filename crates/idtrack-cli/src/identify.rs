@@ -36,7 +36,7 @@ pub struct IdentifyArgs {
     pub fusion: Option<String>,
     /// SNNTS's theta_thres: the largest heading difference at which a face names a track,
     /// degrees (the paper's 15).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::finite)]
     pub theta_thres: Option<f64>,
     /// The tracker's association: `hungarian` (default, as the experiments) or `greedy`.
     #[arg(long)]
@@ -50,7 +50,7 @@ pub struct IdentifyArgs {
     pub models_dir: Option<PathBuf>,
     /// Run the face networks on at most this many images per second (they cost 0.06-0.2 s of
     /// CPU an image here); default: every image (`faces.rate_hz` of the config).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub face_rate: Option<f64>,
     /// Scan topic (ROS1 bags).
     #[arg(long, default_value = "/scan")]
@@ -71,11 +71,11 @@ pub struct IdentifyArgs {
     pub odom_topic: String,
     /// Laser mount in the base frame: x,y,z,yaw,pitch (metres, radians). Default: the config's
     /// `mounts.laser` (the simulated robot's).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = crate::args::finite)]
     pub laser_mount: Option<Vec<f64>>,
     /// Camera mount in the base frame: x,y,z,yaw,pitch (metres, radians; pitch > 0 looks down).
     /// Default: the config's `mounts.camera`.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = crate::args::finite)]
     pub camera_mount: Option<Vec<f64>>,
     /// The person to score as the target (target-correct frames), when there is ground truth.
     #[arg(long)]

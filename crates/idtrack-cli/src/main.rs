@@ -2,6 +2,7 @@
 //!
 //! Each subcommand lives in its own module; this file only wires them up.
 
+mod args;
 mod config;
 mod eval;
 mod experiments;

@@ -11,16 +11,16 @@ use std::time::Instant;
 #[derive(Args, Clone, Debug, Default)]
 pub struct SensorOverrides {
     /// Override the scenario length, seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub duration: Option<f64>,
     /// Camera frame rate, Hz (scenario default 30).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub camera_rate: Option<f64>,
     /// Laser scan rate, Hz (scenario default 12).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub laser_rate: Option<f64>,
     /// Camera tilt, degrees, positive looks down (scenario default 0; `camera.mount.pitch_deg`).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = crate::args::finite)]
     pub camera_pitch: Option<f64>,
     /// Image size as WIDTHxHEIGHT (default 640x480).
     #[arg(long)]
@@ -110,7 +110,7 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 4)]
     pub snapshots: usize,
     /// Snapshot at these times (seconds, comma separated) instead of evenly spread ones.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = crate::args::non_negative)]
     pub snapshot_at: Vec<f64>,
     #[command(flatten)]
     pub sensors: SensorOverrides,
@@ -127,7 +127,7 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',')]
     pub scenario: Vec<String>,
     /// Simulated seconds per scenario (default: the whole scenario).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub seconds: Option<f64>,
     /// Repetitions per scenario; the table shows medians.
     #[arg(long, default_value_t = 3)]

@@ -57,20 +57,20 @@ pub struct DataArgs {
     )]
     pub test_pos: Vec<String>,
     /// Negative scans are split by time blocks of this many seconds ...
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = crate::args::positive)]
     pub block_secs: f64,
     /// ... and every N-th block is held out for testing.
     #[arg(long, default_value_t = 5)]
     pub test_every: u64,
     /// A segment is a positive when its centroid is this close to a `/leg_cluster_positions` entry
     /// (leg_tracker's positions are centroids of the same clustering, so matches are near-exact).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, value_parser = crate::args::positive)]
     pub match_radius: f64,
     /// Only segments within this range (metres) are used, as the leg detector ignores the rest.
-    #[arg(long, default_value_t = LegDetectorConfig::default().max_range)]
+    #[arg(long, default_value_t = LegDetectorConfig::default().max_range, value_parser = crate::args::positive)]
     pub max_range: f64,
     /// Decision threshold on the forest's leg probability (default: the one the tracker uses).
-    #[arg(long, default_value_t = LegDetectorConfig::default().min_confidence)]
+    #[arg(long, default_value_t = LegDetectorConfig::default().min_confidence, value_parser = crate::args::finite)]
     pub threshold: f64,
     /// Also cross-validate over the time blocks (`legs train` only): fold j holds out every
     /// block with `index % test_every == j`; scores are pooled over all folds, so every real
@@ -117,14 +117,14 @@ pub struct TrainArgs {
     /// and each `--decimate` factor, so the model works on noisier scanners than the training
     /// data (whose leg returns at 3-4 m lie within a few mm of a circle; an RPLIDAR's scatter
     /// by 1-2 cm).
-    #[arg(long, value_delimiter = ',', default_value = "0")]
+    #[arg(long, value_delimiter = ',', default_value = "0", value_parser = crate::args::non_negative)]
     pub range_noise: Vec<f64>,
     /// Features to leave out (comma separated names; they are zeroed so no tree can split on them).
     #[arg(long, value_delimiter = ',')]
     pub drop_features: Vec<String>,
     /// Hard-negative mining: after a first fit, training negatives the model calls legs
     /// (p >= threshold) get this much more weight and the model is fitted again (1: off).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = crate::args::non_negative)]
     pub hard_negative_weight: f64,
     /// Do not reweight the classes to equal total weight.
     #[arg(long)]
@@ -137,10 +137,10 @@ pub struct TrainArgs {
     #[arg(long, value_delimiter = ',')]
     pub sim: Vec<String>,
     /// Simulated seconds per `--sim` scenario.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, value_parser = crate::args::positive)]
     pub sim_seconds: f64,
     /// Weight of each simulated sample relative to a real one.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = crate::args::non_negative)]
     pub sim_weight: f64,
 }
 

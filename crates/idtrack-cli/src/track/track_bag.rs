@@ -26,12 +26,12 @@ pub struct TrackBagArgs {
     #[arg(long = "camera-info-topic", alias = "camera-info")]
     pub camera_info: Option<String>,
     /// Camera mount in the base frame: x,y,z,yaw,pitch (metres, radians; pitch > 0 looks down).
-    #[arg(long, value_delimiter = ',', default_value = "0,0,1.2,0,0")]
+    #[arg(long, value_delimiter = ',', default_value = "0,0,1.2,0,0", value_parser = crate::args::finite)]
     pub camera_mount: Vec<f64>,
     /// Laser mount in the base frame: x,y,z,yaw,pitch (metres, radians), as in every command.
     /// The odometry of an idtrack run is the base's, so give the mount for a moving robot (the
     /// simulator's is 0.12,0,0.25,0,0). Output is in the laser frame either way.
-    #[arg(long, value_delimiter = ',', default_value = "0,0,0,0,0")]
+    #[arg(long, value_delimiter = ',', default_value = "0,0,0,0,0", value_parser = crate::args::finite)]
     pub laser_mount: Vec<f64>,
     /// Ignore the odometry of an idtrack run (tracks then assume a robot that does not move).
     #[arg(long)]
@@ -57,7 +57,7 @@ pub struct TrackBagArgs {
     #[arg(long)]
     pub png_scan: Option<usize>,
     /// Seconds of track history drawn as trails behind each track.
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = 8.0, value_parser = crate::args::non_negative)]
     pub png_trail: f64,
 }
 

@@ -20,10 +20,10 @@ pub struct TrackSimArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Stop each run after this many simulated seconds (default: the scenario's duration).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub seconds: Option<f64>,
     /// CLEAR-MOT matching distance, metres.
-    #[arg(long, default_value_t = 0.75)]
+    #[arg(long, default_value_t = 0.75, value_parser = crate::args::positive)]
     pub max_dist: f64,
     /// Also write the table as Markdown here.
     #[arg(long)]
