@@ -103,6 +103,8 @@ struct Counts {
     recognition_failures: u64,
     /// Odometry messages with a non-finite pose or twist (skipped).
     bad_odometry: u64,
+    /// Messages that did not decode (a malformed image, a truncated scan), skipped.
+    undecodable: u64,
     faces: u64,
     named_faces: u64,
     rows: u64,
@@ -241,6 +243,12 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
         Ok(())
     })
     .with_context(|| format!("reading {}", a.input.display()))?;
+    if let Some(e) = &read.first_skipped {
+        eprintln!(
+            "warning: {} messages could not be decoded and were skipped; the first: {e}",
+            read.skipped
+        );
+    }
     for s in &read.missing {
         let what = match s.kind {
             StreamKind::Odometry => "tracks assume the robot stands still",
@@ -261,6 +269,7 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
     n.named_faces = f.named_faces;
     n.face_seconds = f.face_seconds;
     n.bad_odometry = pipeline.errors.bad_odometry;
+    n.undecodable = read.skipped;
     if let Some((stamp, e)) = &f.first_failure {
         eprintln!(
             "warning: {}: image at {:.3} s skipped (counted): {e}",

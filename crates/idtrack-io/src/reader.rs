@@ -84,14 +84,34 @@ pub struct ReadSummary {
     pub missing: Vec<StreamSpec>,
     /// Messages handed to the callback.
     pub messages: u64,
+    /// Messages that could not be decoded (a malformed image, a truncated scan), skipped; the
+    /// container around them was sound, so reading went on.
+    pub skipped: u64,
+    /// The first skipped message's error, naming the file, topic, index and field.
+    pub first_skipped: Option<String>,
+}
+
+impl ReadSummary {
+    /// Counts an undecodable message, or hands back any other error (which stops the read).
+    fn skip_or_stop(&mut self, e: IoError) -> Result<(), IoError> {
+        match e {
+            IoError::Decode { .. } => {
+                self.skipped += 1;
+                self.first_skipped.get_or_insert_with(|| e.to_string());
+                Ok(())
+            }
+            e => Err(e),
+        }
+    }
 }
 
 type Stream<'b> =
     std::iter::Peekable<Box<dyn Iterator<Item = Result<SensorMessage, IoError>> + 'b>>;
 
 /// Calls `f` with every message of the streams `specs` of the recording at `path`, in stamp
-/// order (see the module docs), and stops at the first error, `f`'s or the file's. An idtrack run
-/// gives all its messages whatever `specs` say; `f` picks.
+/// order (see the module docs), and stops at the first error, `f`'s or the file's; a single
+/// message that does not decode is skipped and counted in [`ReadSummary::skipped`] instead. An
+/// idtrack run gives all its messages whatever `specs` say; `f` picks.
 pub fn for_each_message<E: From<IoError>>(
     path: &Path,
     specs: &[StreamSpec],
@@ -104,8 +124,13 @@ pub fn for_each_message<E: From<IoError>>(
             if file.is_idtrack_run() {
                 summary.idtrack_run = true;
                 for m in RunReader::from_file(file)? {
-                    summary.messages += 1;
-                    f(m?)?;
+                    match m {
+                        Ok(m) => {
+                            summary.messages += 1;
+                            f(m)?;
+                        }
+                        Err(e) => summary.skip_or_stop(e)?,
+                    }
                 }
                 return Ok(summary);
             }
@@ -154,9 +179,13 @@ fn merge<E: From<IoError>>(
         let Some((i, _)) = best else {
             return Ok(());
         };
-        if let Some(m) = streams[i].next() {
-            summary.messages += 1;
-            f(RunMessage::Sensor(m?))?;
+        match streams[i].next() {
+            Some(Ok(m)) => {
+                summary.messages += 1;
+                f(RunMessage::Sensor(m))?;
+            }
+            Some(Err(e)) => summary.skip_or_stop(e)?,
+            None => {}
         }
     }
 }

@@ -218,3 +218,51 @@ fn zero_crc_means_not_computed_and_a_wrong_crc_is_an_error() {
     std::fs::write(&p, &no_crc).unwrap();
     assert_eq!(RunReader::read_all(&p).unwrap().len(), 10);
 }
+
+/// One message that does not decode (an image of an unknown encoding, in a sound file) is
+/// skipped and counted, with an error naming the file and topic; the rest is read.
+#[test]
+fn an_undecodable_message_is_skipped_and_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("one_bad_image.mcap");
+    let opts = RunWriterOptions {
+        compression: ChunkCompression::None,
+        viewer_topics: false,
+        ..Default::default()
+    };
+    let mut w = RunWriter::create_with(&p, opts).unwrap();
+    for i in 0..10 {
+        w.write(&scan(i).into()).unwrap();
+        if i == 5 {
+            let mut img = idtrack_core::RgbImage::new(Stamp::from_nanos(1_500_000_001), 4, 2);
+            img.data.fill(7);
+            w.write(&SensorMessage::Rgb(img).into()).unwrap();
+        }
+    }
+    w.finish().unwrap();
+    let mut b = std::fs::read(&p).unwrap();
+    // The image's encoding field, `rgb8`, becomes one no reader knows; the data CRC is cleared
+    // (0: not computed) so that the file itself stays sound.
+    let at = b
+        .windows(4)
+        .position(|w| w == b"rgb8")
+        .expect("the encoding field");
+    b[at..at + 4].copy_from_slice(b"xyz8");
+    let summary_start = u64_at(&b, b.len() - FOOTER_LEN + 9) as usize;
+    b[summary_start - 4..summary_start].fill(0);
+    std::fs::write(&p, &b).unwrap();
+    let mut scans = 0;
+    let read = idtrack_io::for_each_message(&p, &[], |m| -> Result<(), idtrack_io::IoError> {
+        if matches!(m, idtrack_core::RunMessage::Sensor(SensorMessage::Scan(_))) {
+            scans += 1;
+        }
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!((scans, read.skipped), (10, 1));
+    let e = read.first_skipped.unwrap();
+    assert!(
+        e.contains("one_bad_image.mcap") && e.contains("image_raw") && e.contains("xyz8"),
+        "{e}"
+    );
+}

@@ -162,7 +162,9 @@ impl Iterator for RunReader {
                 Some(Err(e)) => break Err(e),
             }
         };
-        if r.is_err() {
+        // A message that does not decode is reported and reading goes on; anything else (a
+        // corrupt chunk, an I/O error) ends the read.
+        if matches!(&r, Err(e) if !matches!(e, IoError::Decode { .. })) {
             self.done = true;
         }
         Some(r)
