@@ -67,10 +67,16 @@ fn perr(path: &Path, line: usize, message: impl Into<String>) -> EvalError {
     }
 }
 
+/// The file's text, without the UTF-8 byte-order mark some editors write first (it would hide
+/// the header and make a positions file look like MOTChallenge).
 fn read_text(path: &Path) -> Result<String, EvalError> {
-    std::fs::read_to_string(path).map_err(|e| EvalError::Io {
+    let text = std::fs::read_to_string(path).map_err(|e| EvalError::Io {
         path: path.to_path_buf(),
         message: e.to_string(),
+    })?;
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(t) => t.to_string(),
+        None => text,
     })
 }
 
@@ -82,13 +88,17 @@ fn content_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
 }
 
 /// Guess the format from the first content line: a header (starts with a letter) means positions.
-pub fn detect_format(path: &Path) -> Result<Format, EvalError> {
+/// `None` for a file with no content (an empty file says nothing about its format).
+pub fn detect_format(path: &Path) -> Result<Option<Format>, EvalError> {
     let text = read_text(path)?;
     let first = content_lines(&text).next().map(|(_, l)| l.to_string());
-    Ok(match first {
-        Some(l) if l.starts_with(|c: char| c.is_ascii_alphabetic()) => Format::Positions,
-        _ => Format::MotChallenge,
-    })
+    Ok(first.map(|l| {
+        if l.starts_with(|c: char| c.is_ascii_alphabetic()) {
+            Format::Positions
+        } else {
+            Format::MotChallenge
+        }
+    }))
 }
 
 fn parse_f64(path: &Path, line: usize, field: &str, s: &str) -> Result<f64, EvalError> {
@@ -349,18 +359,18 @@ pub struct EvalReport {
 pub fn evaluate_files(gt: &Path, hyp: &Path, opts: &EvalOptions) -> Result<EvalReport, EvalError> {
     let format = match opts.format {
         Some(f) => f,
-        None => {
-            let (a, b) = (detect_format(gt)?, detect_format(hyp)?);
-            if a != b {
+        None => match (detect_format(gt)?, detect_format(hyp)?) {
+            (Some(a), Some(b)) if a != b => {
                 return Err(EvalError::Io {
                     path: hyp.to_path_buf(),
                     message: format!(
                         "looks like {b:?} but the ground truth looks like {a:?}; pass --format"
                     ),
-                });
+                })
             }
-            a
-        }
+            (Some(a), _) | (None, Some(a)) => a,
+            (None, None) => Format::MotChallenge,
+        },
     };
     let mut cfg = MotConfig::default();
     // Each format has one gate; the other flag is a mistake worth reporting.

@@ -208,3 +208,19 @@ fn malformed_rows_name_file_and_line() {
         .to_string();
     assert!(e.contains("g.csv:2:") && e.contains("name"), "{e}");
 }
+
+/// The format is detected through a UTF-8 byte-order mark, and an empty file takes the other
+/// file's format (it says nothing about its own).
+#[test]
+fn a_byte_order_mark_and_an_empty_file_do_not_confuse_the_format() {
+    let d = tempdir::Dir::new("bom");
+    let gt = write(&d, "gt.csv", "\u{feff}frame,id,x,y\n0,1,0,0\n1,1,0,0\n");
+    let hyp = write(&d, "hyp.csv", "frame,id,x,y\n0,7,0.1,0\n1,7,0.1,0\n");
+    let empty = write(&d, "empty.csv", "");
+    let r = evaluate_files(&gt, &hyp, &EvalOptions::default()).unwrap();
+    assert_eq!((r.mot.num_matches, r.mot.num_misses), (2, 0));
+    let r = evaluate_files(&empty, &hyp, &EvalOptions::default()).unwrap();
+    assert_eq!((r.mot.num_objects, r.mot.num_false_positives), (0, 2));
+    let r = evaluate_files(&gt, &empty, &EvalOptions::default()).unwrap();
+    assert_eq!(r.mot.num_misses, 2);
+}

@@ -25,11 +25,12 @@ impl DecodeError {
 #[derive(Debug, thiserror::Error)]
 pub enum IoError {
     /// The operating system refused (missing file, permissions, disk full).
-    #[error("{}: {source}", path.display())]
+    // The cause is part of the message, not a `source` too: printed as a chain it would show
+    // twice ("No such file or directory (os error 2): No such file or directory (os error 2)").
+    #[error("{}: {error}", path.display())]
     Os {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The container (bag or MCAP) is corrupt, truncated or of an unsupported kind.
     #[error("{}: {message}", path.display())]
@@ -50,14 +51,13 @@ pub enum IoError {
         expected: String,
     },
     /// One message could not be decoded.
-    #[error("{}: topic `{topic}`: message {index}: {source}", path.display())]
+    #[error("{}: topic `{topic}`: message {index}: {error}", path.display())]
     Decode {
         path: PathBuf,
         topic: String,
         /// 0-based index of the message on its topic, in file order.
         index: u64,
-        #[source]
-        source: DecodeError,
+        error: DecodeError,
     },
     /// A reader got another number of messages than the file's index lists (chunks that
     /// decompress to less than they should): the data read is incomplete.
@@ -82,7 +82,7 @@ impl IoError {
     pub(crate) fn os(path: &Path, source: std::io::Error) -> Self {
         IoError::Os {
             path: path.to_path_buf(),
-            source,
+            error: source,
         }
     }
     pub(crate) fn container(path: &Path, message: impl Into<String>) -> Self {
@@ -96,7 +96,7 @@ impl IoError {
             path: path.to_path_buf(),
             topic: topic.to_string(),
             index,
-            source,
+            error: source,
         }
     }
 }

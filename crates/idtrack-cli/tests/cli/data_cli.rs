@@ -61,3 +61,24 @@ fn experiments_from_an_empty_folder_name_people() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A missing input is named once, with its cause once (an error chain printed the OS error twice).
+#[test]
+fn a_missing_input_is_named_with_its_cause_once() {
+    let missing = std::env::temp_dir().join("idtrack-no-such-recording.mcap");
+    let out = std::env::temp_dir().join(format!("idtrack-missing-{}.csv", std::process::id()));
+    for args in [
+        vec![
+            "track-bag",
+            missing.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        vec!["config", "check", missing.to_str().unwrap()],
+    ] {
+        let err = failed(idtrack().args(&args).output().unwrap());
+        assert!(err.contains("idtrack-no-such-recording.mcap"), "{err}");
+        assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+    }
+    assert!(!out.exists());
+}
