@@ -259,8 +259,16 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
     if let Some(o) = pipeline.flush() {
         n.rows += write_rows(&mut out, &o.people)?;
     }
-    out.commit()?;
     bar.finish_and_clear();
+    // Nothing to say without scans: an error, and no output file (as `track-bag`).
+    if n.scans == 0 {
+        bail!(
+            "{}: no laser scans on {} (the tracker needs them)",
+            a.input.display(),
+            a.scan_topic
+        );
+    }
+    out.commit()?;
     let f = &pipeline.face_stats;
     n.images = f.images;
     n.images_recognised = f.images_recognised;
@@ -296,12 +304,6 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
         e.faces_before_camera_info,
         t0.elapsed().as_secs_f64()
     );
-    if n.scans == 0 {
-        bail!(
-            "{}: no laser scans (the tracker needs them)",
-            a.input.display()
-        );
-    }
     let key = idtrack_experiments::Method::ALL
         .into_iter()
         .find(|m| m.fusion() == method)

@@ -248,6 +248,11 @@ pub fn read_positions(path: &Path) -> Result<Sequence, EvalError> {
         .split(',')
         .map(|c| unquote(c).to_ascii_lowercase())
         .collect();
+    for (i, c) in cols.iter().enumerate() {
+        if cols[..i].contains(c) {
+            return Err(perr(path, hl, format!("header names column `{c}` twice")));
+        }
+    }
     let col = |n: &str| cols.iter().position(|c| c == n);
     let need = |n: &str| {
         col(n).ok_or_else(|| {

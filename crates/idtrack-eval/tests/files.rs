@@ -224,3 +224,11 @@ fn a_byte_order_mark_and_an_empty_file_do_not_confuse_the_format() {
     let r = evaluate_files(&gt, &empty, &EvalOptions::default()).unwrap();
     assert_eq!(r.mot.num_misses, 2);
 }
+
+#[test]
+fn a_header_naming_a_column_twice_is_refused() {
+    let d = tempdir::Dir::new("dupcol");
+    let f = write(&d, "dup.csv", "frame,id,x,y,x\n0,1,0,0,5\n");
+    let e = read_positions(&f).unwrap_err().to_string();
+    assert!(e.contains("dup.csv") && e.contains("`x` twice"), "{e}");
+}

@@ -231,6 +231,12 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     if read.idtrack_run && a.camera.is_some() && camera_info.is_none() {
         eprintln!("warning: {src}: no camera info: depth frames skipped");
     }
+    if n_scans == 0 {
+        bail!(
+            "{src}: no laser scans on {} (nothing to track)",
+            a.scan_topic
+        );
+    }
     out.commit()?;
     let st = tracker.stats();
     let ids: std::collections::BTreeSet<u64> = history.iter().map(|(_, t)| t.id).collect();

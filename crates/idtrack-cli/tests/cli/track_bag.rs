@@ -368,3 +368,33 @@ fn outputs_never_overwrite_the_recording() {
     assert!(std::fs::read(&bag).unwrap() == before, "the bag changed");
     assert!(!csv.exists());
 }
+
+/// A recording whose scan topic holds no scan is an error, and no CSV is left behind.
+#[test]
+fn a_recording_without_scans_is_an_error_and_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("idtrack-track-bag-empty-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = dir.join("no_scans.mcap");
+    let mut w = idtrack_io::RunWriter::create(&run).unwrap();
+    w.write(&idtrack_core::RunMessage::Command {
+        stamp: idtrack_core::Stamp::ZERO,
+        twist: idtrack_core::Twist::ZERO,
+    })
+    .unwrap();
+    w.finish().unwrap();
+    let csv = dir.join("t.csv");
+    let err = failed(
+        idtrack()
+            .arg("track-bag")
+            .arg(&run)
+            .arg("--out")
+            .arg(&csv)
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("no_scans.mcap") && err.contains("no laser scans"),
+        "{err}"
+    );
+    assert!(!csv.exists());
+}
