@@ -96,6 +96,11 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
             list.join(", ")
         );
     }
+    let total = topics
+        .iter()
+        .find(|t| t.topic == a.scan_topic)
+        .map_or(0, |t| t.count);
+    let bar = crate::progress::bar(total, "scans", src.clone(), false);
     let mut cfg = read_config(&a.config)?;
     if let Some(m) = &a.association {
         cfg.association.method = association(m)?;
@@ -174,6 +179,7 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
                             }
                         };
                     n_scans += 1;
+                    bar.inc(1);
                     for t in &tracks {
                         let p = idtrack_track::legs::base_to_laser(&laser_mount, t.x, t.y);
                         writeln!(
@@ -231,6 +237,7 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     if read.idtrack_run && a.camera.is_some() && camera_info.is_none() {
         eprintln!("warning: {src}: no camera info: depth frames skipped");
     }
+    bar.finish_and_clear();
     if n_scans == 0 {
         bail!(
             "{src}: no laser scans on {} (nothing to track)",
