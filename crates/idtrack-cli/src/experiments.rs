@@ -33,14 +33,8 @@ pub struct HardMomentArgs {
     /// Default: the crossing stress test, where people cross between robot and target often.
     #[arg(long, default_value = "exp5_crossing")]
     pub exp: String,
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Cut the experiment to this many seconds.
-    #[arg(long, value_parser = crate::args::positive)]
-    pub duration: Option<f64>,
-    /// Camera rate override, Hz.
-    #[arg(long, value_parser = crate::args::positive)]
-    pub camera_rate: Option<f64>,
+    #[command(flatten)]
+    pub run: OneRun,
     /// Parameter file of the face model (default: the measured file shipped with idtrack).
     #[arg(long)]
     pub face_params: Option<PathBuf>,
@@ -263,14 +257,28 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// One simulated run: its seed, length and camera rate (`hard-moment`, `diagnose trace`).
+#[derive(Args)]
+pub struct OneRun {
+    /// Simulator seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Cut the scenario to this many seconds.
+    #[arg(long, value_parser = crate::args::positive)]
+    pub duration: Option<f64>,
+    /// Camera rate, Hz (default: the scenario's).
+    #[arg(long, value_parser = crate::args::positive)]
+    pub camera_rate: Option<f64>,
+}
+
 fn hard_moment(a: HardMomentArgs) -> anyhow::Result<()> {
     let params = match &a.face_params {
         Some(p) => FaceModelParams::load(p)?,
         None => FaceModelParams::default_params(),
     };
     let settings = RunSettings {
-        duration_s: a.duration,
-        camera_rate_hz: a.camera_rate,
+        duration_s: a.run.duration,
+        camera_rate_hz: a.run.camera_rate,
         methods: vec![],
     };
     let target = idtrack_experiments::runner::scenario(&a.exp, &settings)?
@@ -278,7 +286,7 @@ fn hard_moment(a: HardMomentArgs) -> anyhow::Result<()> {
         .unwrap_or_default();
     let t0 = Instant::now();
     let (m, trail) =
-        idtrack_experiments::hard_moment::find(&a.exp, a.seed, &settings, params, a.trail)?;
+        idtrack_experiments::hard_moment::find(&a.exp, a.run.seed, &settings, params, a.trail)?;
     idtrack_experiments::hard_moment::draw(&m, &trail, &a.exp, &target, &a.out)?;
     println!(
         "{}: t = {:.1} s ({}); wrote {} in {:.0} s",

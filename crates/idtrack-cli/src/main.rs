@@ -4,6 +4,7 @@
 
 mod args;
 mod config;
+mod diagnose;
 mod eval;
 mod experiments;
 mod face;
@@ -50,6 +51,9 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Reproduce the paper's five experiments with every method.
     Experiments(experiments::ExperimentsArgs),
+    /// Why a closed-loop run went as it did (`idtrack diagnose trace`).
+    #[command(subcommand)]
+    Diagnose(diagnose::DiagnoseCommand),
     /// The pipeline's configuration file: print the defaults, or check a file.
     #[command(subcommand)]
     Config(config::ConfigCommand),
@@ -71,6 +75,7 @@ fn main() {
         Command::Eval(a) => eval::run(a),
         Command::Experiments(a) => experiments::run(a),
         Command::Config(c) => config::run(c),
+        Command::Diagnose(c) => diagnose::run(c),
         #[cfg(feature = "face")]
         Command::Identify(a) => identify::identify(a),
     };

@@ -9,6 +9,7 @@
 
 pub mod calibrate;
 pub mod charts;
+pub mod diagnose;
 pub mod face_model;
 pub mod hard_moment;
 pub mod report;

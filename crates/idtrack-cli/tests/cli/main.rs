@@ -3,6 +3,7 @@
 mod common;
 mod config_cli;
 mod data_cli;
+mod diagnose_cli;
 mod experiments_cli;
 mod face_cli;
 mod identify_cli;

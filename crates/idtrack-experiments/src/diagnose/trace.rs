@@ -1,58 +1,64 @@
-//! Trace one closed-loop run second by second: where the target really is (base frame), whether
-//! its face is visible, what the method believes, and what the follower commands.
-//! `cargo run --release -p idtrack-experiments --example trace_follow -- exp5 snnts [seconds] [camera_hz] [seed]`
-//! (owned by the fusion engineer; a diagnostic, not part of the experiments).
-//! `TRACE_WINDOW=84,90` also prints every scan in that time window: the people (ground truth,
-//! base frame), the tracker's fused detections and every track (tentative ones too), to see how
-//! the anonymous tracker swaps ids.
-mod common;
-use common::{exp_and_method, truth_and_scan, Rig};
-use idtrack_experiments::pipeline::pipeline;
-use idtrack_experiments::runner::{follow_mode, scenario, RunSettings};
-use idtrack_experiments::Method;
+//! `idtrack diagnose trace`: one closed-loop run, second by second: where the target really is
+//! (base frame), whether its face is visible, what the method believes, and what the follower
+//! commands; optionally every scan of a time window with the tracker's detections and tracks, to
+//! see how the anonymous tracker swaps ids.
+
+use super::{truth_and_scan, Rig};
+use crate::pipeline::pipeline;
+use crate::runner::{follow_mode, scenario, RunSettings};
+use crate::Method;
+use idtrack_core::GroundTruthFrame;
 use idtrack_pipeline::Pipeline;
 use idtrack_sim::{FaceSet, Simulator};
+use std::io::Write;
 use std::sync::Arc;
 
-fn main() -> anyhow::Result<()> {
-    let a: Vec<String> = std::env::args().collect();
-    let (exp, method) = exp_and_method(&a, Method::Snnts);
-    let dur: Option<f64> = a.get(3).and_then(|s| s.parse().ok());
-    let cam: Option<f64> = a.get(4).and_then(|s| s.parse().ok()).filter(|v| *v > 0.0);
-    let seed: u64 = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(1);
+/// What to trace.
+#[derive(Debug, Clone)]
+pub struct TraceOptions {
+    /// A built-in scenario name or a scenario file.
+    pub exp: String,
+    pub method: Method,
+    pub seed: u64,
+    /// Cut the scenario to this many seconds.
+    pub duration_s: Option<f64>,
+    pub camera_rate_hz: Option<f64>,
+    /// The person to watch (default: the scenario's target).
+    pub target: Option<String>,
+    /// Also print every scan between these times (seconds).
+    pub window: Option<(f64, f64)>,
+}
+
+/// Runs the scenario and writes the trace to `out`: a header, one line per second, the window's
+/// scans, and a closing line with the face counts and the pipeline's diagnostics.
+pub fn trace(o: &TraceOptions, out: &mut dyn Write) -> anyhow::Result<()> {
     let settings = RunSettings {
-        duration_s: dur,
-        camera_rate_hz: cam,
-        methods: vec![method],
+        duration_s: o.duration_s,
+        camera_rate_hz: o.camera_rate_hz,
+        methods: vec![o.method],
     };
-    let sc = scenario(&exp, &settings)?;
+    let sc = scenario(&o.exp, &settings)?;
     let mode = follow_mode(&sc)?;
-    let target = std::env::var("TRACE_TARGET")
-        .ok()
-        .or(sc.target.clone())
-        .unwrap_or_default();
+    let target = o.target.clone().or(sc.target.clone()).unwrap_or_default();
     let fallback = idtrack_fusion::FollowMode::FollowTarget(target.clone());
-    let face_set = Arc::new(FaceSet::embedded()?);
-    let mut sim = Simulator::with_faces(&sc, seed, face_set)?;
+    let mut sim = Simulator::with_faces(&sc, o.seed, Arc::new(FaceSet::embedded()?))?;
     let drive = mode.is_some();
-    let p = pipeline(method, &sim, Some(&mode.unwrap_or(fallback)))?;
-    let mut rig = Rig::new(&sc, &sim, p, drive, target.clone(), seed)?;
-    let window: Option<(f64, f64)> = std::env::var("TRACE_WINDOW").ok().and_then(|w| {
-        let (a, b) = w.split_once(',')?;
-        Some((a.parse().ok()?, b.parse().ok()?))
-    });
+    let p = pipeline(o.method, &sim, Some(&mode.unwrap_or(fallback)))?;
+    let mut rig = Rig::new(&sc, &sim, p, drive, target.clone(), o.seed)?;
     let mut next = 0.0;
-    println!("   t | target gt r/brg  face | est(target) r/brg conf tid | others | cmd v w stop");
+    writeln!(
+        out,
+        "   t | target gt r/brg  face | est(target) r/brg conf tid | others | cmd v w stop"
+    )?;
     while !sim.is_done() {
         let msgs = sim.step(&mut rig);
         let Some((gt, scan)) = truth_and_scan(&msgs) else {
             continue;
         };
         let t = gt.stamp.secs_f64();
-        let scanned = scan.is_some();
-        if let (Some((a, b)), true) = (window, scanned) {
+        if let (Some((a, b)), true) = (o.window, scan.is_some()) {
             if t >= a && t <= b {
-                print_scan(t, gt, &rig.robot);
+                print_scan(out, t, gt, &rig.robot)?;
             }
         }
         if t < next {
@@ -80,7 +86,8 @@ fn main() -> anyhow::Result<()> {
             })
             .collect();
         let cmd = rig.last_command.as_ref();
-        println!(
+        writeln!(
+            out,
             "{t:5.1} | {:4.1} {:5.0} {:5} | {} | {} | {:5.2} {:5.2} {:?}",
             tb.map_or(f64::NAN, |p| p.2.hypot(p.3)),
             tb.map_or(f64::NAN, |p| p.3.atan2(p.2).to_degrees()),
@@ -96,24 +103,32 @@ fn main() -> anyhow::Result<()> {
             cmd.map_or(0.0, |c| c.twist.linear),
             cmd.map_or(0.0, |c| c.twist.angular),
             cmd.and_then(|c| c.stop),
-        );
+        )?;
     }
-    println!(
+    writeln!(
+        out,
         "known faces {} of the target {}; diagnostics {:?}",
         rig.known_faces_seen,
         rig.target_faces_seen,
         rig.robot.diagnostics()
-    );
+    )?;
     Ok(())
 }
 
-/// One scan of `TRACE_WINDOW`: truth, detections, tracks (base frame, x/y in metres).
-fn print_scan(t: f64, gt: &idtrack_core::GroundTruthFrame, p: &Pipeline) {
-    let Some(tr) = p.tracker() else { return };
+/// One scan of the window: truth, detections, tracks (base frame, x/y in metres).
+fn print_scan(
+    out: &mut dyn Write,
+    t: f64,
+    gt: &GroundTruthFrame,
+    p: &Pipeline,
+) -> std::io::Result<()> {
+    let Some(tr) = p.tracker() else {
+        return Ok(());
+    };
     let gtb = gt.people_in_base();
     let truth: Vec<String> = gtb
         .iter()
-        .map(|g| format!("{}({:.2},{:.2})", &g.1[..3], g.2, g.3))
+        .map(|g| format!("{}({:.2},{:.2})", short(g.1), g.2, g.3))
         .collect();
     let dets: Vec<String> = tr
         .last_detections()
@@ -150,19 +165,25 @@ fn print_scan(t: f64, gt: &idtrack_core::GroundTruthFrame, p: &Pipeline) {
             )
         })
         .collect();
-    println!(
+    writeln!(
+        out,
         "  {t:6.2} truth {} | dets {} | tracks {}",
         truth.join(" "),
         dets.join(" "),
         tracks.join(" ")
-    );
+    )
 }
 
-/// The first three letters of the true person nearest to (x, y) within `gate` metres, else "?".
-fn nearest_truth<'a>(gtb: &[(u32, &'a str, f64, f64)], x: f64, y: f64, gate: f64) -> &'a str {
+/// The first three characters of a name.
+fn short(name: &str) -> String {
+    name.chars().take(3).collect()
+}
+
+/// The short name of the true person nearest to (x, y) within `gate` metres, else "?".
+fn nearest_truth(gtb: &[(u32, &str, f64, f64)], x: f64, y: f64, gate: f64) -> String {
     gtb.iter()
         .map(|g| ((g.2 - x).hypot(g.3 - y), g.1))
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .filter(|g| g.0 < gate)
-        .map_or("?", |g| &g.1[..3])
+        .map_or("?".to_string(), |g| short(g.1))
 }
