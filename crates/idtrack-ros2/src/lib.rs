@@ -1,0 +1,30 @@
+//! idtrack as a live ROS 2 node, in pure Rust: DDS through `ros2-client` on RustDDS, so no ROS
+//! install is needed, and it talks to ROS 2 nodes on Cyclone DDS or Fast DDS.
+//!
+//! This first slice runs the pipeline laser only: it subscribes `sensor_msgs/msg/LaserScan` on
+//! `/scan` (best effort, as sensor drivers publish) and answers each usable scan with one
+//! `people_msgs/msg/People` on `/people`, stamped with the scan's stamp and in the scan's frame.
+//! Topics and the pipeline config come from a ROS 2 parameter file and remappings
+//! ([`params`]); bad input is skipped and counted ([`Counts`]).
+//!
+//! * [`msg`]: the messages, hand-written serde structs in ROS 2 wire order;
+//! * [`handler`]: one scan through the pipeline to its answer (no DDS);
+//! * [`people_out`]: the answer as `People`, moved from the base into the laser frame;
+//! * [`live`]: the DDS loop.
+
+pub mod counts;
+pub mod handler;
+pub mod live;
+pub mod msg;
+pub mod params;
+pub mod people_out;
+
+pub use counts::Counts;
+pub use live::{domain_id_from_env, run, RunOptions, RunSummary};
+pub use params::{NodeSettings, ParamsError};
+
+/// The ROS 2 distribution whose discovery format this build speaks (cargo features `jazzy`,
+/// the default, or `humble`).
+pub fn ros_distro() -> &'static str {
+    ros2_client::COMPILED_ROS_DISTRO.as_str()
+}

@@ -1,0 +1,314 @@
+//! The node's settings: a ROS 2 parameter file (`idtrack: ros__parameters: ...`) and topic
+//! remappings (`/scan:=/front/scan`), over the defaults.
+//!
+//! Parameters, with nested maps read as dotted names as ROS 2 does:
+//! * `scan_topic` (default `/scan`), `people_topic` (default `/people`);
+//! * `config`: a pipeline TOML file (`idtrack config default`), relative to the parameter file's
+//!   folder; default: the built-in config;
+//! * `use_sim_time`: accepted (launch files add it) and without effect: the node's only clock is
+//!   the stamps of its scans.
+//!
+//! A parameter the node does not know, or of the wrong type, is an error naming the file and the
+//! key: a misspelt topic would otherwise leave the node silently deaf.
+
+use std::path::{Path, PathBuf};
+
+/// The node's name, and the section of a parameter file it reads.
+pub const NODE_NAME: &str = "idtrack";
+
+/// Sections a parameter file may give the node's parameters under (ROS 2 also matches the
+/// fully qualified name and the `/**` wildcard).
+const SECTIONS: [&str; 3] = ["idtrack", "/idtrack", "/**"];
+
+#[derive(Debug, thiserror::Error)]
+pub enum ParamsError {
+    #[error("{file}: {message}")]
+    File { file: String, message: String },
+    #[error("{file}: parameter `{key}`: {message}")]
+    Key {
+        file: String,
+        key: String,
+        message: String,
+    },
+    #[error("remapping `{rule}`: {message}")]
+    Remap { rule: String, message: String },
+}
+
+/// What the node subscribes, publishes and runs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NodeSettings {
+    pub scan_topic: String,
+    pub people_topic: String,
+    /// The pipeline's TOML file (`None`: the built-in defaults).
+    pub config: Option<PathBuf>,
+}
+
+impl Default for NodeSettings {
+    fn default() -> Self {
+        NodeSettings {
+            scan_topic: "/scan".into(),
+            people_topic: "/people".into(),
+            config: None,
+        }
+    }
+}
+
+impl NodeSettings {
+    /// The defaults with the parameters of `file` (`None`: none).
+    pub fn load(file: Option<&Path>) -> Result<NodeSettings, ParamsError> {
+        let mut s = NodeSettings::default();
+        if let Some(f) = file {
+            let text = std::fs::read_to_string(f).map_err(|e| ParamsError::File {
+                file: f.display().to_string(),
+                message: e.to_string(),
+            })?;
+            s.apply_yaml(&text, f)?;
+        }
+        Ok(s)
+    }
+
+    /// The parameters of one parameter file's text (`file` names it in errors and anchors a
+    /// relative `config`).
+    pub fn apply_yaml(&mut self, text: &str, file: &Path) -> Result<(), ParamsError> {
+        let name = file.display().to_string();
+        let file_err = |message: String| ParamsError::File {
+            file: name.clone(),
+            message,
+        };
+        let doc: serde_yaml::Value = serde_yaml::from_str(text)
+            .map_err(|e| file_err(format!("not a ROS 2 parameter file: {e}")))?;
+        let Some(top) = doc.as_mapping() else {
+            return Err(file_err(
+                "not a ROS 2 parameter file: not a map of node names".into(),
+            ));
+        };
+        let mut found = false;
+        for (node, body) in top {
+            let Some(node) = node.as_str().filter(|n| SECTIONS.contains(n)) else {
+                continue; // another node's parameters
+            };
+            found = true;
+            let Some(body) = body.as_mapping() else {
+                return Err(file_err(format!("`{node}`: expected `ros__parameters:`")));
+            };
+            for (k, v) in body {
+                match k.as_str() {
+                    Some("ros__parameters") => {
+                        let mut flat = Vec::new();
+                        flatten("", v, &mut flat).map_err(|key| ParamsError::Key {
+                            file: name.clone(),
+                            key,
+                            message: "not a value or a map".into(),
+                        })?;
+                        for (key, value) in flat {
+                            self.set(&key, value, file)?;
+                        }
+                    }
+                    other => {
+                        return Err(file_err(format!(
+                            "`{node}`: unknown key `{}` (expected `ros__parameters`)",
+                            other.unwrap_or("?")
+                        )))
+                    }
+                }
+            }
+        }
+        if !found {
+            return Err(file_err(format!(
+                "no parameters for node `{NODE_NAME}` (expected a top-level `{NODE_NAME}:` with \
+                 `ros__parameters:`)"
+            )));
+        }
+        Ok(())
+    }
+
+    fn set(&mut self, key: &str, v: &serde_yaml::Value, file: &Path) -> Result<(), ParamsError> {
+        let err = |message: &str| ParamsError::Key {
+            file: file.display().to_string(),
+            key: key.into(),
+            message: message.into(),
+        };
+        let string = || v.as_str().ok_or_else(|| err("expected a string"));
+        match key {
+            "scan_topic" => self.scan_topic = topic(string()?).map_err(|m| err(&m))?,
+            "people_topic" => self.people_topic = topic(string()?).map_err(|m| err(&m))?,
+            "config" => {
+                let p = Path::new(string()?);
+                let dir = file.parent().unwrap_or(Path::new(""));
+                self.config = Some(if p.is_relative() {
+                    dir.join(p)
+                } else {
+                    p.into()
+                });
+            }
+            "use_sim_time" => {
+                v.as_bool().ok_or_else(|| err("expected true or false"))?;
+            }
+            _ => {
+                return Err(err(
+                    "unknown parameter (known: scan_topic, people_topic, config, use_sim_time)",
+                ))
+            }
+        }
+        Ok(())
+    }
+
+    /// Applies `from:=to` remappings; `from` must be one of the node's topics (its default or
+    /// its configured name), so a misspelt rule is refused rather than ignored.
+    pub fn remap(&mut self, rules: &[String]) -> Result<(), ParamsError> {
+        for rule in rules {
+            let err = |message: String| ParamsError::Remap {
+                rule: rule.clone(),
+                message,
+            };
+            let (from, to) = rule
+                .split_once(":=")
+                .ok_or_else(|| err("expected FROM:=TO".into()))?;
+            let to = topic(to).map_err(err)?;
+            let from = topic(from).map_err(err)?;
+            let defaults = NodeSettings::default();
+            if from == self.scan_topic || from == defaults.scan_topic {
+                self.scan_topic = to;
+            } else if from == self.people_topic || from == defaults.people_topic {
+                self.people_topic = to;
+            } else {
+                return Err(err(format!(
+                    "the node has no topic `{from}` (its topics: {}, {})",
+                    self.scan_topic, self.people_topic
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A topic name as the node uses it: absolute (a relative name is taken from the root
+/// namespace, the node's own), checked by ros2-client's name rules.
+fn topic(name: &str) -> Result<String, String> {
+    let abs = if name.starts_with('/') {
+        name.to_string()
+    } else {
+        format!("/{name}")
+    };
+    ros2_client::Name::parse(&abs).map_err(|e| format!("`{name}` is not a topic name: {e:?}"))?;
+    Ok(abs)
+}
+
+/// `(dotted key, value)` of every leaf under `v`; a key whose value is neither a scalar, a list
+/// nor a map is the error.
+fn flatten<'a>(
+    prefix: &str,
+    v: &'a serde_yaml::Value,
+    out: &mut Vec<(String, &'a serde_yaml::Value)>,
+) -> Result<(), String> {
+    match v {
+        serde_yaml::Value::Mapping(m) => {
+            for (k, v) in m {
+                let k = match k {
+                    serde_yaml::Value::String(s) => s.clone(),
+                    other => serde_yaml::to_string(other)
+                        .map(|s| s.trim().to_string())
+                        .map_err(|_| prefix.to_string())?,
+                };
+                let key = if prefix.is_empty() {
+                    k
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                flatten(&key, v, out)?;
+            }
+            Ok(())
+        }
+        serde_yaml::Value::Tagged(_) => Err(prefix.to_string()),
+        _ => {
+            out.push((prefix.to_string(), v));
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str) -> Result<NodeSettings, ParamsError> {
+        let mut s = NodeSettings::default();
+        s.apply_yaml(text, Path::new("/robot/params.yaml"))?;
+        Ok(s)
+    }
+
+    #[test]
+    fn a_parameter_file_sets_topics_and_config() {
+        let s = load(
+            "other_node:\n  ros__parameters:\n    anything: 1\n\
+             idtrack:\n  ros__parameters:\n    use_sim_time: false\n    scan_topic: front/scan\n    \
+             config: robot.toml\n",
+        )
+        .unwrap();
+        assert_eq!(s.scan_topic, "/front/scan");
+        assert_eq!(s.people_topic, "/people");
+        assert_eq!(s.config.as_deref(), Some(Path::new("/robot/robot.toml")));
+        // The wildcard section, and an absolute config path.
+        let s = load("/**:\n  ros__parameters:\n    config: /etc/idtrack.toml\n").unwrap();
+        assert_eq!(s.config.as_deref(), Some(Path::new("/etc/idtrack.toml")));
+    }
+
+    #[test]
+    fn unknown_or_mistyped_parameters_name_the_file_and_the_key() {
+        let e = load("idtrack:\n  ros__parameters:\n    scan_topc: /scan\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("/robot/params.yaml") && e.contains("`scan_topc`"),
+            "{e}"
+        );
+        let e = load("idtrack:\n  ros__parameters:\n    topics:\n      scan: /x\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`topics.scan`") && e.contains("unknown"), "{e}");
+        let e = load("idtrack:\n  ros__parameters:\n    scan_topic: 3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`scan_topic`") && e.contains("string"), "{e}");
+        let e = load("idtrack:\n  ros__parameters:\n    people_topic: 'bad topic'\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`people_topic`") && e.contains("not a topic name"),
+            "{e}"
+        );
+        let e = load("idtrak:\n  ros__parameters: {}\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("/robot/params.yaml") && e.contains("no parameters for node"),
+            "{e}"
+        );
+        let e = load("idtrack:\n  parameters: {}\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`parameters`"), "{e}");
+        let e = load("idtrack: [").unwrap_err().to_string();
+        assert!(e.contains("not a ROS 2 parameter file"), "{e}");
+        let e = NodeSettings::load(Some(Path::new("/nonexistent/p.yaml")))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("/nonexistent/p.yaml"), "{e}");
+    }
+
+    #[test]
+    fn remappings_rename_the_node_topics_and_refuse_others() {
+        let mut s = NodeSettings::default();
+        s.remap(&["/scan:=/front/scan".into(), "people:=/social/people".into()])
+            .unwrap();
+        assert_eq!(s.scan_topic, "/front/scan");
+        assert_eq!(s.people_topic, "/social/people");
+        let e = s.remap(&["/odom:=/x".into()]).unwrap_err().to_string();
+        assert!(
+            e.contains("/odom:=/x") && e.contains("no topic `/odom`"),
+            "{e}"
+        );
+        let e = s.remap(&["/scan=/x".into()]).unwrap_err().to_string();
+        assert!(e.contains("FROM:=TO"), "{e}");
+    }
+}
