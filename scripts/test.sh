@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # All tests: installs what they need (face models, py-motmetrics for the parity test, Foxglove's
-# MCAP reader for the interop test), then runs them. Prints the wall time of each step.
+# MCAP reader for the interop test, Cyclone DDS for the ROS 2 node's), then runs them. Prints the wall time of each step.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 step() {
@@ -14,6 +14,12 @@ step python3 -m pip install --quiet --disable-pip-version-check mcap==1.6.0 mcap
 # $XDG_CACHE_HOME/idtrack/models (default ~/.cache); the face tests use them (CI=true fails when
 # they are missing). On a clean tree this step is also the build of the `idtrack` binary.
 step cargo run --release -q -p idtrack-cli -- models install
+# `idtrack node` interop (crates/idtrack-cli/tests/cli/node_cli.rs): a ROS 2 peer on Cyclone DDS
+# (PyPI cyclonedds in a venv); the test fails under CI=true when this Python is missing.
+cdds_venv="${CYCLONEDDS_VENV:-${CARGO_TARGET_DIR:-target}/cyclonedds-venv}"
+[[ "$cdds_venv" = /* ]] || cdds_venv="$PWD/$cdds_venv"
+step bash scripts/cyclonedds_venv.sh "$cdds_venv"
+export IDTRACK_CYCLONEDDS_PYTHON="$cdds_venv/bin/python"
 step cargo test --workspace --release
 # idtrack-eval parity: `idtrack eval` equals py-motmetrics (installs motmetrics 1.4.0 into a venv).
 step bash scripts/parity_motmetrics.sh

@@ -8,6 +8,7 @@ mod experiments;
 mod face;
 #[cfg(feature = "face")]
 mod identify;
+mod node;
 mod sim;
 mod track;
 
@@ -50,6 +51,8 @@ enum Command {
     /// The pipeline's configuration file: print the defaults, or check a file.
     #[command(subcommand)]
     Config(config::ConfigCommand),
+    /// The live ROS 2 node: laser scans in, `people_msgs/People` out (no ROS install needed).
+    Node(node::NodeArgs),
     /// Who is where: tracker, face networks and identity fusion over a recording (MCAP or ROS1 bag).
     #[cfg(feature = "face")]
     Identify(identify::IdentifyArgs),
@@ -68,6 +71,7 @@ fn main() {
         Command::Eval(a) => eval::run(a),
         Command::Experiments(a) => experiments::run(a),
         Command::Config(c) => config::run(c),
+        Command::Node(a) => node::run(a),
         #[cfg(feature = "face")]
         Command::Identify(a) => identify::identify(a),
     };

@@ -6,4 +6,5 @@ mod data_cli;
 mod experiments_cli;
 mod face_cli;
 mod identify_cli;
+mod node_cli;
 mod track_bag;

@@ -1,0 +1,80 @@
+//! `idtrack node`: the live ROS 2 node (crate `idtrack-ros2`), laser only for now.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use idtrack_pipeline::{FollowKind, PipelineConfig};
+use idtrack_ros2::{NodeSettings, RunOptions};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+#[derive(Args)]
+pub struct NodeArgs {
+    /// A ROS 2 parameter file (`idtrack: ros__parameters: ...`): `scan_topic`, `people_topic`,
+    /// `config` (a pipeline TOML, see `idtrack config default`).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Rename a topic, ROS style: `/scan:=/front/scan` (repeatable; after the parameter file).
+    #[arg(short = 'r', long = "remap", value_name = "FROM:=TO")]
+    pub remap: Vec<String>,
+    /// Stop after answering this many scans.
+    #[arg(long)]
+    pub max_scans: Option<u64>,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    pub timeout_s: Option<f64>,
+}
+
+pub fn run(a: NodeArgs) -> Result<()> {
+    let mut settings = NodeSettings::load(a.params.as_deref())?;
+    settings.remap(&a.remap)?;
+    let pipeline = match &settings.config {
+        Some(p) => PipelineConfig::load(p)?,
+        None => PipelineConfig::default(),
+    };
+    let timeout = match a.timeout_s {
+        Some(t) if !(t.is_finite() && t > 0.0) => {
+            anyhow::bail!("--timeout-s: expected > 0, got {t}")
+        }
+        t => t.map(Duration::from_secs_f64),
+    };
+    let domain_id = idtrack_ros2::domain_id_from_env()?;
+    if pipeline.follow.mode != FollowKind::Off {
+        eprintln!("warning: follow.mode is set, but the node publishes no /cmd_vel yet");
+    }
+    eprintln!(
+        "idtrack node: domain {domain_id}, ROS 2 {} discovery, {} -> {} (scan frame), config {}, \
+         fusion {} (laser only: people stay anonymous)",
+        idtrack_ros2::ros_distro(),
+        settings.scan_topic,
+        settings.people_topic,
+        settings
+            .config
+            .as_ref()
+            .map_or("built-in".into(), |p| p.display().to_string()),
+        pipeline.fusion.method.key(),
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let summary = idtrack_ros2::run(
+        &RunOptions {
+            settings,
+            pipeline,
+            domain_id,
+            max_scans: a.max_scans,
+            timeout,
+        },
+        &stop,
+    )?;
+    eprintln!(
+        "idtrack node: stopped ({}): {}",
+        summary.stopped_by, summary.counts
+    );
+    if let Some(p) = summary.first_problem {
+        eprintln!("idtrack node: first skipped input: {p}");
+    }
+    Ok(())
+}

@@ -1,0 +1,278 @@
+//! `idtrack node` against a ROS 2 peer nobody here wrote: Cyclone DDS (PyPI `cyclonedds`)
+//! publishes the leg_tracker demo's scans on `rt/scan` and records `rt/people`
+//! (scripts/ros2_peer.py). Every scan must be answered once, with the tracks `track-bag` finds in
+//! the same scans; bad input must be skipped and counted.
+
+use crate::common::{failed, idtrack, succeeded};
+use idtrack_core::SensorMessage;
+use idtrack_io::{StreamKind, StreamSpec};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The Python with `cyclonedds` (`IDTRACK_CYCLONEDDS_PYTHON`, which scripts/test.sh sets), or
+/// None after a message, so the test skips; with `CI=true` a missing peer fails instead.
+fn cyclonedds_python() -> Option<PathBuf> {
+    let why = match std::env::var_os("IDTRACK_CYCLONEDDS_PYTHON") {
+        None => "IDTRACK_CYCLONEDDS_PYTHON is not set (scripts/test.sh installs cyclonedds)".into(),
+        Some(p) => {
+            let ok = Command::new(&p)
+                .args(["-c", "import cyclonedds"])
+                .status()
+                .is_ok_and(|s| s.success());
+            if ok {
+                return Some(p.into());
+            }
+            format!("{}: cannot import cyclonedds", Path::new(&p).display())
+        }
+    };
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("the Cyclone DDS peer is missing in CI: {why}");
+    }
+    eprintln!("skipping the DDS interop test: {why}");
+    None
+}
+
+fn hex_f32(v: &[f32]) -> String {
+    v.iter()
+        .flat_map(|x| x.to_le_bytes())
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The bag's scans as the peer's scans.jsonl; their stamps in nanoseconds.
+fn write_scans(bag: &Path, out: &Path) -> Vec<i64> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(out).unwrap());
+    let mut stamps = Vec::new();
+    let specs = [StreamSpec::required(StreamKind::Scan, "/scan")];
+    idtrack_io::for_each_message(bag, &specs, |m| -> Result<(), idtrack_io::IoError> {
+        let SensorMessage::Scan(s) = m else {
+            return Ok(());
+        };
+        let ns = s.stamp.nanos();
+        stamps.push(ns);
+        let line = serde_json::json!({
+            "sec": ns.div_euclid(1_000_000_000),
+            "nanosec": ns.rem_euclid(1_000_000_000),
+            "frame_id": "laser",
+            "angle_min": s.angle_min,
+            "angle_max": s.angle_max() as f32,
+            "angle_increment": s.angle_increment,
+            "time_increment": s.time_increment,
+            "scan_time": s.scan_time,
+            "range_min": s.range_min,
+            "range_max": s.range_max,
+            "ranges": hex_f32(&s.ranges),
+            "intensities": hex_f32(&s.intensities),
+        });
+        writeln!(f, "{line}").unwrap();
+        Ok(())
+    })
+    .unwrap();
+    f.flush().unwrap();
+    stamps
+}
+
+/// `track-bag`'s rows by stamp: `(track id, x, y)`, laser frame.
+fn reference(bag: &Path, dir: &Path) -> BTreeMap<i64, Vec<(u64, f64, f64)>> {
+    let csv = dir.join("reference.csv");
+    // The node's default laser mount (the pipeline's), so both trackers see the same base frame.
+    let m = idtrack_pipeline::PipelineConfig::default().mounts.laser;
+    let out = idtrack()
+        .arg("track-bag")
+        .arg(bag)
+        .arg("--laser-mount")
+        .arg(format!("{},{},{}", m.x, m.y, m.yaw))
+        .arg("--out")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    succeeded(out, "track-bag");
+    let mut by_stamp: BTreeMap<i64, Vec<(u64, f64, f64)>> = BTreeMap::new();
+    for line in std::fs::read_to_string(&csv).unwrap().lines().skip(1) {
+        let v: Vec<&str> = line.split(',').collect();
+        by_stamp.entry(v[0].parse().unwrap()).or_default().push((
+            v[2].parse().unwrap(),
+            v[3].parse().unwrap(),
+            v[4].parse().unwrap(),
+        ));
+    }
+    by_stamp
+}
+
+#[test]
+fn node_answers_every_scan_of_a_cyclone_dds_peer_with_the_track_bag_tracks() {
+    let Some(python) = cyclonedds_python() else {
+        return;
+    };
+    let bag =
+        idtrack_core::testdata::data_file("leg_tracker/demo_stationary_simple_environment.bag");
+    let dir = std::env::temp_dir().join(format!("idtrack-node-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scans = dir.join("scans.jsonl");
+    let stamps = write_scans(&bag, &scans);
+    assert!(stamps.len() > 1000, "{} scans", stamps.len());
+    assert!(
+        stamps.windows(2).all(|w| w[0] < w[1]),
+        "the bag's scans are in stamp order"
+    );
+    let want = reference(&bag, &dir);
+
+    // A domain of its own, so parallel runs and other DDS programs do not cross.
+    let domain = 10 + std::process::id() % 200;
+    let n = stamps.len() as u64;
+    let mut node = idtrack()
+        .args([
+            "node",
+            "--max-scans",
+            &(n + 1).to_string(),
+            "--timeout-s",
+            "300",
+        ])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let people = dir.join("people.jsonl");
+    let peer = Command::new(&python)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/ros2_peer.py"))
+        .args(["--domain", &domain.to_string(), "--scans"])
+        .arg(&scans)
+        .arg("--out")
+        .arg(&people)
+        .output()
+        .unwrap();
+    let t0 = Instant::now();
+    while node.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    if node.try_wait().unwrap().is_none() {
+        node.kill().unwrap();
+    }
+    let node_out = node.wait_with_output().unwrap();
+    let node_err = String::from_utf8_lossy(&node_out.stderr).into_owned();
+    let peer = succeeded(peer, "the Cyclone DDS peer");
+    eprintln!("{}{node_err}", String::from_utf8_lossy(&peer.stdout));
+    assert!(node_out.status.success(), "node: {node_err}");
+
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&people)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let (summary, got) = lines.split_last().unwrap();
+    let summary = &summary["summary"];
+    assert_eq!(summary["scans_sent"], n);
+    assert_eq!(summary["missing"], 0, "{summary}");
+    assert_eq!(summary["all_nan_answered"], true, "{summary}");
+    // One answer per good scan, the all-NaN one included; none for the bad input.
+    assert_eq!(got.len() as u64, n + 1, "{summary}");
+    let mut answers: BTreeMap<i64, Vec<&serde_json::Value>> = BTreeMap::new();
+    for m in got {
+        let ns = m["sec"].as_i64().unwrap() * 1_000_000_000 + m["nanosec"].as_i64().unwrap();
+        assert_eq!(m["frame_id"], "laser");
+        answers.entry(ns).or_default().push(m);
+    }
+    let mut max_diff = 0.0f64;
+    let mut compared = 0usize;
+    for ns in &stamps {
+        let a = answers.get(ns).map_or(&[][..], |v| &v[..]);
+        assert_eq!(a.len(), 1, "scan at {ns} ns answered {} times", a.len());
+        let mut mine: Vec<(u64, f64, f64)> = a[0]["people"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| {
+                assert_eq!(p["name"], "", "laser only: nobody is named");
+                let tags = &p["tags"];
+                assert_eq!(tags["name_confidence"], "0");
+                let r = p["reliability"].as_f64().unwrap();
+                assert!(r > 0.0 && r <= 1.0, "{p}");
+                (
+                    tags["track_id"].as_str().unwrap().parse().unwrap(),
+                    p["position"][0].as_f64().unwrap(),
+                    p["position"][1].as_f64().unwrap(),
+                )
+            })
+            .collect();
+        let mut theirs = want.get(ns).cloned().unwrap_or_default();
+        mine.sort_by_key(|t| t.0);
+        theirs.sort_by_key(|t| t.0);
+        let ids = |v: &[(u64, f64, f64)]| v.iter().map(|t| t.0).collect::<Vec<_>>();
+        assert_eq!(ids(&mine), ids(&theirs), "track ids at {ns} ns");
+        for (m, t) in mine.iter().zip(&theirs) {
+            max_diff = max_diff.max((m.1 - t.1).abs()).max((m.2 - t.2).abs());
+            compared += 1;
+        }
+    }
+    // track-bag writes 4 decimals.
+    assert!(max_diff <= 5.1e-5, "max position difference {max_diff} m");
+    assert!(compared > 500, "only {compared} tracks compared");
+    eprintln!(
+        "node interop: {n} scans, {compared} tracks equal to track-bag within {max_diff:.2e} m"
+    );
+    assert!(
+        node_err.contains(&format!(
+            "{} scans received, {} People published, 5 skipped (1 undecodable, 1 empty, 1 bad \
+             stamp, 2 bad fields, 0 tracker errors)",
+            n + 6,
+            n + 1
+        )),
+        "{node_err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn node_refuses_unknown_parameters_and_remappings() {
+    let dir = std::env::temp_dir().join(format!("idtrack-node-params-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let params = dir.join("params.yaml");
+    // The node's error for a parameter file with `body` under `ros__parameters`.
+    let with_params = |body: &str| {
+        std::fs::write(
+            &params,
+            format!("idtrack:\n  ros__parameters:\n    {body}\n"),
+        )
+        .unwrap();
+        failed(
+            idtrack()
+                .arg("node")
+                .arg("--params")
+                .arg(&params)
+                .output()
+                .unwrap(),
+        )
+    };
+    let err = with_params("scan_topik: /front/scan");
+    assert!(
+        err.contains(params.to_str().unwrap()) && err.contains("`scan_topik`"),
+        "{err}"
+    );
+    // A pipeline config that does not exist, named from the parameter file's folder.
+    let err = with_params("config: missing.toml");
+    assert!(
+        err.contains(dir.join("missing.toml").to_str().unwrap()),
+        "{err}"
+    );
+    let err = failed(
+        idtrack()
+            .args(["node", "-r", "/odom:=/x"])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("/odom:=/x") && err.contains("no topic"),
+        "{err}"
+    );
+    let mut bad_domain = idtrack();
+    bad_domain
+        .args(["node", "--max-scans", "1"])
+        .env("ROS_DOMAIN_ID", "999");
+    let err = failed(bad_domain.output().unwrap());
+    assert!(err.contains("ROS_DOMAIN_ID"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
