@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # All tests: installs what they need (face models, py-motmetrics for the parity test, Foxglove's
-# MCAP reader for the interop test, Cyclone DDS for the ROS 2 node's), then runs them. Prints the wall time of each step.
+# MCAP reader for the interop test, Cyclone DDS for the ROS 2 node's), then runs them. Prints the
+# wall time of each step.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 step() {
