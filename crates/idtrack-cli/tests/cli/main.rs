@@ -7,5 +7,6 @@ mod diagnose_cli;
 mod experiments_cli;
 mod face_cli;
 mod identify_cli;
+mod node_cli;
 mod numbers_cli;
 mod track_bag;
