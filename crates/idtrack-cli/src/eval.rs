@@ -57,7 +57,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         target: a.target,
     };
     let report = evaluate_files(&a.gt, &a.hyp, &opts).context("idtrack eval")?;
-    let stdout_json = a.json.as_deref().is_some_and(|j| j.as_os_str() == "-");
+    let stdout_json = a.json.as_deref().is_some_and(crate::output::is_stdout);
     if !stdout_json {
         print!("{}", report.table());
     }

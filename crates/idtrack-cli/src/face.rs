@@ -439,7 +439,7 @@ mod imp {
                 } else {
                     None
                 };
-                let stdout_json = json.as_deref().is_some_and(|j| j.as_os_str() == "-");
+                let stdout_json = json.as_deref().is_some_and(crate::output::is_stdout);
                 let mut json_lines = String::new();
                 for (p, drawn) in images.iter().zip(&drawn) {
                     let img = load_rgb(p, Stamp::ZERO)?;

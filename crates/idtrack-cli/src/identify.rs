@@ -243,11 +243,8 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
         Ok(())
     })
     .with_context(|| format!("reading {}", a.input.display()))?;
-    if let Some(e) = &read.first_skipped {
-        eprintln!(
-            "warning: {} messages could not be decoded and were skipped; the first: {e}",
-            read.skipped
-        );
+    if let Some(w) = read.skipped_warning() {
+        eprintln!("warning: {w}");
     }
     for s in &read.missing {
         let what = match s.kind {

@@ -48,9 +48,14 @@ impl Write for OutputFile {
     }
 }
 
+/// Whether an output path is `-`, standard output.
+pub fn is_stdout(dest: &Path) -> bool {
+    dest.as_os_str() == "-"
+}
+
 /// Write `text` to `dest`, or to standard output when `dest` is `-`.
 pub fn write_text(dest: &Path, text: &str) -> anyhow::Result<()> {
-    if dest.as_os_str() == "-" {
+    if is_stdout(dest) {
         let mut out = std::io::stdout().lock();
         out.write_all(text.as_bytes())?;
         return Ok(out.flush()?);
@@ -67,7 +72,7 @@ pub fn write_text(dest: &Path, text: &str) -> anyhow::Result<()> {
 pub fn refuse_inputs(outputs: &[(&str, &Path)], inputs: &[&Path]) -> anyhow::Result<()> {
     let key = |p: &Path| std::fs::canonicalize(p).or_else(|_| std::path::absolute(p));
     for (flag, out) in outputs {
-        if out.as_os_str() == "-" {
+        if is_stdout(out) {
             continue;
         }
         let Ok(o) = key(out) else { continue };

@@ -92,6 +92,17 @@ pub struct ReadSummary {
 }
 
 impl ReadSummary {
+    /// What was skipped, for a warning line: the count and the first error (which names the
+    /// file, topic and message); `None` when nothing was.
+    pub fn skipped_warning(&self) -> Option<String> {
+        self.first_skipped.as_ref().map(|e| {
+            format!(
+                "{} messages could not be decoded and were skipped; the first: {e}",
+                self.skipped
+            )
+        })
+    }
+
     /// Counts an undecodable message, or hands back any other error (which stops the read).
     fn skip_or_stop(&mut self, e: IoError) -> Result<(), IoError> {
         match e {

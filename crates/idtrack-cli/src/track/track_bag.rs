@@ -228,11 +228,8 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     })
     .with_context(|| format!("reading {src}"))?;
     release(&mut held, None, &odom, &camera_info)?;
-    if let Some(e) = &read.first_skipped {
-        eprintln!(
-            "warning: {src}: {} messages could not be decoded and were skipped; the first: {e}",
-            read.skipped
-        );
+    if let Some(w) = read.skipped_warning() {
+        eprintln!("warning: {w}");
     }
     if read.idtrack_run && a.camera.is_some() && camera_info.is_none() {
         eprintln!("warning: {src}: no camera info: depth frames skipped");
