@@ -170,7 +170,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         a.quiet,
     );
     let started = Instant::now();
-    let mut counts = [0u64; 7];
+    let mut counts = [0u64; 8];
     let mut last_rgb = None;
     let mut last_depth = None;
     let mut snapshots_written = vec![];
@@ -252,6 +252,7 @@ fn kind_index(m: &RunMessage) -> usize {
         RunMessage::Sensor(SensorMessage::Odometry(_)) => 4,
         RunMessage::GroundTruth(_) => 5,
         RunMessage::Command { .. } => 6,
+        RunMessage::Sensor(SensorMessage::Transforms { .. }) => 7,
     }
 }
 

@@ -10,6 +10,7 @@ pub mod error;
 pub mod geometry;
 pub mod sensor;
 pub mod stream;
+pub mod tf;
 pub mod time;
 pub mod world;
 
@@ -18,5 +19,6 @@ pub use error::InputError;
 pub use geometry::*;
 pub use sensor::*;
 pub use stream::*;
+pub use tf::{FrameTransform, TfBuffer, TfError, TfStats};
 pub use time::Stamp;
 pub use world::*;

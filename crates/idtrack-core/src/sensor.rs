@@ -13,6 +13,10 @@ use serde::{Deserialize, Serialize};
 pub struct LaserScan {
     pub stamp: Stamp,
     pub frame: Frame,
+    /// The ROS header's `frame_id` as recorded (`base_scan`, `laser`, ...), for transform lookups;
+    /// empty when unknown. `frame` is what idtrack makes of it.
+    #[serde(default)]
+    pub frame_id: String,
     pub angle_min: f32,
     pub angle_increment: f32,
     /// Time between beams, seconds (0 if unknown).
@@ -42,6 +46,14 @@ impl DroppedBeams {
 }
 
 impl LaserScan {
+    /// The frame name to write in a ROS header: the recorded `frame_id`, else `frame`'s name.
+    pub fn frame_name(&self) -> &str {
+        if self.frame_id.is_empty() {
+            self.frame.ros_name()
+        } else {
+            &self.frame_id
+        }
+    }
     pub fn angle(&self, i: usize) -> f64 {
         self.angle_min as f64 + i as f64 * self.angle_increment as f64
     }
@@ -321,6 +333,7 @@ mod tests {
         LaserScan {
             stamp: Stamp::ZERO,
             frame: Frame::Laser,
+            frame_id: String::new(),
             angle_min: -1.0,
             angle_increment: 0.01,
             time_increment: 0.0,

@@ -3,6 +3,7 @@
 
 use crate::geometry::{Pose2D, Twist};
 use crate::sensor::{CameraInfo, DepthImage, LaserScan, RgbImage};
+use crate::tf::FrameTransform;
 use crate::time::Stamp;
 use crate::world::GroundTruthFrame;
 use serde::{Deserialize, Serialize};
@@ -47,6 +48,14 @@ pub enum SensorMessage {
         info: CameraInfo,
     },
     Odometry(Odometry),
+    /// Coordinate-frame transforms, as `tf2_msgs/TFMessage`: `/tf` (stamped, interpolated by
+    /// [`crate::TfBuffer`]) or `/tf_static` (`is_static`, fixed mounts). `stamp` is the
+    /// message's: its newest transform's stamp.
+    Transforms {
+        stamp: Stamp,
+        transforms: Vec<FrameTransform>,
+        is_static: bool,
+    },
 }
 
 impl SensorMessage {
@@ -57,6 +66,7 @@ impl SensorMessage {
             SensorMessage::Depth(m) => m.stamp,
             SensorMessage::CameraInfo { stamp, .. } => *stamp,
             SensorMessage::Odometry(m) => m.stamp,
+            SensorMessage::Transforms { stamp, .. } => *stamp,
         }
     }
 }

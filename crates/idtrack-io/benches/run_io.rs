@@ -95,6 +95,7 @@ fn scan(k: u32, rng: &mut Rng) -> LaserScan {
     LaserScan {
         stamp: Stamp::from_secs_f64(k as f64 / 12.0),
         frame: Frame::Laser,
+        frame_id: String::new(),
         angle_min: -std::f32::consts::PI,
         angle_increment: 0.225f32.to_radians(),
         time_increment: 0.0,

@@ -305,6 +305,7 @@ mod tests {
         LaserScan {
             stamp: Stamp::from_nanos(1_700_000_000_000_000_000 + i * 100_000_000),
             frame: Frame::Laser,
+            frame_id: String::new(),
             angle_min: -2.0,
             angle_increment: 0.004,
             time_increment: 0.0,

@@ -825,6 +825,7 @@ mod tests {
                 let s = LaserScan {
                     stamp,
                     frame: idtrack_core::Frame::Laser,
+                    frame_id: String::new(),
                     angle_min: -1.0,
                     angle_increment: 0.1,
                     time_increment: 0.0,

@@ -164,6 +164,7 @@ pub(crate) mod tests {
         LaserScan {
             stamp: Stamp::from_nanos(1_700_000_000_123_456_789),
             frame: Frame::Laser,
+            frame_id: String::new(),
             angle_min: -1.0,
             angle_increment: 0.01,
             time_increment: 0.0,

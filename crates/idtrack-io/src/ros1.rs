@@ -317,7 +317,7 @@ pub fn frame_from_ros(frame_id: &str, default: Frame) -> Frame {
 /// core type does.
 pub(crate) fn encode_laser_scan(s: &LaserScan, seq: u32, time: (u32, u32)) -> Vec<u8> {
     let mut w = Writer::with_capacity(64 + 4 * (s.ranges.len() + s.intensities.len()));
-    w.header(seq, time, s.frame.ros_name());
+    w.header(seq, time, s.frame_name());
     w.f32(s.angle_min);
     w.f32(s.angle_max() as f32);
     w.f32(s.angle_increment);
@@ -355,6 +355,7 @@ pub(crate) fn laser_scan_body(
     Ok(LaserScan {
         stamp: header.stamp,
         frame: frame_from_ros(&header.frame_id, Frame::Laser),
+        frame_id: header.frame_id.clone(),
         angle_min,
         angle_increment: c.read_f32("angle_increment")?,
         time_increment: c.read_f32("time_increment")?,
@@ -764,6 +765,7 @@ mod tests {
         LaserScan {
             stamp: Stamp::from_nanos(1_234_567_890_123),
             frame: Frame::Laser,
+            frame_id: String::new(),
             angle_min: -2.35,
             angle_increment: 0.006,
             time_increment: 1e-5,

@@ -12,6 +12,7 @@ fn scan(i: i64) -> SensorMessage {
     SensorMessage::Scan(LaserScan {
         stamp: Stamp::from_nanos(1_000_000_000 + i * 100_000_000),
         frame: Frame::Laser,
+        frame_id: String::new(),
         angle_min: -1.0,
         angle_increment: 0.01,
         time_increment: 0.0,

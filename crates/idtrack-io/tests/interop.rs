@@ -55,6 +55,7 @@ fn reference_reader_decodes_our_recording() {
         let s = LaserScan {
             stamp: t(k * 83),
             frame: Frame::Laser,
+            frame_id: String::new(),
             angle_min: -3.1,
             angle_increment: 0.5f32.to_radians(),
             time_increment: 0.0,

@@ -11,6 +11,7 @@ fn scan(stamp: Stamp, ranges: Vec<f32>, intensities: Vec<f32>) -> RunMessage {
     RunMessage::Sensor(SensorMessage::Scan(LaserScan {
         stamp,
         frame: Frame::Laser,
+        frame_id: "laser".into(),
         angle_min: -std::f32::consts::PI,
         angle_increment: 0.225f32.to_radians(),
         time_increment: 1.0 / (12.0 * 1600.0),

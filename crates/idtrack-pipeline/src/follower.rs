@@ -123,6 +123,7 @@ mod tests {
         LaserScan {
             stamp,
             frame: Frame::Laser,
+            frame_id: String::new(),
             angle_min: 0.0,
             angle_increment: std::f32::consts::FRAC_PI_2,
             time_increment: 0.0,

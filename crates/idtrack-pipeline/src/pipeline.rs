@@ -202,6 +202,9 @@ impl Pipeline {
     pub fn on_message(&mut self, msg: &SensorMessage) -> Option<FollowCommand> {
         match msg {
             SensorMessage::CameraInfo { info, .. } => self.set_camera_info(*info),
+            // Mounts and odometry come as configured values and `Odometry` messages here; the
+            // readers resolve a recording's transform tree into those.
+            SensorMessage::Transforms { .. } => {}
             SensorMessage::Odometry(r) => {
                 if !r.values().iter().all(|v| v.is_finite()) {
                     self.errors.bad_odometry += 1;
@@ -338,6 +341,7 @@ mod tests {
         SensorMessage::Scan(LaserScan {
             stamp: Stamp::from_secs_f64(t),
             frame: Frame::Laser,
+            frame_id: String::new(),
             angle_min: -std::f32::consts::PI,
             angle_increment: std::f32::consts::TAU / 360.0,
             time_increment: 0.0,

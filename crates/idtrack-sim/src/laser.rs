@@ -122,6 +122,7 @@ impl LaserSim {
             scan: LaserScan {
                 stamp,
                 frame: Frame::Laser,
+                frame_id: Frame::Laser.ros_name().into(),
                 angle_min: self.angle_min as f32,
                 angle_increment: self.increment as f32,
                 // The simulated scan is instantaneous (all beams at `stamp`).

@@ -57,6 +57,7 @@ mod tests {
         LaserScan {
             stamp: Stamp::ZERO,
             frame: Frame::Laser,
+            frame_id: String::new(),
             angle_min: -1.0,
             angle_increment: 0.01,
             time_increment: 0.0,

@@ -126,6 +126,7 @@ pub fn render_scan(
     LaserScan {
         stamp,
         frame: Frame::Laser,
+        frame_id: String::new(),
         angle_min: g.angle_min as f32,
         angle_increment: g.angle_increment as f32,
         time_increment: 0.0,

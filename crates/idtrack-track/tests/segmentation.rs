@@ -8,6 +8,7 @@ fn scan(angle_min: f32, inc: f32, ranges: Vec<f32>) -> LaserScan {
     LaserScan {
         stamp: Stamp::ZERO,
         frame: Frame::Laser,
+        frame_id: String::new(),
         angle_min,
         angle_increment: inc,
         time_increment: 0.0,

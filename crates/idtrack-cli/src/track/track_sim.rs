@@ -233,7 +233,7 @@ pub fn track_sim(a: TrackSimArgs) -> Result<()> {
                         depth.pending = Some((d.stamp, t));
                         fused.tracker.add_depth(d, &info, &camera_mount, odom)?;
                     }
-                    SensorMessage::Rgb(_) => {}
+                    SensorMessage::Rgb(_) | SensorMessage::Transforms { .. } => {}
                 }
             }
         }

@@ -381,6 +381,13 @@ impl RunWriter {
                 }
                 Ok(())
             }
+            // A run's frames are its mounts (`write_mounts`) and its odometry; a transform tree
+            // from elsewhere would not be read back, so it is refused rather than lost.
+            SensorMessage::Transforms { .. } => Err(self.unrecordable(
+                what,
+                stamp,
+                "idtrack runs record mounts and odometry, not transform trees".into(),
+            )),
         }
     }
 
@@ -517,6 +524,7 @@ fn kind_name(m: &SensorMessage) -> &'static str {
         SensorMessage::Depth(_) => "depth image",
         SensorMessage::CameraInfo { .. } => "camera info",
         SensorMessage::Odometry(_) => "odometry",
+        SensorMessage::Transforms { .. } => "transforms",
     }
 }
 

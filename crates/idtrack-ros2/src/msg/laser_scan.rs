@@ -49,6 +49,7 @@ impl LaserScan {
         let scan = idtrack_core::LaserScan {
             stamp,
             frame: Frame::Laser,
+            frame_id: String::new(),
             angle_min: self.angle_min,
             angle_increment: self.angle_increment,
             time_increment: self.time_increment,
