@@ -22,6 +22,7 @@
 pub mod config;
 pub mod faces;
 pub mod follower;
+pub mod frames;
 pub mod pipeline;
 
 pub use config::{
@@ -30,4 +31,5 @@ pub use config::{
 };
 pub use faces::{FaceSource, FaceStats};
 pub use follower::{closest_return_m, returns_in_base, FollowStats, Follower};
+pub use frames::{FrameStats, Frames, FramesConfig};
 pub use pipeline::{Pipeline, PipelineErrors, ScanOutput};

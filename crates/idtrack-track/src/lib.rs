@@ -13,6 +13,7 @@
 //! - [`fusion`]: laser + depth detections -> fused detections (0.5 m gate)
 //! - [`tracker`]: [`PersonTracker`], everything above plus tracking.
 //! - [`augment`]: training-time scan augmentation (coarser beams, noisier ranges).
+//! - [`static_map`]: [`StaticMap`], static structure in the odometry frame, whose legs are dropped.
 //! - [`odom`]: [`OdomBuffer`], the base pose at a scan's stamp from odometry at its own rate.
 //! - [`training`]: labelling segments and fitting the leg classifier (`idtrack legs train|eval`).
 
@@ -25,6 +26,7 @@ pub mod fusion;
 pub mod legs;
 pub mod odom;
 pub mod segment;
+pub mod static_map;
 pub mod synth;
 pub mod tracker;
 pub mod training;
@@ -39,6 +41,7 @@ pub use fusion::{fuse_detections, FusedDetection, FusionConfig};
 pub use legs::{pair_legs, LaserPerson, LegDetector, LegDetectorConfig, LegScan, PairingConfig};
 pub use odom::OdomBuffer;
 pub use segment::{segment_scan, Segment, SegmentConfig, Segmentation};
+pub use static_map::{StaticMap, StaticMapConfig};
 pub use tracker::{
     AssociationConfig, AssociationMethod, EuclideanDistance, KalmanConfig, LifecycleConfig,
     MahalanobisDistance, PersonTracker, TrackDistance, TrackView, TrackerConfig, TrackerStats,

@@ -4,6 +4,7 @@ use super::{AssociationConfig, KalmanConfig, LifecycleConfig};
 use crate::depth::UpperBodyConfig;
 use crate::fusion::FusionConfig;
 use crate::legs::{LegDetectorConfig, PairingConfig};
+use crate::static_map::StaticMapConfig;
 use idtrack_core::InputError;
 use serde::{Deserialize, Serialize};
 
@@ -18,6 +19,8 @@ pub struct TrackerConfig {
     pub kalman: KalmanConfig,
     pub association: AssociationConfig,
     pub lifecycle: LifecycleConfig,
+    /// The map of static structure whose legs are dropped.
+    pub static_map: StaticMapConfig,
     /// Depth detections are fused with the scan whose stamp is within this many seconds of theirs.
     pub depth_max_age: f64,
 }
@@ -40,12 +43,14 @@ impl TrackerConfig {
             kalman: KalmanConfig::default(),
             association: AssociationConfig::default(),
             lifecycle: LifecycleConfig::default(),
+            static_map: StaticMapConfig::default(),
             depth_max_age: 0.2,
         }
     }
     pub fn validate(&self, source: &str) -> Result<(), InputError> {
         self.legs.segment.validate(source)?;
         self.upper_body.validate(source)?;
+        self.static_map.validate(source)?;
         let pos = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())

@@ -22,7 +22,8 @@ pub use lifecycle::LifecycleConfig;
 use crate::depth::UpperBodyDetector;
 use crate::forest::LegClassifier;
 use crate::fusion::{fuse_detections, FusedDetection};
-use crate::legs::{laser_to_base, pair_legs, LegDetector, PairingConfig};
+use crate::legs::{laser_to_base, pair_legs, LegDetector, LegScan, PairingConfig};
+use crate::static_map::StaticMap;
 use association::{associate, associate_weak, Measurement};
 use idtrack_core::{
     CameraInfo, DepthImage, InputError, LaserScan, PersonDetection, Pose2D, SensorMount, Stamp,
@@ -49,6 +50,8 @@ pub struct TrackerStats {
     pub resets: u64,
     pub tracks_created: u64,
     pub tracks_confirmed: u64,
+    /// Legs dropped for lying on static structure ([`crate::static_map`]).
+    pub static_legs: u64,
 }
 
 /// The person tracker: laser legs + depth upper bodies -> fused detections -> tracks.
@@ -66,6 +69,9 @@ pub struct PersonTracker {
     output: Vec<Track>,
     /// The detections of the last update, base frame (diagnostics, as SPENCER publishes them).
     last_detections: Vec<FusedDetection>,
+    static_map: StaticMap,
+    /// Stamp of the last scan, for the static map's seconds of evidence.
+    last_scan: Option<Stamp>,
     stats: TrackerStats,
 }
 
@@ -108,6 +114,8 @@ impl PersonTracker {
             depth_buffer: Vec::new(),
             output: Vec::new(),
             last_detections: Vec::new(),
+            static_map: StaticMap::new(config.static_map),
+            last_scan: None,
             stats: TrackerStats::default(),
         })
     }
@@ -129,6 +137,10 @@ impl PersonTracker {
     }
     pub fn upper_body_detector(&self) -> &UpperBodyDetector {
         &self.upper
+    }
+    /// The map of static structure, odometry frame.
+    pub fn static_map(&self) -> &StaticMap {
+        &self.static_map
     }
 
     /// Confirmed tracks after the last update, base frame.
@@ -155,6 +167,8 @@ impl PersonTracker {
         self.output.clear();
         self.last_detections.clear();
         self.last_stamp = None;
+        self.static_map.clear();
+        self.last_scan = None;
         self.stats.resets += 1;
     }
 
@@ -167,7 +181,11 @@ impl PersonTracker {
         laser_mount: &SensorMount,
         odom: Option<Pose2D>,
     ) -> Result<Vec<Track>, InputError> {
-        let ls = self.legs.detect(scan, "scan")?;
+        let mut ls = self.legs.detect(scan, "scan")?;
+        let odom_now = odom.unwrap_or(self.last_odom);
+        if self.static_map.config().enabled {
+            self.apply_static_map(scan, &mut ls, laser_mount, odom_now);
+        }
         self.stats.scans += 1;
         self.stats.dropped_beams += ls.dropped.total() as u64;
         self.stats.rejected_segments += ls.rejected_segments as u64;
@@ -187,7 +205,6 @@ impl PersonTracker {
         let people = pair_legs(&legs_base, &ls.widths, scan.stamp, &self.config.pairing);
         self.stats.laser_people += people.len() as u64;
         let weak = self.weak_people(&people, &legs_base, &ls, laser_mount, scan.stamp);
-        let odom_now = odom.unwrap_or(self.last_odom);
         // The depth frame nearest in time to the scan (within the window) is fused; it and every
         // older frame are then dropped, so each depth frame is used at most once.
         let window = self.config.depth_max_age;
@@ -222,6 +239,53 @@ impl PersonTracker {
         self.stats.depth_expired += unused as u64;
         let fused = fuse_detections(&people, &depth_now, &self.config.fusion);
         Ok(self.process_detections_with_weak(scan.stamp, &fused, &weak, odom))
+    }
+
+    /// Drops the legs (strong and weak) that lie on static structure, then adds this scan to the
+    /// map, leaving out returns near confirmed tracks.
+    fn apply_static_map(
+        &mut self,
+        scan: &LaserScan,
+        ls: &mut LegScan,
+        laser_mount: &SensorMount,
+        odom: Pose2D,
+    ) {
+        let before = ls.legs.len() + ls.weak_legs.len();
+        let map = &self.static_map;
+        let on_structure = |l: &idtrack_core::LegDetection| {
+            map.is_static(odom.transform_point(laser_to_base(laser_mount, l.x, l.y)))
+        };
+        let keep = |legs: &mut Vec<idtrack_core::LegDetection>, widths: &mut Vec<f64>| {
+            let mut k = 0;
+            for i in 0..legs.len() {
+                if !on_structure(&legs[i]) {
+                    legs.swap(k, i);
+                    widths.swap(k, i);
+                    k += 1;
+                }
+            }
+            legs.truncate(k);
+            widths.truncate(k);
+        };
+        keep(&mut ls.legs, &mut ls.widths);
+        keep(&mut ls.weak_legs, &mut ls.weak_widths);
+        self.stats.static_legs += (before - ls.legs.len() - ls.weak_legs.len()) as u64;
+        let laser = Pose2D::from_iso(
+            &(odom.iso() * Pose2D::new(laser_mount.x, laser_mount.y, laser_mount.yaw).iso()),
+        );
+        let dt = match self.last_scan {
+            Some(l) => scan.stamp.secs_since(l),
+            None if scan.scan_time > 0.0 => scan.scan_time as f64,
+            None => 0.1,
+        };
+        self.last_scan = Some(scan.stamp);
+        let people: Vec<Point2<f64>> = self
+            .tracks
+            .iter()
+            .filter(|t| t.confirmed)
+            .map(|t| Point2::new(t.x[0], t.x[1]))
+            .collect();
+        self.static_map.update(scan, laser, dt, &people);
     }
 
     /// What the legs that made no person say: the weak legs (below `legs.min_confidence`) and
