@@ -18,7 +18,11 @@ pub fn config(
     follow: Option<&FollowMode>,
 ) -> PipelineConfig {
     let mut c = PipelineConfig::with_fusion(method.fusion());
-    c.mounts = Mounts { laser, camera };
+    c.mounts = Mounts {
+        laser_from_tf: false,
+        laser,
+        camera,
+    };
     if let Some(m) = follow {
         c.follow = FollowSettings::with_mode(m);
     }

@@ -165,6 +165,10 @@ impl FollowSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Mounts {
+    /// A recording's or robot's `/tf_static` mount of the laser (`frames.base_frame` <- the
+    /// scan's `frame_id`) replaces `laser` when it holds one: the robot knows its sensors better
+    /// than a config file.
+    pub laser_from_tf: bool,
     #[serde(deserialize_with = "mount_zero_default")]
     pub laser: SensorMount,
     #[serde(deserialize_with = "mount_zero_default")]
@@ -206,6 +210,7 @@ fn mount_zero_default<'de, D: serde::Deserializer<'de>>(d: D) -> Result<SensorMo
 impl Default for Mounts {
     fn default() -> Self {
         Mounts {
+            laser_from_tf: true,
             laser: SensorMount {
                 x: 0.12,
                 y: 0.0,
@@ -233,6 +238,9 @@ pub struct PipelineConfig {
     pub faces: FaceSettings,
     pub follow: FollowSettings,
     pub mounts: Mounts,
+    /// Where the base pose and the laser mount come from (odometry messages, or a `/tf` fixed
+    /// frame).
+    pub frames: crate::frames::FramesConfig,
 }
 
 impl Default for PipelineConfig {
@@ -243,6 +251,7 @@ impl Default for PipelineConfig {
             faces: FaceSettings::default(),
             follow: FollowSettings::default(),
             mounts: Mounts::default(),
+            frames: crate::frames::FramesConfig::default(),
         }
     }
 }

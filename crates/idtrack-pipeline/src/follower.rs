@@ -86,6 +86,11 @@ impl Follower {
         }
     }
 
+    /// The laser moved on the robot (a mount learnt from the robot's transform tree).
+    pub fn set_laser_mount(&mut self, m: SensorMount) {
+        self.laser_mount = m;
+    }
+
     pub fn on_odometry(&mut self, pose: Pose2D) {
         self.controller.set_odometry(pose);
     }

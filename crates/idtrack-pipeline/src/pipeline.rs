@@ -3,6 +3,7 @@
 use crate::config::{ConfigError, FusionMethod, PipelineConfig};
 use crate::faces::{recognise, FaceSchedule, FaceSource, FaceStats};
 use crate::follower::Follower;
+use crate::frames::Frames;
 use idtrack_core::{
     CameraInfo, DepthImage, FaceObservation, FollowCommand, IdentifiedPerson, Pose2D, RgbImage,
     SensorMessage, SensorMount, Stamp,
@@ -54,6 +55,8 @@ pub struct Pipeline {
     camera_mount: SensorMount,
     camera: Option<CameraGeometry>,
     odom: Option<Pose2D>,
+    laser_from_tf: bool,
+    frames: Frames,
     /// The fusion's image cue: the colour or depth image that came first, waiting for the other
     /// one of its stamp.
     pending_rgb: Option<RgbImage>,
@@ -114,6 +117,8 @@ impl Pipeline {
             camera_mount: cfg.mounts.camera,
             camera: None,
             odom: None,
+            laser_from_tf: cfg.mounts.laser_from_tf,
+            frames: Frames::new(cfg.frames.clone()),
             pending_rgb: None,
             pending_depth: None,
             pending_scan: None,
@@ -198,25 +203,56 @@ impl Pipeline {
         self.fusion.on_faces(stamp, faces, &camera);
     }
 
+    fn set_odom(&mut self, p: Pose2D) {
+        self.odom = Some(p);
+        self.fusion.on_odometry(p);
+        if let Some(f) = &mut self.follower {
+            f.on_odometry(p);
+        }
+    }
+
+    fn set_laser_mount(&mut self, m: SensorMount) {
+        self.laser_mount = m;
+        if let Some(f) = &mut self.follower {
+            f.set_laser_mount(m);
+        }
+    }
+
+    /// What the frames did (odometry gaps and jumps, failed lookups).
+    pub fn frames(&self) -> &Frames {
+        &self.frames
+    }
+
     /// One message. On a laser scan with following on, the command.
     pub fn on_message(&mut self, msg: &SensorMessage) -> Option<FollowCommand> {
         match msg {
             SensorMessage::CameraInfo { info, .. } => self.set_camera_info(*info),
-            // Mounts and odometry come as configured values and `Odometry` messages here; the
-            // readers resolve a recording's transform tree into those.
-            SensorMessage::Transforms { .. } => {}
+            SensorMessage::Transforms { .. } => {
+                self.frames.on_message(msg);
+                if !self.frames.config().fixed_frame.is_empty() {
+                    if let Some(p) = self.frames.base_pose(msg.stamp()) {
+                        self.set_odom(p);
+                    }
+                }
+            }
+            SensorMessage::Odometry(_) if !self.frames.config().fixed_frame.is_empty() => {
+                // With a fixed frame the tree says where the base is; odometry is counted only.
+                self.frames.on_message(msg);
+            }
             SensorMessage::Odometry(r) => {
                 if !r.values().iter().all(|v| v.is_finite()) {
                     self.errors.bad_odometry += 1;
                     return None;
                 }
-                self.odom = Some(r.odom);
-                self.fusion.on_odometry(r.odom);
-                if let Some(f) = &mut self.follower {
-                    f.on_odometry(r.odom);
-                }
+                self.frames.on_message(msg);
+                self.set_odom(r.odom);
             }
             SensorMessage::Scan(scan) => {
+                if self.laser_from_tf {
+                    if let Some(m) = self.frames.laser_mount(scan) {
+                        self.set_laser_mount(m);
+                    }
+                }
                 self.fusion.on_scan(scan.stamp);
                 if let Some(tracker) = self.tracker.as_mut() {
                     match tracker.process_scan(scan, &self.laser_mount, self.odom) {
