@@ -128,6 +128,44 @@ pub struct CalibrateArgs {
     pub models_dir: Option<PathBuf>,
 }
 
+#[derive(Args)]
+pub struct ReportArgs {
+    /// The `results.json` an `idtrack experiments --out DIR` run wrote.
+    pub results: PathBuf,
+    /// Write `report.md` and the charts (`frame_categories.png`, `clearmot.png`) into this
+    /// folder. Without it the Markdown goes to standard output.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Only Table I and Table II (what the README quotes).
+    #[arg(long, conflicts_with = "out")]
+    pub tables: bool,
+}
+
+/// `idtrack report`: the figures of the docs from a results.json, by one command.
+pub fn report(a: ReportArgs) -> anyhow::Result<()> {
+    let src = a.results.display().to_string();
+    let text = std::fs::read_to_string(&a.results).with_context(|| format!("reading {src}"))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{src}: not JSON"))?;
+    let r = idtrack_experiments::report::Results::from_json(&v, &src)?;
+    if r.runs.is_empty() {
+        bail!("{src}: no experiments in it");
+    }
+    match &a.out {
+        Some(dir) => {
+            let charts = r.write_report(dir)?;
+            println!(
+                "wrote {} ({})",
+                dir.join("report.md").display(),
+                charts.join(", ")
+            );
+        }
+        None if a.tables => print!("{}\n{}", r.table1(), r.table2()),
+        None => print!("{}", r.markdown(&[])),
+    }
+    Ok(())
+}
+
 pub fn run(a: ExperimentsArgs) -> anyhow::Result<()> {
     match a.command {
         Some(ExperimentsCommand::CalibrateFaces(c)) => calibrate(c),

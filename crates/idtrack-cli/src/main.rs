@@ -52,6 +52,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Reproduce the paper's five experiments with every method.
     Experiments(experiments::ExperimentsArgs),
+    /// The tables, checks and charts of an `experiments` run, made again from its results.json.
+    Report(experiments::ReportArgs),
     /// Why a closed-loop run went as it did (`idtrack diagnose trace`).
     #[command(subcommand)]
     Diagnose(diagnose::DiagnoseCommand),
@@ -77,6 +79,7 @@ fn main() {
         Command::Face(c) => face::face(c),
         Command::Eval(a) => eval::run(a),
         Command::Experiments(a) => experiments::run(a),
+        Command::Report(a) => experiments::report(a),
         Command::Config(c) => config::run(c),
         Command::Diagnose(c) => diagnose::run(c),
         Command::Node(a) => node::run(a),

@@ -25,12 +25,13 @@ pub struct FollowOutcome {
     pub stopped_safety: f64,
 }
 
-/// One method on one seed of one experiment.
+/// One method on one seed of one experiment: every scalar metric under its `results.json` name
+/// (so results read back from that file are the same as the ones computed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SeedResult {
     pub seed: u64,
-    pub metrics: RunMetrics,
-    pub follow: Option<FollowOutcome>,
+    /// The metrics by name; `NaN` where a ratio has no denominator.
+    pub values: BTreeMap<String, f64>,
     /// Wall-clock seconds of the run (simulation and all perception).
     pub wall_s: f64,
     /// What the method's fusion stage counted (faces assigned, handovers, ...).
@@ -39,44 +40,64 @@ pub struct SeedResult {
 }
 
 impl SeedResult {
+    pub fn new(
+        seed: u64,
+        metrics: &RunMetrics,
+        follow: Option<&FollowOutcome>,
+        wall_s: f64,
+        diagnostics: BTreeMap<String, f64>,
+    ) -> Self {
+        SeedResult {
+            seed,
+            values: flatten(metrics, follow),
+            wall_s,
+            diagnostics,
+        }
+    }
+
     /// Every scalar metric under its JSON name.
     pub fn flat(&self) -> BTreeMap<String, f64> {
-        let mut out = BTreeMap::new();
-        let mut put = |v: Value| {
-            if let Value::Object(m) = v {
-                for (k, v) in m {
-                    if let Some(x) = v.as_f64() {
-                        out.insert(k, x);
-                    } else if v.is_null() {
-                        out.insert(k, f64::NAN);
-                    }
+        self.values.clone()
+    }
+}
+
+/// The metrics of one run by their JSON names.
+fn flatten(metrics: &RunMetrics, follow: Option<&FollowOutcome>) -> BTreeMap<String, f64> {
+    let mut out = BTreeMap::new();
+    let mut put = |v: Value| {
+        if let Value::Object(m) = v {
+            for (k, v) in m {
+                if let Some(x) = v.as_f64() {
+                    out.insert(k, x);
+                } else if v.is_null() {
+                    out.insert(k, f64::NAN);
                 }
             }
-        };
-        put(serde_json::to_value(&self.metrics.mot).unwrap_or(Value::Null));
-        put(serde_json::to_value(&self.metrics.identity).unwrap_or(Value::Null));
-        if let Some(f) = &self.follow {
-            put(json!({
-                "final_target_distance_m": f.final_target_distance_m,
-                "following_at_end": if f.following_at_end { 1.0 } else { 0.0 },
-                "min_clearance_m": f.min_clearance_m,
-                "stopped_target_lost": f.stopped_target_lost,
-                "stopped_identity_uncertain": f.stopped_identity_uncertain,
-                "stopped_safety": f.stopped_safety,
-            }));
         }
-        out.insert("mota_strict".into(), self.metrics.mota_strict);
-        if let Some(t) = &self.metrics.tracker_mot {
-            out.insert("tracker_mota".into(), t.mota);
-            out.insert(
-                "tracker_num_false_positives".into(),
-                t.num_false_positives as f64,
-            );
-            out.insert("tracker_num_switches".into(), t.num_switches as f64);
-        }
-        out.insert("frames".into(), self.metrics.frames as f64);
-        out
+    };
+    put(serde_json::to_value(&metrics.mot).unwrap_or(Value::Null));
+    put(serde_json::to_value(&metrics.identity).unwrap_or(Value::Null));
+    if let Some(f) = follow {
+        put(json!({
+            "final_target_distance_m": f.final_target_distance_m,
+            "following_at_end": if f.following_at_end { 1.0 } else { 0.0 },
+            "min_clearance_m": f.min_clearance_m,
+            "stopped_target_lost": f.stopped_target_lost,
+            "stopped_identity_uncertain": f.stopped_identity_uncertain,
+            "stopped_safety": f.stopped_safety,
+        }));
     }
+    out.insert("mota_strict".into(), metrics.mota_strict);
+    if let Some(t) = &metrics.tracker_mot {
+        out.insert("tracker_mota".into(), t.mota);
+        out.insert(
+            "tracker_num_false_positives".into(),
+            t.num_false_positives as f64,
+        );
+        out.insert("tracker_num_switches".into(), t.num_switches as f64);
+    }
+    out.insert("frames".into(), metrics.frames as f64);
+    out
 }
 
 /// Mean and (sample) standard deviation over the finite values; NaN when there are none.
@@ -344,6 +365,77 @@ impl Results {
         Value::Object(root)
     }
 
+    /// Results read back from a `results.json` ([`Results::to_json`]): the per-seed values of
+    /// every metric, the seeds and the settings, so the tables, checks and charts come out as
+    /// the run that wrote it made them. `source` names the file in errors.
+    pub fn from_json(v: &Value, source: &str) -> anyhow::Result<Results> {
+        use anyhow::{bail, Context};
+        let Value::Object(root) = v else {
+            bail!("{source}: expected a JSON object (an `idtrack experiments` results.json)");
+        };
+        let mut out = Results::default();
+        for (exp, methods) in root {
+            match exp.as_str() {
+                "checks" => continue,
+                "settings" => {
+                    out.settings = serde_json::from_value(methods.clone())
+                        .with_context(|| format!("{source}: settings"))?;
+                    continue;
+                }
+                _ => {}
+            }
+            let Value::Object(methods) = methods else {
+                bail!("{source}: {exp}: expected an object of methods");
+            };
+            let mut em = BTreeMap::new();
+            for (m, v) in methods {
+                let field = |f: &str| {
+                    v.get(f)
+                        .with_context(|| format!("{source}: {exp}.{m}: no field `{f}`"))
+                };
+                let seeds: Vec<u64> = serde_json::from_value(field("seeds")?.clone())
+                    .with_context(|| format!("{source}: {exp}.{m}.seeds"))?;
+                let Value::Object(per_seed) = field("per_seed")? else {
+                    bail!("{source}: {exp}.{m}.per_seed: expected an object");
+                };
+                let wall = field("wall_s")?.as_f64().unwrap_or(f64::NAN);
+                let mut rows: Vec<SeedResult> = seeds
+                    .iter()
+                    .map(|&seed| SeedResult {
+                        seed,
+                        values: BTreeMap::new(),
+                        wall_s: wall / seeds.len().max(1) as f64,
+                        diagnostics: BTreeMap::new(),
+                    })
+                    .collect();
+                for (key, vals) in per_seed {
+                    let Value::Array(vals) = vals else {
+                        bail!("{source}: {exp}.{m}.per_seed.{key}: expected an array");
+                    };
+                    if vals.len() != rows.len() {
+                        bail!(
+                            "{source}: {exp}.{m}.per_seed.{key}: {} values for {} seeds",
+                            vals.len(),
+                            rows.len()
+                        );
+                    }
+                    for (row, x) in rows.iter_mut().zip(vals) {
+                        let x = match x {
+                            Value::Null => f64::NAN,
+                            x => x.as_f64().with_context(|| {
+                                format!("{source}: {exp}.{m}.per_seed.{key}: not a number: {x}")
+                            })?,
+                        };
+                        row.values.insert(key.clone(), x);
+                    }
+                }
+                em.insert(m.clone(), rows);
+            }
+            out.runs.insert(exp.clone(), em);
+        }
+        Ok(out)
+    }
+
     /// Table I: mean absolute tracking error per experiment, ours (mean ± spread) and the paper's.
     pub fn table1(&self) -> String {
         let mut s = String::new();
@@ -564,6 +656,16 @@ of view behind the screen and back once per loop).\n\n",
     /// Write `results.json`, `report.md` and the charts into `dir`.
     pub fn write(&self, dir: &Path) -> anyhow::Result<Vec<String>> {
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+        let json_path = dir.join("results.json");
+        std::fs::write(&json_path, serde_json::to_string_pretty(&self.to_json())?)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", json_path.display()))?;
+        self.write_report(dir)
+    }
+
+    /// Write `report.md` and the charts into `dir` (what `idtrack report` makes from a
+    /// `results.json`). Returns the charts written.
+    pub fn write_report(&self, dir: &Path) -> anyhow::Result<Vec<String>> {
+        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
         let mut charts = Vec::new();
         match crate::charts::frame_categories(self, &dir.join("frame_categories.png")) {
             Ok(()) => charts.push("frame_categories.png".to_string()),
@@ -573,9 +675,6 @@ of view behind the screen and back once per loop).\n\n",
             Ok(()) => charts.push("clearmot.png".to_string()),
             Err(e) => eprintln!("warning: chart clearmot.png not written: {e:#}"),
         }
-        let json_path = dir.join("results.json");
-        std::fs::write(&json_path, serde_json::to_string_pretty(&self.to_json())?)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", json_path.display()))?;
         let md = dir.join("report.md");
         std::fs::write(&md, self.markdown(&charts))
             .map_err(|e| anyhow::anyhow!("{}: {e}", md.display()))?;

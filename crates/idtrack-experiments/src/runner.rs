@@ -295,13 +295,7 @@ pub fn run_seed(
             for ((m, p), s) in settings.methods.iter().zip(&rig.pipelines).zip(&scorers) {
                 out.push((
                     *m,
-                    SeedResult {
-                        seed,
-                        metrics: s.metrics(),
-                        follow: None,
-                        wall_s: wall,
-                        diagnostics: p.diagnostics(),
-                    },
+                    SeedResult::new(seed, &s.metrics(), None, wall, p.diagnostics()),
                 ));
             }
         }
@@ -328,13 +322,13 @@ pub fn run_seed(
                 ));
                 out.push((
                     m,
-                    SeedResult {
+                    SeedResult::new(
                         seed,
-                        metrics: scorers[0].metrics(),
-                        follow: Some(follow),
-                        wall_s: wall,
-                        diagnostics: robot.diagnostics(),
-                    },
+                        &scorers[0].metrics(),
+                        Some(&follow),
+                        wall,
+                        robot.diagnostics(),
+                    ),
                 ));
             }
         }

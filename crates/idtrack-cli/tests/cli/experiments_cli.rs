@@ -54,6 +54,36 @@ fn short_run_writes_report_charts_and_per_seed_results() {
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("| exp5_crossing | snnts |"), "{report}");
     assert!(report.contains("not the paper's experiments"), "{report}");
+
+    // `idtrack report` makes the same report and charts again from results.json alone.
+    let again = out.join("again");
+    succeeded(
+        idtrack()
+            .arg("report")
+            .arg(out.join("results.json"))
+            .arg("--out")
+            .arg(&again)
+            .output()
+            .unwrap(),
+        "idtrack report",
+    );
+    for f in ["report.md", "frame_categories.png", "clearmot.png"] {
+        assert_eq!(
+            std::fs::read(out.join(f)).unwrap(),
+            std::fs::read(again.join(f)).unwrap(),
+            "{f} differs when made from results.json"
+        );
+    }
+    // A results.json with a seed's value missing is refused, naming the file and the field.
+    let mut broken = json.clone();
+    broken["exp5"]["snnts"]["per_seed"]["mota"] = serde_json::json!([0.5]);
+    let bad = out.join("broken.json");
+    std::fs::write(&bad, broken.to_string()).unwrap();
+    let err = failed(idtrack().arg("report").arg(&bad).output().unwrap());
+    assert!(
+        err.contains("broken.json") && err.contains("exp5.snnts.per_seed.mota"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 
