@@ -448,8 +448,8 @@ fn main() -> anyhow::Result<()> {
         eprintln!(
             "{}: mota {:.3} incorrect {:.3} following {:?} ({:.0} s)",
             m.key(),
-            r.metrics.mot.mota,
-            r.metrics.identity.frames_incorrect,
+            r.values["mota"],
+            r.values["frames_incorrect"],
             r.follow.as_ref().map(|f| f.following_at_end),
             t0.elapsed().as_secs_f64()
         );

@@ -37,6 +37,12 @@ pub struct SeedResult {
     /// What the method's fusion stage counted (faces assigned, handovers, ...).
     #[serde(default)]
     pub diagnostics: BTreeMap<String, f64>,
+    /// The metrics in full (per person too) and the end of a closed-loop run; `None` for
+    /// results read back from `results.json`, which holds `values` only.
+    #[serde(skip)]
+    pub metrics: Option<RunMetrics>,
+    #[serde(skip)]
+    pub follow: Option<FollowOutcome>,
 }
 
 impl SeedResult {
@@ -52,6 +58,8 @@ impl SeedResult {
             values: flatten(metrics, follow),
             wall_s,
             diagnostics,
+            metrics: Some(metrics.clone()),
+            follow: follow.cloned(),
         }
     }
 
@@ -406,6 +414,8 @@ impl Results {
                         values: BTreeMap::new(),
                         wall_s: wall / seeds.len().max(1) as f64,
                         diagnostics: BTreeMap::new(),
+                        metrics: None,
+                        follow: None,
                     })
                     .collect();
                 for (key, vals) in per_seed {

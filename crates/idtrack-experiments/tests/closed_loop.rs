@@ -26,7 +26,10 @@ fn follow_target_ends_near_the_target_and_never_too_close() {
         );
         assert!(f.following_at_end, "{m}: {f:?}");
         assert!(f.min_clearance_m > safety, "{m}: {f:?}");
-        assert!(s.metrics.identity.target_frames_correct > 0.8, "{m}");
+        assert!(
+            s.metrics.as_ref().unwrap().identity.target_frames_correct > 0.8,
+            "{m}"
+        );
     }
 }
 
@@ -38,20 +41,20 @@ fn face_target_turns_to_the_target_and_open_loop_scores_every_method() {
     let r = run("exp1", Method::ALL.to_vec());
     for m in Method::ALL {
         let s = &r.runs["exp1"][m.key()][0];
-        assert!(s.metrics.frames > 100);
+        assert!(s.metrics.as_ref().unwrap().frames > 100);
         // Three people stand facing the robot, two at about 3 m, whose faces the recogniser
         // names (kit_harington at 3.9 m is rarely recognised, as with the real networks): every
         // method names those two correctly most of the time and never names anyone wrongly.
         for name in ["obama", "biden"] {
-            let st = &s.metrics.identity.per_person[name];
+            let st = &s.metrics.as_ref().unwrap().identity.per_person[name];
             let share = st.correct as f64 / st.frames_present.max(1) as f64;
             assert!(share > 0.5, "{}: {name} correct in {share:.2}", m.key());
         }
         assert!(
-            s.metrics.identity.frames_incorrect < 0.05,
+            s.metrics.as_ref().unwrap().identity.frames_incorrect < 0.05,
             "{}: {:?}",
             m.key(),
-            s.metrics.identity.frames_incorrect
+            s.metrics.as_ref().unwrap().identity.frames_incorrect
         );
     }
 }
