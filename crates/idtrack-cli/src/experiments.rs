@@ -233,22 +233,37 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    // On a terminal a bar of simulations with its ETA, the per-simulation lines above it; piped
+    // or under CI the lines alone.
+    let bar = crate::progress::bar(
+        plan.simulations()?,
+        "simulations",
+        "experiments".into(),
+        false,
+    );
+    let line = |l: &str| {
+        if bar.is_hidden() {
+            eprintln!("{l}");
+        } else {
+            bar.println(l);
+            bar.inc(1);
+        }
+    };
     let mut results = match a.faces {
         FacesArg::Model if jobs > 1 => {
             let make = model_faces(params);
-            run_plan_parallel(&plan, jobs, &make, &|line| eprintln!("{line}"))?
+            run_plan_parallel(&plan, jobs, &make, &line)?
         }
-        FacesArg::Model => run_plan(&plan, &mut model_faces(params), &mut |line| {
-            eprintln!("{line}")
-        })?,
+        FacesArg::Model => run_plan(&plan, &mut model_faces(params), &mut |l| line(l))?,
         FacesArg::Real => {
             if a.jobs.is_some_and(|j| j > 1) {
                 eprintln!("note: --faces real runs one simulation at a time (one set of networks)");
             }
             let mut make = real_faces(a.gallery.clone(), a.models_dir.clone())?;
-            run_plan(&plan, make.as_mut(), &mut |line| eprintln!("{line}"))?
+            run_plan(&plan, make.as_mut(), &mut |l| line(l))?
         }
     };
+    bar.finish();
     let wall = t0.elapsed().as_secs_f64();
     let s = &mut results.settings;
     s.insert("faces".into(), faces_desc);
@@ -375,6 +390,11 @@ fn calibrate(a: CalibrateArgs) -> anyhow::Result<()> {
         .map(|k| Method::from_key(k).with_context(|| format!("--drive: unknown method `{k}`")))
         .collect::<anyhow::Result<Vec<_>>>()?;
     let t0 = Instant::now();
+    let bar = crate::progress::LineBar::new(
+        (a.exp.len() as u64) * a.seeds,
+        "simulations",
+        "calibrate-faces".into(),
+    );
     let (mut params, report) = idtrack_experiments::calibrate::calibrate(
         &a.exp,
         (a.first_seed..a.first_seed + a.seeds).collect(),
@@ -382,8 +402,9 @@ fn calibrate(a: CalibrateArgs) -> anyhow::Result<()> {
         a.camera_rate,
         &drive,
         rec,
-        &mut |line| eprintln!("[{:>5.0} s] {line}", t0.elapsed().as_secs_f64()),
+        &mut |line| bar.step(&format!("[{:>5.0} s] {line}", t0.elapsed().as_secs_f64())),
     )?;
+    bar.finish();
     // The exact command (with --out) that measured them.
     params.source = format!(
         "measured by `idtrack {}` ({})",

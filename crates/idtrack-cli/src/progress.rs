@@ -20,3 +20,26 @@ pub fn bar(len: u64, unit: &str, message: String, quiet: bool) -> ProgressBar {
     b.set_message(message);
     b
 }
+
+/// A bar of `len` steps, each finished step reported with a line of text: on a terminal the line
+/// is printed above the bar and the bar moves on; piped or under CI only the lines are printed
+/// (as they always were), so logs read the same.
+pub struct LineBar(ProgressBar);
+
+impl LineBar {
+    pub fn new(len: u64, unit: &str, message: String) -> Self {
+        LineBar(bar(len, unit, message, false))
+    }
+    /// One step done, with its line.
+    pub fn step(&self, line: &str) {
+        if self.0.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            self.0.println(line);
+            self.0.inc(1);
+        }
+    }
+    pub fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}

@@ -420,6 +420,16 @@ impl Plan {
         Ok(total)
     }
 
+    /// The simulations of the plan (one progress line each).
+    pub fn simulations(&self) -> anyhow::Result<u64> {
+        let mut n = 0;
+        for exp in &self.exps {
+            let sc = scenario(exp, &self.settings)?;
+            n += (self.seeds.len() * self.runs_per_seed(&sc)?) as u64;
+        }
+        Ok(n)
+    }
+
     fn runs_per_seed(&self, sc: &Scenario) -> anyhow::Result<usize> {
         Ok(if follow_mode(sc)?.is_some() {
             self.settings.methods.len()
