@@ -100,7 +100,8 @@ pub fn wrap_angle(a: f64) -> f64 {
 }
 
 /// Where a sensor sits on the robot: a fixed transform from the sensor frame to the base frame.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// The default is a level sensor at the base origin.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct SensorMount {
     /// Position of the sensor origin in the base frame, metres.
     pub x: f64,
