@@ -120,44 +120,16 @@ pub(crate) mod tests {
     use super::*;
     use idtrack_core::Frame;
 
-    /// Serialises a scan as rosbag2 does (little-endian CDR), for tests: no ROS2 recording is
-    /// available here, so the layout follows the OMG CDR rules the ROS2 middleware uses.
+    /// Serialises a scan as rosbag2 does (little-endian CDR), or big endian.
     pub(crate) fn encode(s: &LaserScan, frame_id: &str, big_endian: bool) -> Vec<u8> {
-        let mut b = vec![0u8, if big_endian { 0 } else { 1 }, 0, 0];
-        let put = |b: &mut Vec<u8>, v: u32| {
-            while !(b.len() - 4).is_multiple_of(4) {
-                b.push(0);
-            }
-            b.extend_from_slice(&if big_endian {
-                v.to_be_bytes()
-            } else {
-                v.to_le_bytes()
-            });
+        let mut w = crate::cdr_write::CdrWriter::with_order(0, big_endian);
+        let s = LaserScan {
+            frame_id: frame_id.into(),
+            ..s.clone()
         };
-        let ns = s.stamp.nanos();
-        put(&mut b, (ns.div_euclid(1_000_000_000)) as i32 as u32);
-        put(&mut b, ns.rem_euclid(1_000_000_000) as u32);
-        put(&mut b, frame_id.len() as u32 + 1);
-        b.extend_from_slice(frame_id.as_bytes());
-        b.push(0);
-        for v in [
-            s.angle_min,
-            s.angle_max() as f32,
-            s.angle_increment,
-            s.time_increment,
-            s.scan_time,
-            s.range_min,
-            s.range_max,
-        ] {
-            put(&mut b, v.to_bits());
-        }
-        for seq in [&s.ranges, &s.intensities] {
-            put(&mut b, seq.len() as u32);
-            for v in seq.iter() {
-                put(&mut b, v.to_bits());
-            }
-        }
-        b
+        let t = crate::ros1::ros_time(s.stamp).expect("test stamps are ROS times");
+        crate::encode::laser_scan(&mut w, &s, 0, t);
+        w.buf
     }
 
     fn scan() -> LaserScan {

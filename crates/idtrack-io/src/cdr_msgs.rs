@@ -23,7 +23,7 @@ impl<'a> Cdr<'a> {
     fn u8(&mut self, field: &str) -> Result<u8, DecodeError> {
         Ok(self.take(1, 1, field)?[0])
     }
-    fn f64(&mut self, field: &str) -> Result<f64, DecodeError> {
+    pub(crate) fn f64(&mut self, field: &str) -> Result<f64, DecodeError> {
         let b: [u8; 8] = self.take(8, 8, field)?.try_into().expect("8 bytes");
         Ok(f64::from_bits(if self.le {
             u64::from_le_bytes(b)
@@ -139,52 +139,31 @@ pub fn decode_odometry(data: &[u8]) -> Result<(Ros1Header, Pose2D, Twist), Decod
 pub(crate) mod tests {
     use super::*;
 
-    /// A little- or big-endian CDR writer for tests (no rosbag2 recording is available here).
-    pub(crate) struct W {
-        pub(crate) b: Vec<u8>,
-        be: bool,
-    }
+    use crate::cdr_write::CdrWriter;
+    use crate::encode::MsgWriter;
+
+    /// A little- or big-endian CDR writer for tests, with the header taking a stamp.
+    pub(crate) struct W(CdrWriter);
 
     impl W {
         pub(crate) fn new(be: bool) -> Self {
-            W {
-                b: vec![0, if be { 0 } else { 1 }, 0, 0],
-                be,
-            }
-        }
-        fn pad(&mut self, a: usize) {
-            while !(self.b.len() - 4).is_multiple_of(a) {
-                self.b.push(0);
-            }
-        }
-        pub(crate) fn u32(&mut self, v: u32) {
-            self.pad(4);
-            let b = if self.be {
-                v.to_be_bytes()
-            } else {
-                v.to_le_bytes()
-            };
-            self.b.extend_from_slice(&b);
-        }
-        pub(crate) fn f64(&mut self, v: f64) {
-            self.pad(8);
-            let b = if self.be {
-                v.to_bits().to_be_bytes()
-            } else {
-                v.to_bits().to_le_bytes()
-            };
-            self.b.extend_from_slice(&b);
-        }
-        pub(crate) fn string(&mut self, s: &str) {
-            self.u32(s.len() as u32 + 1);
-            self.b.extend_from_slice(s.as_bytes());
-            self.b.push(0);
+            W(CdrWriter::with_order(0, be))
         }
         pub(crate) fn header(&mut self, stamp: Stamp, frame: &str) {
-            let ns = stamp.nanos();
-            self.u32(ns.div_euclid(1_000_000_000) as i32 as u32);
-            self.u32(ns.rem_euclid(1_000_000_000) as u32);
-            self.string(frame);
+            let t = crate::ros1::ros_time(stamp).expect("test stamps are ROS times");
+            self.0.header(0, t, frame);
+        }
+    }
+
+    impl std::ops::Deref for W {
+        type Target = CdrWriter;
+        fn deref(&self) -> &CdrWriter {
+            &self.0
+        }
+    }
+    impl std::ops::DerefMut for W {
+        fn deref_mut(&mut self) -> &mut CdrWriter {
+            &mut self.0
         }
     }
 
@@ -201,11 +180,11 @@ pub(crate) mod tests {
         c.u32(h);
         c.u32(w);
         c.string(encoding);
-        c.b.push(0);
+        c.u8(0);
         c.u32(px.len() as u32 / h);
         c.u32(px.len() as u32);
-        c.b.extend_from_slice(px);
-        c.b
+        c.raw(px);
+        c.0.buf
     }
 
     pub(crate) fn camera_info(stamp: Stamp, be: bool) -> Vec<u8> {
@@ -227,8 +206,8 @@ pub(crate) mod tests {
         for _ in 0..6 {
             c.u32(0);
         }
-        c.b.push(0);
-        c.b
+        c.u8(0);
+        c.0.buf
     }
 
     pub(crate) fn odometry(
@@ -256,7 +235,7 @@ pub(crate) mod tests {
         for _ in 0..36 {
             c.f64(0.0);
         }
-        c.b
+        c.0.buf
     }
 
     #[test]

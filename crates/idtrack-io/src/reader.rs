@@ -17,7 +17,7 @@ use crate::error::IoError;
 use crate::mcap_file::McapFile;
 use crate::ros1::{Ros1Header, Ros1Image};
 use crate::run::RunReader;
-use crate::{cdr, cdr_msgs, file_kind, ros1, FileKind};
+use crate::{cdr, cdr_msgs, file_kind, ros1, tf_msgs, FileKind};
 use idtrack_core::{Odometry, RunMessage, SensorMessage, Stamp};
 use std::path::Path;
 
@@ -34,6 +34,11 @@ pub enum StreamKind {
     CameraInfo,
     /// `nav_msgs/Odometry`.
     Odometry,
+    /// `tf2_msgs/TFMessage` on `/tf`: stamped transforms. Not read from an idtrack run, whose
+    /// `/tf` is the true robot pose, for viewing.
+    Tf,
+    /// `tf2_msgs/TFMessage` on `/tf_static`: fixed transforms (sensor mounts).
+    TfStatic,
 }
 
 impl StreamKind {
@@ -44,6 +49,7 @@ impl StreamKind {
             StreamKind::Rgb | StreamKind::Depth => "sensor_msgs/msg/Image",
             StreamKind::CameraInfo => "sensor_msgs/msg/CameraInfo",
             StreamKind::Odometry => "nav_msgs/msg/Odometry",
+            StreamKind::Tf | StreamKind::TfStatic => "tf2_msgs/msg/TFMessage",
         }
     }
     fn ros1_type(self) -> String {
@@ -116,7 +122,7 @@ impl ReadSummary {
     }
 }
 
-type Stream<'b> =
+pub(crate) type Stream<'b> =
     std::iter::Peekable<Box<dyn Iterator<Item = Result<SensorMessage, IoError>> + 'b>>;
 
 /// Calls `f` with every message of the streams `specs` of the recording at `path`, in stamp
@@ -259,6 +265,23 @@ fn bag_stream<'b>(bag: &'b Bag, spec: &StreamSpec) -> Result<Option<Stream<'b>>,
                 twist,
             })
         }),
+        StreamKind::Tf | StreamKind::TfStatic => {
+            let is_static = spec.kind == StreamKind::TfStatic;
+            let it = bag.messages(t, "tf2_msgs/TFMessage", |b| {
+                let ts = tf_msgs::decode_tf_ros1(b)?;
+                let h = Ros1Header {
+                    seq: 0,
+                    stamp: Stamp::ZERO,
+                    frame_id: String::new(),
+                };
+                Ok((h, ts))
+            })?;
+            boxed(it, move |mut m| SensorMessage::Transforms {
+                stamp: tf_msgs::stamp_transforms(&mut m.value, m.record_time),
+                transforms: m.value,
+                is_static,
+            })
+        }
     }))
 }
 
@@ -324,10 +347,24 @@ fn decode(
                 twist,
             })
         }
+        StreamKind::Tf | StreamKind::TfStatic => {
+            let mut transforms = match enc {
+                Encoding::Ros1 => tf_msgs::decode_tf_ros1(data)?,
+                Encoding::Cdr => tf_msgs::decode_tf_cdr(data)?,
+            };
+            SensorMessage::Transforms {
+                stamp: tf_msgs::stamp_transforms(&mut transforms, record_time),
+                transforms,
+                is_static: kind == StreamKind::TfStatic,
+            }
+        }
     })
 }
 
-fn mcap_stream<'b>(file: &'b McapFile, spec: &StreamSpec) -> Result<Option<Stream<'b>>, IoError> {
+pub(crate) fn mcap_stream<'b>(
+    file: &'b McapFile,
+    spec: &StreamSpec,
+) -> Result<Option<Stream<'b>>, IoError> {
     let mut wanted = Vec::new();
     let mut others = Vec::new();
     for (id, ch) in &file.summary.channels {

@@ -5,116 +5,16 @@
 //! Decoding is by hand rather than by a dynamic-message library: the types are few and fixed, a
 //! hand decoder is a few lines each, and every failure names the field it was reading.
 
+pub(crate) use crate::encode::Transform;
+use crate::encode::{self, MsgWriter};
 use crate::error::DecodeError;
 use crate::limits::MAX_IMAGE_PIXELS;
 use idtrack_core::{CameraInfo, DepthData, DepthImage, Frame, LaserScan, RgbImage, Stamp, Twist};
 
-/// The separator ROS1 puts between a message definition and each dependency.
-const DEP_SEP: &str =
-    "================================================================================\n";
-
-const HEADER_MSG: &str = "uint32 seq\ntime stamp\nstring frame_id\n";
-const VECTOR3_MSG: &str = "float64 x\nfloat64 y\nfloat64 z\n";
-const POINT_MSG: &str = "float64 x\nfloat64 y\nfloat64 z\n";
-const QUATERNION_MSG: &str = "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n";
-const POSE_MSG: &str = "Point position\nQuaternion orientation\n";
-const TWIST_MSG: &str = "Vector3 linear\nVector3 angular\n";
-
-fn with_deps(main: &str, deps: &[(&str, &str)]) -> String {
-    let mut s = main.to_string();
-    for (name, def) in deps {
-        s.push_str(DEP_SEP);
-        s.push_str("MSG: ");
-        s.push_str(name);
-        s.push('\n');
-        s.push_str(def);
-    }
-    s
-}
-
-/// `sensor_msgs/LaserScan` definition with dependencies.
-pub fn laser_scan_definition() -> String {
-    with_deps(
-        "Header header\nfloat32 angle_min\nfloat32 angle_max\nfloat32 angle_increment\n\
-         float32 time_increment\nfloat32 scan_time\nfloat32 range_min\nfloat32 range_max\n\
-         float32[] ranges\nfloat32[] intensities\n",
-        &[("std_msgs/Header", HEADER_MSG)],
-    )
-}
-
-/// `sensor_msgs/Image` definition with dependencies.
-pub fn image_definition() -> String {
-    with_deps(
-        "Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\n\
-         uint32 step\nuint8[] data\n",
-        &[("std_msgs/Header", HEADER_MSG)],
-    )
-}
-
-/// `sensor_msgs/CameraInfo` definition with dependencies.
-pub fn camera_info_definition() -> String {
-    with_deps(
-        "Header header\nuint32 height\nuint32 width\nstring distortion_model\nfloat64[] D\n\
-         float64[9] K\nfloat64[9] R\nfloat64[12] P\nuint32 binning_x\nuint32 binning_y\n\
-         RegionOfInterest roi\n",
-        &[
-            ("std_msgs/Header", HEADER_MSG),
-            (
-                "sensor_msgs/RegionOfInterest",
-                "uint32 x_offset\nuint32 y_offset\nuint32 height\nuint32 width\nbool do_rectify\n",
-            ),
-        ],
-    )
-}
-
-/// `geometry_msgs/Twist` definition with dependencies.
-pub fn twist_definition() -> String {
-    with_deps(TWIST_MSG, &[("geometry_msgs/Vector3", VECTOR3_MSG)])
-}
-
-/// `tf2_msgs/TFMessage` definition with dependencies.
-pub fn tf_message_definition() -> String {
-    with_deps(
-        "geometry_msgs/TransformStamped[] transforms\n",
-        &[
-            (
-                "geometry_msgs/TransformStamped",
-                "Header header\nstring child_frame_id\nTransform transform\n",
-            ),
-            ("std_msgs/Header", HEADER_MSG),
-            (
-                "geometry_msgs/Transform",
-                "Vector3 translation\nQuaternion rotation\n",
-            ),
-            ("geometry_msgs/Vector3", VECTOR3_MSG),
-            ("geometry_msgs/Quaternion", QUATERNION_MSG),
-        ],
-    )
-}
-
-/// `nav_msgs/Odometry` definition with dependencies.
-pub fn odometry_definition() -> String {
-    with_deps(
-        "Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n\
-         geometry_msgs/TwistWithCovariance twist\n",
-        &[
-            ("std_msgs/Header", HEADER_MSG),
-            (
-                "geometry_msgs/PoseWithCovariance",
-                "Pose pose\nfloat64[36] covariance\n",
-            ),
-            ("geometry_msgs/Pose", POSE_MSG),
-            ("geometry_msgs/Point", POINT_MSG),
-            ("geometry_msgs/Quaternion", QUATERNION_MSG),
-            (
-                "geometry_msgs/TwistWithCovariance",
-                "Twist twist\nfloat64[36] covariance\n",
-            ),
-            ("geometry_msgs/Twist", TWIST_MSG),
-            ("geometry_msgs/Vector3", VECTOR3_MSG),
-        ],
-    )
-}
+pub use crate::definitions::{
+    camera_info_definition, image_definition, laser_scan_definition, odometry_definition,
+    tf_message_definition, twist_definition,
+};
 
 /// Positions `(x, y, z)` of the poses of a `geometry_msgs/PoseArray`, metres.
 pub type Positions = Vec<(f64, f64, f64)>;
@@ -176,6 +76,10 @@ impl<'a> Cursor<'a> {
         let nsec = self.u32(field)?;
         Ok(Stamp::from_ros(sec, nsec))
     }
+    /// Bytes not read yet.
+    pub(crate) fn remaining(&self) -> usize {
+        self.buf.len() - self.pos
+    }
     /// Length prefix of an array of `elem` -byte items, checked against the bytes left so that a
     /// corrupt length never causes a huge allocation.
     fn len_prefix(&mut self, elem: usize, field: &str) -> Result<usize, DecodeError> {
@@ -231,7 +135,7 @@ impl<'a> Cursor<'a> {
     }
 }
 
-/// Builds a ROS1-serialised message.
+/// Builds a ROS1-serialised message (little endian, no alignment, `uint32` length prefixes).
 #[derive(Default)]
 pub(crate) struct Writer {
     pub(crate) buf: Vec<u8>,
@@ -243,44 +147,40 @@ impl Writer {
             buf: Vec::with_capacity(n),
         }
     }
-    pub(crate) fn u8(&mut self, v: u8) {
+}
+
+impl MsgWriter for Writer {
+    fn u8(&mut self, v: u8) {
         self.buf.push(v);
     }
-    pub(crate) fn u32(&mut self, v: u32) {
+    fn u32(&mut self, v: u32) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
-    pub(crate) fn f32(&mut self, v: f32) {
+    fn f32(&mut self, v: f32) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
-    pub(crate) fn f64(&mut self, v: f64) {
+    fn f64(&mut self, v: f64) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
-    pub(crate) fn len(&mut self, n: usize) {
+    fn seq_len(&mut self, n: usize) {
         // Callers check sizes fit in u32 (RunWriter rejects larger buffers).
         self.u32(n as u32);
     }
-    pub(crate) fn bytes(&mut self, b: &[u8]) {
-        self.len(b.len());
-        self.buf.extend_from_slice(b);
-    }
-    pub(crate) fn string(&mut self, s: &str) {
+    fn string(&mut self, s: &str) {
         self.bytes(s.as_bytes());
     }
-    pub(crate) fn f32_seq(&mut self, v: &[f32]) {
-        self.len(v.len());
+    fn raw(&mut self, b: &[u8]) {
+        self.buf.extend_from_slice(b);
+    }
+    fn f32_seq(&mut self, v: &[f32]) {
+        self.seq_len(v.len());
         self.buf.reserve(v.len() * 4);
         for x in v {
             self.f32(*x);
         }
     }
-    pub(crate) fn f64_seq(&mut self, v: &[f64]) {
-        self.len(v.len());
-        for x in v {
-            self.f64(*x);
-        }
-    }
     /// `time`: callers pass a stamp already checked by [`ros_time`].
-    pub(crate) fn header(&mut self, seq: u32, time: (u32, u32), frame_id: &str) {
+    fn header(&mut self, seq: u32, time: (u32, u32), frame_id: &str) {
         self.u32(seq);
         self.u32(time.0);
         self.u32(time.1);
@@ -317,16 +217,7 @@ pub fn frame_from_ros(frame_id: &str, default: Frame) -> Frame {
 /// core type does.
 pub(crate) fn encode_laser_scan(s: &LaserScan, seq: u32, time: (u32, u32)) -> Vec<u8> {
     let mut w = Writer::with_capacity(64 + 4 * (s.ranges.len() + s.intensities.len()));
-    w.header(seq, time, s.frame_name());
-    w.f32(s.angle_min);
-    w.f32(s.angle_max() as f32);
-    w.f32(s.angle_increment);
-    w.f32(s.time_increment);
-    w.f32(s.scan_time);
-    w.f32(s.range_min);
-    w.f32(s.range_max);
-    w.f32_seq(&s.ranges);
-    w.f32_seq(&s.intensities);
+    encode::laser_scan(&mut w, s, seq, time);
     w.buf
 }
 
@@ -378,13 +269,7 @@ pub fn decode_laser_scan(data: &[u8]) -> Result<(Ros1Header, LaserScan), DecodeE
 /// Serialises an RGB image as `sensor_msgs/Image`, encoding `rgb8`.
 pub(crate) fn encode_rgb(img: &RgbImage, seq: u32, time: (u32, u32), frame_id: &str) -> Vec<u8> {
     let mut w = Writer::with_capacity(64 + img.data.len());
-    w.header(seq, time, frame_id);
-    w.u32(img.height);
-    w.u32(img.width);
-    w.string("rgb8");
-    w.u8(0);
-    w.u32(img.width * 3);
-    w.bytes(&img.data);
+    encode::rgb(&mut w, img, seq, time, frame_id);
     w.buf
 }
 
@@ -396,30 +281,9 @@ pub(crate) fn encode_depth(
     time: (u32, u32),
     frame_id: &str,
 ) -> Vec<u8> {
-    let (enc, bpp, n) = match &img.data {
-        DepthData::U16Mm(v) => ("16UC1", 2, v.len()),
-        DepthData::F32(v) => ("32FC1", 4, v.len()),
-    };
-    let mut w = Writer::with_capacity(64 + n * bpp);
-    w.header(seq, time, frame_id);
-    w.u32(img.height);
-    w.u32(img.width);
-    w.string(enc);
-    w.u8(0);
-    w.u32(img.width * bpp as u32);
-    w.len(n * bpp);
-    match &img.data {
-        DepthData::U16Mm(v) => {
-            for x in v {
-                w.buf.extend_from_slice(&x.to_le_bytes());
-            }
-        }
-        DepthData::F32(v) => {
-            for x in v {
-                w.buf.extend_from_slice(&x.to_le_bytes());
-            }
-        }
-    }
+    let px = (img.width * img.height) as usize;
+    let mut w = Writer::with_capacity(64 + 4 * px);
+    encode::depth(&mut w, img, seq, time, frame_id);
     w.buf
 }
 
@@ -586,8 +450,7 @@ impl Ros1Image<'_> {
     }
 }
 
-/// Serialises pinhole intrinsics as `sensor_msgs/CameraInfo` (`plumb_bob`, zero distortion,
-/// identity rectification, `P = [K | 0]`).
+/// Serialises pinhole intrinsics as `sensor_msgs/CameraInfo` (see [`encode::camera_info`]).
 pub(crate) fn encode_camera_info(
     info: &CameraInfo,
     seq: u32,
@@ -595,30 +458,7 @@ pub(crate) fn encode_camera_info(
     frame_id: &str,
 ) -> Vec<u8> {
     let mut w = Writer::with_capacity(400);
-    w.header(seq, time, frame_id);
-    w.u32(info.height);
-    w.u32(info.width);
-    w.string("plumb_bob");
-    w.f64_seq(&[0.0; 5]);
-    let k = [info.fx, 0.0, info.cx, 0.0, info.fy, info.cy, 0.0, 0.0, 1.0];
-    for v in k {
-        w.f64(v);
-    }
-    for v in [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0] {
-        w.f64(v);
-    }
-    let p = [
-        info.fx, 0.0, info.cx, 0.0, 0.0, info.fy, info.cy, 0.0, 0.0, 0.0, 1.0, 0.0,
-    ];
-    for v in p {
-        w.f64(v);
-    }
-    w.u32(0); // binning_x
-    w.u32(0); // binning_y
-    for _ in 0..4 {
-        w.u32(0); // roi x_offset, y_offset, height, width
-    }
-    w.u8(0); // roi.do_rectify
+    encode::camera_info(&mut w, info, seq, time, frame_id);
     w.buf
 }
 
@@ -648,9 +488,7 @@ pub fn decode_camera_info(data: &[u8]) -> Result<(Ros1Header, CameraInfo), Decod
 /// Serialises `geometry_msgs/Twist` (linear.x, angular.z; the rest zero).
 pub(crate) fn encode_twist(t: &Twist) -> Vec<u8> {
     let mut w = Writer::with_capacity(48);
-    for v in [t.linear, 0.0, 0.0, 0.0, 0.0, t.angular] {
-        w.f64(v);
-    }
+    encode::twist(&mut w, t);
     w.buf
 }
 
@@ -674,21 +512,7 @@ pub(crate) fn encode_odometry(
     time: (u32, u32),
 ) -> Vec<u8> {
     let mut w = Writer::with_capacity(720);
-    w.header(seq, time, "odom");
-    w.string(Frame::Base.ros_name());
-    let (s, c) = (pose.theta / 2.0).sin_cos();
-    for v in [pose.x, pose.y, 0.0, 0.0, 0.0, s, c] {
-        w.f64(v);
-    }
-    for _ in 0..36 {
-        w.f64(0.0);
-    }
-    for v in [twist.linear, 0.0, 0.0, 0.0, 0.0, twist.angular] {
-        w.f64(v);
-    }
-    for _ in 0..36 {
-        w.f64(0.0);
-    }
+    encode::odometry(&mut w, pose, twist, seq, time);
     w.buf
 }
 
@@ -718,26 +542,10 @@ pub fn decode_odometry(
     ))
 }
 
-/// One transform of a `tf2_msgs/TFMessage`: the pose of `child` in `parent`.
-pub(crate) struct Transform<'a> {
-    pub parent: &'a str,
-    pub child: &'a str,
-    pub iso: nalgebra::Isometry3<f64>,
-}
-
 /// Serialises `tf2_msgs/TFMessage`.
 pub(crate) fn encode_tf(transforms: &[Transform<'_>], time: (u32, u32)) -> Vec<u8> {
     let mut w = Writer::with_capacity(16 + 100 * transforms.len());
-    w.len(transforms.len());
-    for t in transforms {
-        w.header(0, time, t.parent);
-        w.string(t.child);
-        let p = t.iso.translation.vector;
-        let q = t.iso.rotation.coords; // x, y, z, w
-        for v in [p.x, p.y, p.z, q.x, q.y, q.z, q.w] {
-            w.f64(v);
-        }
-    }
+    encode::tf(&mut w, transforms, time);
     w.buf
 }
 

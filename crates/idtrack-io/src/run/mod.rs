@@ -16,6 +16,7 @@ mod reader;
 mod writer;
 
 pub use reader::RunReader;
+pub(crate) use writer::mcap_err;
 pub use writer::{ChunkCompression, RunSummary, RunWriter, RunWriterOptions};
 
 /// Topic names of a recorded run (the RealSense ROS driver's names for the camera streams).

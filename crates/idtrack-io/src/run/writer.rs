@@ -155,7 +155,7 @@ fn writer_thread(
     Ok(RunSummary { messages, bytes })
 }
 
-fn mcap_err(path: &Path, e: mcap::McapError) -> IoError {
+pub(crate) fn mcap_err(path: &Path, e: mcap::McapError) -> IoError {
     match e {
         mcap::McapError::Io(e) => IoError::os(path, e),
         e => IoError::container(path, format!("MCAP: {e}")),
@@ -183,17 +183,7 @@ impl RunWriter {
                 .map_err(|e| IoError::os(&path, e))?;
             (f, None)
         } else {
-            let dir = match path.parent() {
-                Some(d) if !d.as_os_str().is_empty() => d,
-                _ => Path::new("."),
-            };
-            let name = path.file_name().unwrap_or_default().to_string_lossy();
-            let tmp = tempfile::Builder::new()
-                .prefix(&format!(".{name}."))
-                .suffix(".partial")
-                .tempfile_in(dir)
-                .map_err(|e| IoError::os(&path, e))?;
-            let (f, p) = tmp.into_parts();
+            let (f, p) = crate::partial::create(&path)?;
             (f, Some(p))
         };
         let (compression, level) = match options.compression {
@@ -430,9 +420,7 @@ impl RunWriter {
     /// Moves the complete recording onto its path (a no-op when written in place).
     fn put_in_place(&mut self) -> Result<(), IoError> {
         match self.partial.take() {
-            Some(p) => p
-                .persist(&self.path)
-                .map_err(|e| IoError::os(&self.path, e.error)),
+            Some(p) => crate::partial::persist(p, &self.path),
             None => Ok(()),
         }
     }
