@@ -69,8 +69,22 @@ pub struct IdentifyArgs {
     /// the robot stands still). Non-finite poses are skipped and counted.
     #[arg(long, default_value = "/odom")]
     pub odom_topic: String,
-    /// Laser mount in the base frame: x,y,z,yaw,pitch (metres, radians). Default: the config's
-    /// `mounts.laser` (the simulated robot's).
+    /// Track in this frame of the recording's `/tf` tree (`odom`) instead of from `--odom-topic`:
+    /// the base pose is looked up through the tree.
+    #[arg(long)]
+    pub fixed_frame: Option<String>,
+    /// The robot's base frame in the `/tf` tree (default: the config's `frames.base_frame`,
+    /// `base_link`).
+    #[arg(long)]
+    pub base_frame: Option<String>,
+    /// `tf2_msgs/TFMessage` topics, read when present (mounts, `--fixed-frame`).
+    #[arg(long, default_value = "/tf")]
+    pub tf_topic: String,
+    #[arg(long, default_value = "/tf_static")]
+    pub tf_static_topic: String,
+    /// Laser mount in the base frame: x,y,z,yaw,pitch (metres, radians). Default: the
+    /// recording's `/tf_static` mount when it has one, else the config's `mounts.laser` (the
+    /// simulated robot's).
     #[arg(long, value_delimiter = ',', value_parser = crate::args::finite)]
     pub laser_mount: Option<Vec<f64>>,
     /// Camera mount in the base frame: x,y,z,yaw,pitch (metres, radians; pitch > 0 looks down).
@@ -148,6 +162,15 @@ fn pipeline_config(a: &IdentifyArgs) -> Result<PipelineConfig> {
         c.faces.rate_hz = Some(r);
     }
     c.mounts.laser = mount(&a.laser_mount, c.mounts.laser, "--laser-mount")?;
+    if a.laser_mount.is_some() {
+        c.mounts.laser_from_tf = false;
+    }
+    if let Some(f) = &a.fixed_frame {
+        c.frames.fixed_frame = f.clone();
+    }
+    if let Some(f) = &a.base_frame {
+        c.frames.base_frame = f.clone();
+    }
     c.mounts.camera = mount(&a.camera_mount, c.mounts.camera, "--camera-mount")?;
     c.validate()?;
     Ok(c)
@@ -162,6 +185,12 @@ fn streams(a: &IdentifyArgs) -> Vec<StreamSpec> {
         StreamSpec::required(StreamKind::CameraInfo, &a.camera_info_topic),
         StreamSpec::optional(StreamKind::Odometry, &a.odom_topic),
         StreamSpec::optional(StreamKind::Depth, &a.depth_topic),
+        StreamSpec::optional(StreamKind::TfStatic, &a.tf_static_topic),
+        if a.fixed_frame.is_some() {
+            StreamSpec::required(StreamKind::Tf, &a.tf_topic)
+        } else {
+            StreamSpec::optional(StreamKind::Tf, &a.tf_topic)
+        },
     ]
 }
 
@@ -248,7 +277,11 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
     }
     for s in &read.missing {
         let what = match s.kind {
-            StreamKind::Odometry => "tracks assume the robot stands still",
+            StreamKind::Odometry if a.fixed_frame.is_none() => {
+                "tracks assume the robot stands still"
+            }
+            StreamKind::Odometry => "the base pose comes from --fixed-frame",
+            StreamKind::Tf | StreamKind::TfStatic => continue,
             _ => "the tracker runs on the laser alone",
         };
         eprintln!("{}: no topic {}: {what}", a.input.display(), s.topic);
@@ -301,6 +334,23 @@ pub fn identify(a: IdentifyArgs) -> Result<()> {
         e.faces_before_camera_info,
         t0.elapsed().as_secs_f64()
     );
+    let fs = pipeline.frames().stats();
+    if fs.odom_gaps + fs.odom_jumps + fs.tf_failures + fs.bad_transforms > 0 {
+        eprintln!(
+            "{}: frames: {} odometry gaps, {} jumps taken out, {} base-pose lookups failed{}, {} \
+             transforms unusable",
+            a.input.display(),
+            fs.odom_gaps,
+            fs.odom_jumps,
+            fs.tf_failures,
+            pipeline
+                .frames()
+                .last_tf_error()
+                .map(|e| format!(" (last: {e})"))
+                .unwrap_or_default(),
+            fs.bad_transforms
+        );
+    }
     let key = idtrack_experiments::Method::ALL
         .into_iter()
         .find(|m| m.fusion() == method)

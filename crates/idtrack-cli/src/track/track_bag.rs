@@ -3,9 +3,11 @@
 use super::{association, draw::draw_png, load_model, mount_from, read_config};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use idtrack_core::{LaserScan, RunMessage, SensorMessage, Stamp, Track};
+use idtrack_core::{LaserScan, RunMessage, SensorMessage, SensorMount, Stamp, Track};
 use idtrack_io::{StreamKind, StreamSpec};
+use idtrack_pipeline::{Frames, FramesConfig};
 use idtrack_track::PersonTracker;
+use nalgebra::Point2;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -29,11 +31,32 @@ pub struct TrackBagArgs {
     #[arg(long, value_delimiter = ',', default_value = "0,0,1.2,0,0", value_parser = crate::args::finite)]
     pub camera_mount: Vec<f64>,
     /// Laser mount in the base frame: x,y,z,yaw,pitch (metres, radians), as in every command.
-    /// The odometry of an idtrack run is the base's, so give the mount for a moving robot (the
-    /// simulator's is 0.12,0,0.25,0,0). Output is in the laser frame either way.
-    #[arg(long, value_delimiter = ',', default_value = "0,0,0,0,0", value_parser = crate::args::finite)]
-    pub laser_mount: Vec<f64>,
-    /// Ignore the odometry of an idtrack run (tracks then assume a robot that does not move).
+    /// Default: from the recording's `/tf_static` (or `/tf`), `--base-frame` <- the scan's
+    /// `frame_id`, when it holds it; else 0,0,0,0,0. The odometry of an idtrack run is the
+    /// base's, so give the mount for a moving robot (the simulator's is 0.12,0,0.25,0,0).
+    #[arg(long, value_delimiter = ',', value_parser = crate::args::finite)]
+    pub laser_mount: Option<Vec<f64>>,
+    /// `nav_msgs/Odometry` topic: track in the odometry frame, so a moving robot's walls and
+    /// furniture stay put (interpolated to each scan's stamp; gaps and jumps are counted).
+    #[arg(long)]
+    pub odom_topic: Option<String>,
+    /// Track in this frame of the recording's `/tf` tree (`odom`): the base pose is looked up at
+    /// each scan's stamp, interpolated, through the tree. Instead of `--odom-topic`.
+    #[arg(long, conflicts_with = "odom_topic")]
+    pub fixed_frame: Option<String>,
+    /// The robot's base frame in the `/tf` tree (REP 105): mounts are looked up from it.
+    #[arg(long, default_value = "base_link")]
+    pub base_frame: String,
+    /// `tf2_msgs/TFMessage` topics, read when present (for the mount and `--fixed-frame`).
+    #[arg(long, default_value = "/tf")]
+    pub tf_topic: String,
+    #[arg(long, default_value = "/tf_static")]
+    pub tf_static_topic: String,
+    /// Frame of the output's x, y: `laser` (the scan's frame), `base`, or `fixed` (the odometry
+    /// frame, or `--fixed-frame`; `base` when the recording has no odometry).
+    #[arg(long, default_value = "laser", value_parser = ["laser", "base", "fixed"])]
+    pub output_frame: String,
+    /// Ignore the recording's odometry (tracks then assume a robot that does not move).
     #[arg(long)]
     pub no_odom: bool,
     /// Leg model file (default: the built-in model).
@@ -47,7 +70,7 @@ pub struct TrackBagArgs {
     /// command) or `greedy`.
     #[arg(long)]
     pub association: Option<String>,
-    /// Output CSV: `stamp_ns,scan_index,track_id,x,y,z,occluded`, x and y in the laser frame.
+    /// Output CSV: `stamp_ns,scan_index,track_id,x,y,z,occluded`, x and y in `--output-frame`.
     #[arg(long)]
     pub out: PathBuf,
     /// Also draw a top-down picture of the tracks over the scans.
@@ -107,11 +130,20 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     }
     let forest = load_model(&a.model)?;
     let mut tracker = PersonTracker::with_classifier(cfg, forest)?;
-    let laser_mount = mount_from(&a.laser_mount, "--laser-mount")?;
+    let given_mount = match &a.laser_mount {
+        Some(v) => Some(mount_from(v, "--laser-mount")?),
+        None => None,
+    };
     let camera_mount = mount_from(&a.camera_mount, "--camera-mount")?;
+    let mut frames = Frames::new(FramesConfig {
+        fixed_frame: a.fixed_frame.clone().unwrap_or_default(),
+        base_frame: a.base_frame.clone(),
+        ..FramesConfig::default()
+    });
 
-    // The scans, with depth frames and camera info when `--camera` is given, and the odometry of
-    // an idtrack run, in stamp order (one reader for bags and MCAP files).
+    // The scans, with depth frames and camera info when `--camera` is given, odometry
+    // (`--odom-topic`, or an idtrack run's own) and the transform tree when present, in stamp
+    // order (one reader for bags and MCAP files).
     let mut specs = Vec::new();
     if let Some(cam) = &a.camera {
         let info_topic = a.camera_info.clone().unwrap_or_else(|| {
@@ -123,9 +155,19 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
         specs.push(StreamSpec::required(StreamKind::Depth, cam));
     }
     specs.push(StreamSpec::required(StreamKind::Scan, &a.scan_topic));
+    if let Some(t) = &a.odom_topic {
+        specs.push(StreamSpec::required(StreamKind::Odometry, t));
+    }
+    let tf_static = StreamSpec::optional(StreamKind::TfStatic, &a.tf_static_topic);
+    specs.push(tf_static);
+    if a.fixed_frame.is_some() {
+        specs.push(StreamSpec::required(StreamKind::Tf, &a.tf_topic));
+    } else {
+        specs.push(StreamSpec::optional(StreamKind::Tf, &a.tf_topic));
+    }
     let mut camera_info = None;
-    let mut odom = idtrack_track::OdomBuffer::default();
     let mut use_odom = false;
+    let mut mount_said = false;
 
     let mut out = crate::output::OutputFile::create(&a.out)?;
     writeln!(out, "stamp_ns,scan_index,track_id,x,y,z,occluded")?;
@@ -136,13 +178,13 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
     let mut bad_scans = 0usize;
     let mut depth_errors = 0usize;
     let t_start = std::time::Instant::now();
-    // Scans and depth frames wait until the odometry up to 0.1 s after them is in (to
+    // Scans and depth frames wait until the odometry (or /tf) up to 0.1 s after them is in (to
     // interpolate the pose at their stamp); of one stamp, depth frames go first.
     let mut held: Vec<Held> = Vec::new();
     let lookahead = |use_odom: bool| if use_odom { 0.1 } else { 0.0 };
     let mut release = |held: &mut Vec<Held>,
                        until: Option<Stamp>,
-                       odom: &idtrack_track::OdomBuffer,
+                       frames: &mut Frames,
                        camera_info: &Option<idtrack_core::CameraInfo>|
      -> Result<()> {
         held.sort_by_key(|h| (h.stamp(), matches!(h, Held::Scan(_))));
@@ -157,7 +199,8 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
                         depth_errors += 1;
                         continue;
                     };
-                    if let Err(e) = tracker.add_depth(&d, info, &camera_mount, odom.at(d.stamp)) {
+                    let pose = frames.base_pose(d.stamp);
+                    if let Err(e) = tracker.add_depth(&d, info, &camera_mount, pose) {
                         depth_errors += 1;
                         if depth_errors <= 3 {
                             eprintln!("warning: {src}: depth frame skipped: {e}");
@@ -167,21 +210,42 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
                 Held::Scan(scan) => {
                     let i = idx;
                     idx += 1;
-                    let tracks =
-                        match tracker.process_scan(&scan, &laser_mount, odom.at(scan.stamp)) {
-                            Ok(t) => t,
-                            Err(e) => {
-                                bad_scans += 1;
-                                if bad_scans <= 3 {
-                                    eprintln!("warning: {src}: scan {i} skipped: {e}");
+                    let mount = match given_mount {
+                        Some(m) => m,
+                        None => match frames.laser_mount(&scan) {
+                            Some(m) => {
+                                if !mount_said {
+                                    mount_said = true;
+                                    eprintln!(
+                                        "{src}: laser mount from the transform tree: {} <- {}: \
+                                         x {:.3} y {:.3} z {:.3} yaw {:.3} pitch {:.3}",
+                                        a.base_frame, scan.frame_id, m.x, m.y, m.z, m.yaw, m.pitch
+                                    );
                                 }
-                                continue;
+                                m
                             }
-                        };
+                            None => SensorMount::default(),
+                        },
+                    };
+                    let pose = frames.base_pose(scan.stamp);
+                    let tracks = match tracker.process_scan(&scan, &mount, pose) {
+                        Ok(t) => t,
+                        Err(e) => {
+                            bad_scans += 1;
+                            if bad_scans <= 3 {
+                                eprintln!("warning: {src}: scan {i} skipped: {e}");
+                            }
+                            continue;
+                        }
+                    };
                     n_scans += 1;
                     bar.inc(1);
                     for t in &tracks {
-                        let p = idtrack_track::legs::base_to_laser(&laser_mount, t.x, t.y);
+                        let p = match (a.output_frame.as_str(), pose) {
+                            ("laser", _) => idtrack_track::legs::base_to_laser(&mount, t.x, t.y),
+                            ("fixed", Some(o)) => o.transform_point(Point2::new(t.x, t.y)),
+                            _ => Point2::new(t.x, t.y),
+                        };
                         writeln!(
                             out,
                             "{},{},{},{:.4},{:.4},{:.4},{}",
@@ -209,12 +273,16 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
             return Ok(());
         };
         match m {
-            SensorMessage::Odometry(r) if !a.no_odom => {
-                if !use_odom {
-                    use_odom = true;
+            SensorMessage::Odometry(_) if !a.no_odom => {
+                if !use_odom && a.odom_topic.is_none() && a.fixed_frame.is_none() {
                     eprintln!("{src}: an idtrack run: using its odometry (--no-odom to ignore it)");
                 }
-                odom.push(r.stamp, r.odom);
+                use_odom = a.fixed_frame.is_none();
+                frames.on_message(&m);
+            }
+            SensorMessage::Transforms { is_static, .. } => {
+                use_odom |= !is_static && a.fixed_frame.is_some() && !a.no_odom;
+                frames.on_message(&m);
             }
             SensorMessage::CameraInfo { info, .. } if a.camera.is_some() => {
                 camera_info = Some(info)
@@ -224,10 +292,10 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
             _ => return Ok(()),
         }
         let until = stamp + (-lookahead(use_odom));
-        release(&mut held, Some(until), &odom, &camera_info)
+        release(&mut held, Some(until), &mut frames, &camera_info)
     })
     .with_context(|| format!("reading {src}"))?;
-    release(&mut held, None, &odom, &camera_info)?;
+    release(&mut held, None, &mut frames, &camera_info)?;
     if let Some(w) = read.skipped_warning() {
         eprintln!("warning: {w}");
     }
@@ -239,6 +307,19 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
         bail!(
             "{src}: no laser scans on {} (nothing to track)",
             a.scan_topic
+        );
+    }
+    if a.fixed_frame.is_some()
+        && frames.stats().tf_failures > 0
+        && frames.stats().tf_failures as usize >= n_scans
+    {
+        bail!(
+            "{src}: --fixed-frame {}: no scan could be placed ({})",
+            a.fixed_frame.as_deref().unwrap_or_default(),
+            frames
+                .last_tf_error()
+                .map(|e| e.to_string())
+                .unwrap_or_default()
         );
     }
     out.commit()?;
@@ -259,6 +340,29 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
         st.dropped_beams,
         st.resets
     );
+    let f = frames.stats();
+    if use_odom || f.odometry_messages > 0 {
+        eprintln!(
+            "frames: {} odometry messages ({} unusable, {} gaps over {} s, {} jumps taken out); \
+             {} base-pose lookups failed{}; {} legs dropped on static structure",
+            f.odometry_messages,
+            f.bad_odometry,
+            f.odom_gaps,
+            frames.config().max_odom_gap,
+            f.odom_jumps,
+            f.tf_failures,
+            frames
+                .last_tf_error()
+                .map(|e| format!(" (last: {e})"))
+                .unwrap_or_default(),
+            st.static_legs
+        );
+    } else if a.odom_topic.is_none() && a.fixed_frame.is_none() {
+        eprintln!(
+            "{src}: no odometry: tracks assume a robot that stands still (--odom-topic or \
+             --fixed-frame for a moving one)"
+        );
+    }
     println!("wrote {}", a.out.display());
     if let Some(png) = &a.png {
         let pick = match a.png_scan {
