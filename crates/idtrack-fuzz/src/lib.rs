@@ -77,8 +77,9 @@ pub struct Report {
     pub target: &'static str,
     pub executions: u64,
     pub crashes: Vec<Crash>,
-    /// The slowest single input, seconds (a parser that hangs shows here).
+    /// The slowest single input, seconds (a parser that hangs shows here), and the input.
     pub slowest_s: f64,
+    pub slowest: Vec<u8>,
     pub elapsed_s: f64,
 }
 
@@ -103,6 +104,7 @@ pub fn fuzz(target: &Target, scratch: &Scratch, budget: Budget) -> Report {
         executions: 0,
         crashes: Vec::new(),
         slowest_s: 0.0,
+        slowest: Vec::new(),
         elapsed_s: 0.0,
     };
     let mut input = Vec::new();
@@ -118,7 +120,11 @@ pub fn fuzz(target: &Target, scratch: &Scratch, budget: Budget) -> Report {
         }
         let t = Instant::now();
         let r = catch_unwind(AssertUnwindSafe(|| (target.run)(&input, scratch)));
-        report.slowest_s = report.slowest_s.max(t.elapsed().as_secs_f64());
+        let took = t.elapsed().as_secs_f64();
+        if took > report.slowest_s {
+            report.slowest_s = took;
+            report.slowest.clone_from(&input);
+        }
         report.executions += 1;
         if let Err(p) = r {
             let message = p

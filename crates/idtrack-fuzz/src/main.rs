@@ -70,6 +70,17 @@ fn main() -> anyhow::Result<()> {
             eprintln!("crash in {}: {} ({})", r.target, c.message, base.display());
         }
         crashed += r.crashes.len();
+        if r.slowest_s > 1.0 {
+            std::fs::create_dir_all(&a.out)?;
+            let p = a.out.join(format!("{}-slowest.bin", r.target));
+            std::fs::write(&p, &r.slowest)?;
+            eprintln!(
+                "slowest input of {}: {:.1} s ({})",
+                r.target,
+                r.slowest_s,
+                p.display()
+            );
+        }
     }
     if crashed > 0 {
         bail!("{crashed} crashing inputs, written to {}", a.out.display());

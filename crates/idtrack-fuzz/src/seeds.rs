@@ -158,3 +158,18 @@ pub fn eval_files() -> Vec<Vec<u8>> {
 pub fn node_params() -> Vec<u8> {
     b"idtrack:\n  ros__parameters:\n    scan_topic: /scan\n    people_topic: /people\n".to_vec()
 }
+
+/// The run of [`idtrack_run`] exported as a ROS1 bag and as a rosbag2 MCAP (CDR), images
+/// included, as `idtrack export` writes them.
+pub fn exported(dir: &Path, run: &[u8]) -> anyhow::Result<(Vec<u8>, Vec<u8>)> {
+    let input = dir.join("seed-export-in.mcap");
+    std::fs::write(&input, run)?;
+    let (bag, mcap) = (dir.join("seed.bag"), dir.join("seed-ros2.mcap"));
+    let opts = idtrack_io::export::ExportOptions {
+        bag: Some(bag.clone()),
+        ros2_mcap: Some(mcap.clone()),
+        images: true,
+    };
+    idtrack_io::export::export_run(&input, &opts, |_| {})?;
+    Ok((std::fs::read(&bag)?, std::fs::read(&mcap)?))
+}

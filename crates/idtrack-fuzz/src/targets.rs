@@ -16,6 +16,8 @@ fn read_recording(path: &Path) {
         StreamSpec::optional(StreamKind::Rgb, "/camera/color/image_raw"),
         StreamSpec::optional(StreamKind::Scan, "/scan"),
         StreamSpec::optional(StreamKind::Odometry, "/odom"),
+        StreamSpec::optional(StreamKind::Tf, "/tf"),
+        StreamSpec::optional(StreamKind::TfStatic, "/tf_static"),
     ];
     let _ = idtrack_io::list_topics_any(path);
     let _ = idtrack_io::for_each_message(path, &specs, |_m| Ok::<(), idtrack_io::IoError>(()));
@@ -81,6 +83,7 @@ fn golden(name: &str) -> Vec<u8> {
 /// All targets, with their seeds (made in `scratch`).
 pub fn all(scratch: &Scratch) -> anyhow::Result<Vec<Target>> {
     let run = seeds::idtrack_run(&scratch.dir)?;
+    let (bag, ros2_mcap) = seeds::exported(&scratch.dir, &run)?;
     let payloads = seeds::mcap_payloads(&run);
     let ros1_payloads: Vec<Vec<u8>> = payloads
         .iter()
@@ -104,6 +107,18 @@ pub fn all(scratch: &Scratch) -> anyhow::Result<Vec<Target>> {
             about: "an idtrack run (MCAP, ROS1 and JSON channels) through every reader",
             seeds: vec![run.clone()],
             run: Box::new(|b, s| read_recording(&s.file("run.mcap", b))),
+        },
+        Target {
+            name: "ros1_bag",
+            about: "a ROS1 bag (chunks, connections, index) through every reader",
+            seeds: vec![bag],
+            run: Box::new(|b, s| read_recording(&s.file("rec.bag", b))),
+        },
+        Target {
+            name: "ros2_mcap",
+            about: "a rosbag2-style MCAP with CDR messages and /tf through every reader",
+            seeds: vec![ros2_mcap],
+            run: Box::new(|b, s| read_recording(&s.file("rec.mcap", b))),
         },
         Target {
             name: "ros1_messages",

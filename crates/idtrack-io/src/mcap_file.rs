@@ -57,6 +57,43 @@ fn verify_crcs(map: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
+/// Checks that every record of the summary section fits in it before the `mcap` crate reads
+/// it: its reader reserves a record's declared length up front, so one crafted length in a
+/// 9 KB file made it allocate gigabytes (found by `idtrack-fuzz`).
+fn check_summary_records(map: &[u8]) -> Result<(), String> {
+    let len = map.len();
+    if len < FOOTER_LEN + 8 {
+        return Err("truncated MCAP file: too short for a footer".into());
+    }
+    let footer = &map[len - FOOTER_LEN..];
+    let summary_start = u64::from_le_bytes(footer[9..17].try_into().unwrap());
+    let end = (len - FOOTER_LEN) as u64;
+    if summary_start == 0 {
+        return Ok(());
+    }
+    if summary_start > end {
+        return Err("corrupt MCAP footer: summary start past the end".into());
+    }
+    let mut at = summary_start;
+    while at < end {
+        if end - at < 9 {
+            return Err(format!(
+                "corrupt MCAP summary: a record header cut off at byte {at}"
+            ));
+        }
+        let i = at as usize;
+        let rec_len = u64::from_le_bytes(map[i + 1..i + 9].try_into().unwrap());
+        if rec_len > end - at - 9 || rec_len > MAX_CHUNK_BYTES {
+            return Err(format!(
+                "corrupt MCAP summary: record at byte {at} declares {rec_len} bytes, {} are left",
+                end - at - 9
+            ));
+        }
+        at += 9 + rec_len;
+    }
+    Ok(())
+}
+
 /// Checks every chunk index against the file and the decompression budget before any chunk is
 /// read: the `mcap` reader trusts these sizes (it allocates the declared uncompressed size, and
 /// panics on an uncompressed chunk whose two sizes differ).
@@ -116,6 +153,7 @@ impl McapFile {
         if !map.starts_with(mcap::MAGIC) {
             return Err(IoError::container(path, "not an MCAP file (no MCAP magic)"));
         }
+        check_summary_records(&map).map_err(|m| IoError::container(path, m))?;
         let summary = match mcap::Summary::read(&map) {
             Ok(Some(s)) => s,
             Ok(None) => {

@@ -267,3 +267,16 @@ fn an_undecodable_message_is_skipped_and_counted() {
         "{e}"
     );
 }
+
+/// A summary record whose length runs past the file (found by `idtrack-fuzz`: a 9 KB file made
+/// the `mcap` crate reserve gigabytes) is refused before the summary is parsed.
+#[test]
+fn a_summary_record_longer_than_the_file_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long_record.mcap");
+    let mut b = recording(&path, ChunkCompression::Lz4);
+    let summary = u64_at(&b, b.len() - FOOTER_LEN + 9) as usize;
+    b[summary + 1..summary + 9].copy_from_slice(&(u64::MAX - 7).to_le_bytes());
+    std::fs::write(&path, &b).unwrap();
+    refused_by_every_reader(&path, "corrupt MCAP summary: record at byte");
+}
