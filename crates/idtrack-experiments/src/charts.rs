@@ -247,3 +247,87 @@ pub fn mota_chart(r: &Results, path: &Path) -> anyhow::Result<()> {
         Ok(())
     })
 }
+
+/// The soak run's memory and collection sizes over simulated time: resident memory (MiB) on the
+/// left, the entries of each collection the pipeline holds on the right.
+pub fn soak_chart(
+    samples: &[crate::diagnose::soak::SoakSample],
+    path: &Path,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        !samples.is_empty(),
+        "{}: no samples to draw",
+        path.display()
+    );
+    let t_max = samples.last().map_or(1.0, |s| s.t_s / 60.0).max(1e-3);
+    save_drawing(path, (1100, 420), |root| {
+        let (left, right) = root.split_horizontally(520);
+        let rss_max = samples.iter().map(|s| s.rss_mib).fold(1.0, f64::max) * 1.2;
+        let mut chart = time_panel(&left, "resident memory (MiB)", t_max, rss_max)?;
+        chart.draw_series(LineSeries::new(
+            samples.iter().map(|s| (s.t_s / 60.0, s.rss_mib)),
+            RGBColor(33, 150, 243).stroke_width(2),
+        ))?;
+        let keys: Vec<String> = samples[0].held.keys().cloned().collect();
+        let n_max = samples
+            .iter()
+            .flat_map(|s| s.held.values().copied())
+            .max()
+            .unwrap_or(1)
+            .max(1) as f64
+            * 1.2;
+        let mut chart = time_panel(&right, "entries held by the pipeline", t_max, n_max)?;
+        for (i, k) in keys.iter().enumerate() {
+            if samples
+                .iter()
+                .all(|s| s.held.get(k).copied().unwrap_or(0) == 0)
+            {
+                continue;
+            }
+            let colour = Palette99::pick(i).to_rgba();
+            chart
+                .draw_series(LineSeries::new(
+                    samples
+                        .iter()
+                        .map(|s| (s.t_s / 60.0, s.held.get(k).copied().unwrap_or(0) as f64)),
+                    colour.stroke_width(2),
+                ))?
+                .label(k.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], colour));
+        }
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 11))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
+    })
+}
+
+/// A panel with simulated minutes along x, its axes drawn.
+fn time_panel<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    caption: &str,
+    t_max: f64,
+    y_max: f64,
+) -> anyhow::Result<
+    ChartContext<
+        'a,
+        BitMapBackend<'b>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..t_max, 0.0..y_max)?;
+    chart
+        .configure_mesh()
+        .x_desc("simulated minutes")
+        .label_style(("sans-serif", 13))
+        .draw()?;
+    Ok(chart)
+}

@@ -73,6 +73,11 @@ impl TrackHistory {
         self.frames.back().map(|(s, t)| (*s, t.as_slice()))
     }
 
+    /// Tracker outputs held.
+    pub fn len(&self) -> usize {
+        self.frames.len()
+    }
+
     pub fn is_empty(&self) -> bool {
         self.frames.is_empty()
     }

@@ -149,4 +149,9 @@ pub trait IdentityFusion {
     fn as_any(&self) -> Option<&dyn std::any::Any> {
         None
     }
+    /// Entries held in each of the method's collections, by name: what a long run must keep
+    /// bounded (the soak test watches these).
+    fn held(&self) -> BTreeMap<String, usize> {
+        BTreeMap::new()
+    }
 }

@@ -217,4 +217,11 @@ impl IdentityFusion for Snnts {
     fn stats(&self) -> std::collections::BTreeMap<String, f64> {
         crate::stats_map(&self.stats)
     }
+    fn held(&self) -> std::collections::BTreeMap<String, usize> {
+        [
+            ("history".to_string(), self.history.len()),
+            ("names".to_string(), self.names.len()),
+        ]
+        .into()
+    }
 }

@@ -189,6 +189,22 @@ impl Pipeline {
         out
     }
 
+    /// Entries held in the pipeline's collections (the fusion's, the tracker's tracks and static
+    /// map), by name: what must stay bounded over hours.
+    pub fn held(&self) -> BTreeMap<String, usize> {
+        let mut out: BTreeMap<String, usize> = self
+            .fusion
+            .held()
+            .into_iter()
+            .map(|(k, v)| (format!("fusion.{k}"), v))
+            .collect();
+        if let Some(t) = &self.tracker {
+            out.insert("tracker.tracks".into(), t.all_tracks().len());
+            out.insert("tracker.static_map_cells".into(), t.static_map().len());
+        }
+        out
+    }
+
     /// The identified people as of `now` (base frame).
     pub fn people(&self, now: Stamp) -> Vec<IdentifiedPerson> {
         self.fusion.people_at(now)

@@ -7,6 +7,8 @@ mod diagnose_cli;
 mod experiments_cli;
 mod face_cli;
 mod identify_cli;
+mod moving_robot;
 mod node_cli;
 mod numbers_cli;
+mod soak_cli;
 mod track_bag;

@@ -3,6 +3,7 @@
 //! believes beside the simulator's ground truth. Tools for finding out why a run went as it did;
 //! nothing here is part of the experiments' figures.
 
+pub mod soak;
 pub mod trace;
 
 use crate::face_model::FaceModelParams;

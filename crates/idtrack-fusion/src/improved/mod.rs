@@ -248,6 +248,29 @@ impl IdentityFusion for ImprovedFusion {
     fn stats(&self) -> std::collections::BTreeMap<String, f64> {
         crate::stats_map(&self.stats)
     }
+    fn held(&self) -> std::collections::BTreeMap<String, usize> {
+        [
+            ("history", self.history.len()),
+            ("evidence", self.evidence.len()),
+            ("first_seen", self.first_seen.len()),
+            ("lost", self.lost.len()),
+            ("labels", self.labels.len()),
+            ("session", self.session.len()),
+            ("guesses", self.guesses.len()),
+            ("apart", self.apart.values().map(|m| m.len()).sum()),
+            ("apart_holders", self.apart_holders.len()),
+            ("close", self.close.len()),
+            ("encounter_start", self.encounter_start.len()),
+            ("doubt", self.doubt.len()),
+            ("pending", self.pending.len()),
+            ("name_looks", self.name_looks.len()),
+            ("track_looks", self.track_looks.len()),
+            ("face_named", self.face_named.len()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
+    }
     fn as_any(&self) -> Option<&dyn std::any::Any> {
         Some(self)
     }
