@@ -134,6 +134,8 @@ pub enum StopReason {
     IdentityUncertain,
     /// Something is closer than the safety distance.
     SafetyStop,
+    /// No laser scan for too long: the robot cannot see what is ahead.
+    SensorStale,
 }
 
 /// What a following controller asks of the base.

@@ -117,13 +117,28 @@ pub enum FollowKind {
 }
 
 /// The follower: the mode, the target's name and the controller's gains and limits.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct FollowSettings {
     pub mode: FollowKind,
     pub target: Option<String>,
     /// The controller (its own `mode` is set from `mode` and `target`; do not give it).
     pub controller: FollowConfig,
+    /// With no laser scan for longer than this (seconds of data time, measured on every other
+    /// message), the follower commands a stop (`StopReason::SensorStale`): a robot that cannot
+    /// see ahead must not drive on its last command. 0.5 s is five scans of a 10 Hz laser.
+    pub max_scan_age_s: f64,
+}
+
+impl Default for FollowSettings {
+    fn default() -> Self {
+        FollowSettings {
+            mode: FollowKind::Off,
+            target: None,
+            controller: FollowConfig::default(),
+            max_scan_age_s: 0.5,
+        }
+    }
 }
 
 impl FollowSettings {
@@ -153,7 +168,7 @@ impl FollowSettings {
         FollowSettings {
             mode: kind,
             target,
-            controller: FollowConfig::default(),
+            ..FollowSettings::default()
         }
     }
 }
@@ -365,6 +380,14 @@ impl PipelineConfig {
                     .map(drop)
                     .map_err(bad("fusion.first_frame"))?;
             }
+        }
+        let age = self.follow.max_scan_age_s;
+        if !(age.is_finite() && age > 0.0) {
+            return Err(bad("follow")(InputError::bad_field(
+                "follow",
+                "max_scan_age_s",
+                format!("must be > 0 seconds, got {age}"),
+            )));
         }
         if let Some(r) = self.faces.rate_hz {
             if !(r.is_finite() && r > 0.0) {

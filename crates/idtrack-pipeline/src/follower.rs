@@ -42,6 +42,8 @@ pub struct FollowStats {
     pub stopped_target_lost: u64,
     pub stopped_identity_uncertain: u64,
     pub stopped_safety: u64,
+    /// Stops because no scan came for `follow.max_scan_age_s`.
+    pub stopped_sensor_stale: u64,
     /// Closest laser return ever seen, metres (infinity before any).
     pub closest_return_seen_m: f64,
 }
@@ -53,6 +55,7 @@ impl Default for FollowStats {
             stopped_target_lost: 0,
             stopped_identity_uncertain: 0,
             stopped_safety: 0,
+            stopped_sensor_stale: 0,
             closest_return_seen_m: f64::INFINITY,
         }
     }
@@ -65,6 +68,7 @@ impl FollowStats {
             StopReason::TargetLost => self.stopped_target_lost,
             StopReason::IdentityUncertain => self.stopped_identity_uncertain,
             StopReason::SafetyStop => self.stopped_safety,
+            StopReason::SensorStale => self.stopped_sensor_stale,
         };
         n as f64 / self.commands.max(1) as f64
     }
@@ -95,6 +99,17 @@ impl Follower {
         self.controller.set_odometry(pose);
     }
 
+    /// A stop at `stamp` because the scans stopped coming (counted).
+    pub fn stale(&mut self, stamp: idtrack_core::Stamp) -> FollowCommand {
+        self.stats.commands += 1;
+        self.stats.stopped_sensor_stale += 1;
+        FollowCommand {
+            stamp,
+            twist: idtrack_core::Twist::ZERO,
+            stop: Some(StopReason::SensorStale),
+        }
+    }
+
     /// The command for `scan`, given the people identified as of its stamp.
     pub fn on_scan(&mut self, scan: &LaserScan, people: &[IdentifiedPerson]) -> FollowCommand {
         // The scan's returns in the base frame, once: for the closest-return record and the
@@ -113,6 +128,7 @@ impl Follower {
             Some(StopReason::TargetLost) => self.stats.stopped_target_lost += 1,
             Some(StopReason::IdentityUncertain) => self.stats.stopped_identity_uncertain += 1,
             Some(StopReason::SafetyStop) => self.stats.stopped_safety += 1,
+            Some(StopReason::SensorStale) => self.stats.stopped_sensor_stale += 1,
             None => {}
         }
         cmd

@@ -71,7 +71,12 @@ pub struct Frames {
     tf: TfBuffer,
     odom: OdomBuffer,
     last_odom: Option<Stamp>,
-    /// Correction applied to raw poses after jumps (identity until the first).
+    /// The last odometry message's raw pose and the pose given out for it.
+    last_odom_pose: Option<(Pose2D, Pose2D)>,
+    /// Correction applied to raw odometry after jumps (`None` until the first: poses are then
+    /// given out bit for bit as they came).
+    odom_correction: Option<Pose2D>,
+    /// Correction applied to fixed-frame lookups after jumps (identity until the first).
     correction: Pose2D,
     last_pose: Option<(Stamp, Pose2D, Pose2D)>,
     /// Laser mounts found in the tree, by the scan's frame id.
@@ -109,6 +114,8 @@ impl Frames {
             tf: TfBuffer::default(),
             odom: OdomBuffer::default(),
             last_odom: None,
+            last_odom_pose: None,
+            odom_correction: None,
             correction: Pose2D::default(),
             last_pose: None,
             mounts: BTreeMap::new(),
@@ -145,14 +152,28 @@ impl Frames {
                     return;
                 }
                 self.stats.odometry_messages += 1;
-                if let Some(last) = self.last_odom {
+                let raw = o.odom;
+                if let (Some(last), Some((last_raw, last_pose))) =
+                    (self.last_odom, self.last_odom_pose)
+                {
                     let dt = o.stamp.secs_since(last);
                     if !(0.0..=self.config.max_odom_gap).contains(&dt) {
                         self.stats.odom_gaps += 1;
                     }
+                    if self.is_jump(last_raw, raw, dt.max(0.0)) {
+                        self.stats.odom_jumps += 1;
+                        // From now on raw poses map so that this one lands on the last pose.
+                        self.odom_correction =
+                            Some(compose(last_pose, Pose2D::from_iso(&raw.iso().inverse())));
+                    }
                 }
+                let pose = match self.odom_correction {
+                    Some(c) => compose(c, raw),
+                    None => raw,
+                };
                 self.last_odom = Some(o.stamp);
-                self.odom.push(o.stamp, o.odom);
+                self.last_odom_pose = Some((raw, pose));
+                self.odom.push(o.stamp, pose);
             }
             SensorMessage::Transforms {
                 transforms,
@@ -165,6 +186,19 @@ impl Frames {
             }
             _ => {}
         }
+    }
+
+    /// Whether the base went from `a` to `b` in `dt` seconds faster than it can.
+    fn is_jump(&self, a: Pose2D, b: Pose2D, dt: f64) -> bool {
+        let step = compose(Pose2D::from_iso(&a.iso().inverse()), b);
+        step.x.hypot(step.y) > self.config.max_speed * dt + 0.05
+            || wrap(step.theta).abs() > self.config.max_yaw_rate * dt + 0.05
+    }
+
+    /// The pose of the last odometry message, jumps taken out (bit for bit the message's until
+    /// the first jump).
+    pub fn latest_odometry(&self) -> Option<Pose2D> {
+        self.last_odom_pose.map(|(_, p)| p)
     }
 
     /// Whether anything has said how the robot moves (odometry, or the fixed frame's tree).
@@ -220,23 +254,25 @@ impl Frames {
     /// (or while the fixed frame cannot be looked up at all): the tracker then holds the last.
     pub fn base_pose(&mut self, stamp: Stamp) -> Option<Pose2D> {
         let raw = self.raw_pose(stamp)?;
+        if !self.uses_tf() {
+            // Odometry messages had their jumps taken out as they came.
+            return Some(raw);
+        }
         let mut pose = compose(self.correction, raw);
-        if let Some((last_stamp, last_raw, last_pose)) = self.last_pose {
-            let dt = stamp.secs_since(last_stamp);
-            if dt >= 0.0 {
-                let step = compose(Pose2D::from_iso(&last_raw.iso().inverse()), raw);
-                let far = step.x.hypot(step.y) > self.config.max_speed * dt + 0.05
-                    || wrap(step.theta).abs() > self.config.max_yaw_rate * dt + 0.05;
-                if far {
-                    self.stats.odom_jumps += 1;
-                    // From now on raw poses map so that this one lands on the last pose.
-                    self.correction = compose(last_pose, Pose2D::from_iso(&raw.iso().inverse()));
-                    pose = last_pose;
+        match self.last_pose {
+            Some((last_stamp, last_raw, last_pose)) => {
+                let dt = stamp.secs_since(last_stamp);
+                if dt >= 0.0 {
+                    if self.is_jump(last_raw, raw, dt) {
+                        self.stats.odom_jumps += 1;
+                        self.correction =
+                            compose(last_pose, Pose2D::from_iso(&raw.iso().inverse()));
+                        pose = last_pose;
+                    }
+                    self.last_pose = Some((stamp, raw, pose));
                 }
-                self.last_pose = Some((stamp, raw, pose));
             }
-        } else {
-            self.last_pose = Some((stamp, raw, pose));
+            None => self.last_pose = Some((stamp, raw, pose)),
         }
         Some(pose)
     }

@@ -57,6 +57,9 @@ pub struct Pipeline {
     odom: Option<Pose2D>,
     laser_from_tf: bool,
     frames: Frames,
+    /// Stamp of the last scan, and how old it may get before the follower stops.
+    last_scan: Option<Stamp>,
+    max_scan_age_s: f64,
     /// The fusion's image cue: the colour or depth image that came first, waiting for the other
     /// one of its stamp.
     pending_rgb: Option<RgbImage>,
@@ -119,6 +122,8 @@ impl Pipeline {
             odom: None,
             laser_from_tf: cfg.mounts.laser_from_tf,
             frames: Frames::new(cfg.frames.clone()),
+            last_scan: None,
+            max_scan_age_s: cfg.follow.max_scan_age_s,
             pending_rgb: None,
             pending_depth: None,
             pending_scan: None,
@@ -239,8 +244,24 @@ impl Pipeline {
         &self.frames
     }
 
-    /// One message. On a laser scan with following on, the command.
+    /// One message. On a laser scan with following on, the command; on any other message, a
+    /// stop when the last scan is older than `follow.max_scan_age_s` (a laser that stopped, a
+    /// driver that died), so the base never drives on a command made from an old view.
     pub fn on_message(&mut self, msg: &SensorMessage) -> Option<FollowCommand> {
+        if !matches!(msg, SensorMessage::Scan(_)) {
+            if let (Some(f), Some(last)) = (self.follower.as_mut(), self.last_scan) {
+                let stamp = msg.stamp();
+                if stamp.secs_since(last) > self.max_scan_age_s {
+                    let stop = f.stale(stamp);
+                    self.on_message_inner(msg);
+                    return Some(stop);
+                }
+            }
+        }
+        self.on_message_inner(msg)
+    }
+
+    fn on_message_inner(&mut self, msg: &SensorMessage) -> Option<FollowCommand> {
         match msg {
             SensorMessage::CameraInfo { info, .. } => self.set_camera_info(*info),
             SensorMessage::Transforms { .. } => {
@@ -261,9 +282,12 @@ impl Pipeline {
                     return None;
                 }
                 self.frames.on_message(msg);
-                self.set_odom(r.odom);
+                // Jumps (a driver restart) taken out; bit for bit `r.odom` until one comes.
+                let pose = self.frames.latest_odometry().unwrap_or(r.odom);
+                self.set_odom(pose);
             }
             SensorMessage::Scan(scan) => {
+                self.last_scan = Some(scan.stamp);
                 if self.laser_from_tf {
                     if let Some(m) = self.frames.laser_mount(scan) {
                         self.set_laser_mount(m);
