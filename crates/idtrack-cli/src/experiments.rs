@@ -63,8 +63,9 @@ pub struct RunArgs {
     /// seed to the next, so fewer seeds say little), or 1 with --quick.
     #[arg(long)]
     pub seeds: Option<u64>,
-    /// Simulations run at once, on threads (`--faces model` only; results are identical to
-    /// one job's). Default: the number of CPUs.
+    /// Simulations run at once, on threads; results are identical to one job's. With `--faces
+    /// real` each thread loads its own set of networks (the gallery is enrolled once). Default:
+    /// the number of CPUs.
     #[arg(long)]
     pub jobs: Option<usize>,
     /// Face recognition: the statistical model or the real networks.
@@ -255,10 +256,12 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
             run_plan_parallel(&plan, jobs, &make, &line)?
         }
         FacesArg::Model => run_plan(&plan, &mut model_faces(params), &mut |l| line(l))?,
+        FacesArg::Real if jobs > 1 => {
+            // One recogniser per thread (the networks hold state; the gallery is enrolled once).
+            let make = real_faces_parallel(a.gallery.clone(), a.models_dir.clone())?;
+            run_plan_parallel(&plan, jobs, make.as_ref(), &line)?
+        }
         FacesArg::Real => {
-            if a.jobs.is_some_and(|j| j > 1) {
-                eprintln!("note: --faces real runs one simulation at a time (one set of networks)");
-            }
             let mut make = real_faces(a.gallery.clone(), a.models_dir.clone())?;
             run_plan(&plan, make.as_mut(), &mut |l| line(l))?
         }
@@ -358,6 +361,28 @@ fn real_faces(
     _models: Option<PathBuf>,
 ) -> anyhow::Result<Box<idtrack_experiments::runner::MakeFaces<'static>>> {
     bail!("--faces real needs idtrack built with the `face` feature")
+}
+
+#[cfg(not(feature = "face"))]
+fn real_faces_parallel(
+    _gallery: Option<PathBuf>,
+    _models: Option<PathBuf>,
+) -> anyhow::Result<Box<idtrack_experiments::runner::MakeFacesSync<'static>>> {
+    bail!("--faces real needs idtrack built with the `face` feature")
+}
+
+#[cfg(feature = "face")]
+fn real_faces_parallel(
+    gallery: Option<PathBuf>,
+    models: Option<PathBuf>,
+) -> anyhow::Result<Box<idtrack_experiments::runner::MakeFacesSync<'static>>> {
+    let pool = std::sync::Arc::new(idtrack_experiments::real_faces::RecogniserPool::new(
+        gallery.as_deref(),
+        models.as_deref(),
+    )?);
+    Ok(Box::new(move |_sc, _seed| {
+        Ok(Box::new(pool.source()?) as Box<dyn idtrack_experiments::runner::SimFaceSource>)
+    }))
 }
 
 #[cfg(not(feature = "face"))]

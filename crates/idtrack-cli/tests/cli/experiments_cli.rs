@@ -124,3 +124,47 @@ fn bad_arguments_are_named() {
     );
     assert!(err.contains("--seeds"), "{err}");
 }
+
+/// `--faces real --jobs 2` (one set of networks per thread) gives the results of one job.
+#[cfg(feature = "face")]
+#[test]
+fn real_faces_on_two_threads_give_the_results_of_one() {
+    use crate::common::face_models_or_skip;
+    use idtrack_face::models::{MOBILEFACENET, ONET, PNET, RNET};
+    if face_models_or_skip(&[PNET, RNET, ONET, MOBILEFACENET]).is_none() {
+        return;
+    }
+    let mut results = vec![];
+    for jobs in ["1", "2"] {
+        let out = out_dir(&format!("real-jobs-{jobs}"));
+        succeeded(
+            idtrack()
+                .args(["experiments", "--faces", "real", "--jobs", jobs])
+                .args([
+                    "--exp",
+                    "exp1,exp3",
+                    "--methods",
+                    "snnts,improved",
+                    "--seeds",
+                    "2",
+                ])
+                .args(["--duration", "4", "--camera-rate", "3", "--out"])
+                .arg(&out)
+                .output()
+                .unwrap(),
+            "idtrack experiments --faces real",
+        );
+        let mut json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap())
+                .unwrap();
+        json.as_object_mut().unwrap().remove("settings");
+        for exp in ["exp1", "exp3"] {
+            for m in ["snnts", "improved"] {
+                json[exp][m].as_object_mut().unwrap().remove("wall_s");
+            }
+        }
+        results.push(json);
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    assert_eq!(results[0], results[1]);
+}
