@@ -35,12 +35,23 @@ pub enum ConfigError {
     Parse { file: String, message: String },
     #[error("{file}: unknown field `{field}`")]
     UnknownField { file: String, field: String },
-    #[error("{file}: [{section}]: {error}")]
+    #[error("{file}: {}", field_error(section, error))]
     Invalid {
         file: String,
         section: &'static str,
         error: InputError,
     },
+}
+
+/// A bad value as `field \`section.field\`: why`: the section is said once (the stage's own
+/// error names its config by another word, which is left out).
+fn field_error(section: &str, e: &InputError) -> String {
+    match e {
+        InputError::BadField { field, message, .. } => {
+            format!("field `{section}.{field}`: {message}")
+        }
+        other => format!("[{section}]: {other}"),
+    }
 }
 
 /// Which identity fusion runs behind the tracker.
@@ -514,24 +525,37 @@ mod tests {
 
     #[test]
     fn bad_values_name_file_section_and_field() {
+        // The field is named once, by its path in the file.
         let cases = [
             (
                 "[fusion]\nmethod = \"snnts\"\nsnnts.theta_thres_deg = -1.0\n",
-                "theta_thres_deg",
+                "fusion.snnts.theta_thres_deg",
             ),
-            ("[faces]\nrate_hz = 0.0\n", "rate_hz"),
-            ("[follow]\nmode = \"target\"\n", "target"),
-            ("[follow.controller]\nmode = \"follow_closest\"\n", "mode"),
+            ("[faces]\nrate_hz = 0.0\n", "faces.rate_hz"),
+            ("[follow]\nmode = \"target\"\n", "follow.target"),
+            (
+                "[follow.controller]\nmode = \"follow_closest\"\n",
+                "follow.controller.mode",
+            ),
             (
                 "[mounts.laser]\nx = nan\ny = 0.0\nz = 0.3\nyaw = 0.0\n",
-                "laser",
+                "mounts.laser",
+            ),
+            (
+                "[tracker]\nkalman.accel_std = -1.0\n",
+                "tracker.kalman.accel_std",
             ),
         ];
         for (text, field) in cases {
             let e = PipelineConfig::from_toml_str(text, "robot.toml").unwrap_err();
             let msg = e.to_string();
-            assert!(msg.starts_with("robot.toml: ["), "{msg}");
-            assert!(msg.contains(&format!("`{field}`")), "{msg}");
+            assert!(
+                msg.starts_with(&format!("robot.toml: field `{field}`: ")),
+                "{msg}"
+            );
+            // One quoted name, no section repeated before it.
+            assert_eq!(msg.matches('`').count(), 2, "{msg}");
+            assert!(!msg.contains("]: "), "{msg}");
         }
         let e = PipelineConfig::from_toml_str("[fusion]\nmethod = \"best\"\n", "robot.toml");
         assert!(e
