@@ -248,8 +248,8 @@ pub fn mota_chart(r: &Results, path: &Path) -> anyhow::Result<()> {
     })
 }
 
-/// The soak run's memory and collection sizes over simulated time: resident memory (MiB) on the
-/// left, the entries of each collection the pipeline holds on the right.
+/// The soak run's memory and collection sizes over simulated time: resident memory (MiB), the
+/// static map's cells, and the entries of every other collection the pipeline holds.
 pub fn soak_chart(
     samples: &[crate::diagnose::soak::SoakSample],
     path: &Path,
@@ -260,38 +260,41 @@ pub fn soak_chart(
         path.display()
     );
     let t_max = samples.last().map_or(1.0, |s| s.t_s / 60.0).max(1e-3);
-    save_drawing(path, (1100, 420), |root| {
-        let (left, right) = root.split_horizontally(520);
-        let rss_max = samples.iter().map(|s| s.rss_mib).fold(1.0, f64::max) * 1.2;
-        let mut chart = time_panel(&left, "resident memory (MiB)", t_max, rss_max)?;
-        chart.draw_series(LineSeries::new(
-            samples.iter().map(|s| (s.t_s / 60.0, s.rss_mib)),
-            RGBColor(33, 150, 243).stroke_width(2),
-        ))?;
-        let keys: Vec<String> = samples[0].held.keys().cloned().collect();
-        let n_max = samples
+    let series = |k: &str| -> Vec<(f64, f64)> {
+        samples
             .iter()
-            .flat_map(|s| s.held.values().copied())
-            .max()
-            .unwrap_or(1)
-            .max(1) as f64
-            * 1.2;
-        let mut chart = time_panel(&right, "entries held by the pipeline", t_max, n_max)?;
+            .map(|s| (s.t_s / 60.0, s.held.get(k).copied().unwrap_or(0) as f64))
+            .collect()
+    };
+    let top = |v: &[(f64, f64)]| v.iter().map(|p| p.1).fold(1.0, f64::max) * 1.25;
+    const MAP: &str = "tracker.static_map_cells";
+    save_drawing(path, (1500, 420), |root| {
+        let panels = root.split_evenly((1, 3));
+        let rss: Vec<(f64, f64)> = samples.iter().map(|s| (s.t_s / 60.0, s.rss_mib)).collect();
+        let map = series(MAP);
+        for (area, caption, data) in [
+            (&panels[0], "resident memory (MiB)", &rss),
+            (&panels[1], "static map cells", &map),
+        ] {
+            let mut chart = time_panel(area, caption, t_max, top(data))?;
+            chart.draw_series(LineSeries::new(
+                data.iter().copied(),
+                RGBColor(33, 150, 243).stroke_width(2),
+            ))?;
+        }
+        let keys: Vec<String> = samples[0]
+            .held
+            .keys()
+            .filter(|k| k.as_str() != MAP)
+            .filter(|k| series(k).iter().any(|p| p.1 > 0.0))
+            .cloned()
+            .collect();
+        let n_max = keys.iter().map(|k| top(&series(k))).fold(1.0, f64::max);
+        let mut chart = time_panel(&panels[2], "entries of the other collections", t_max, n_max)?;
         for (i, k) in keys.iter().enumerate() {
-            if samples
-                .iter()
-                .all(|s| s.held.get(k).copied().unwrap_or(0) == 0)
-            {
-                continue;
-            }
             let colour = Palette99::pick(i).to_rgba();
             chart
-                .draw_series(LineSeries::new(
-                    samples
-                        .iter()
-                        .map(|s| (s.t_s / 60.0, s.held.get(k).copied().unwrap_or(0) as f64)),
-                    colour.stroke_width(2),
-                ))?
+                .draw_series(LineSeries::new(series(k), colour.stroke_width(2)))?
                 .label(k.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], colour));
         }
