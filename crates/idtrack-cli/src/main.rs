@@ -7,6 +7,7 @@ mod config;
 mod diagnose;
 mod eval;
 mod experiments;
+mod export;
 mod face;
 #[cfg(feature = "face")]
 mod identify;
@@ -50,6 +51,8 @@ enum Command {
     Face(face::FaceCommand),
     /// Score tracker output against ground truth (CLEAR-MOT, identity metrics).
     Eval(eval::EvalArgs),
+    /// A recorded run as a ROS1 bag and/or a rosbag2 MCAP file (`/scan`, `/odom`, `/tf`, ...).
+    Export(export::ExportArgs),
     /// Reproduce the paper's five experiments with every method.
     Experiments(experiments::ExperimentsArgs),
     /// Why a closed-loop run went as it did (`idtrack diagnose trace`).
@@ -77,6 +80,7 @@ fn main() {
         Command::Face(c) => face::face(c),
         Command::Eval(a) => eval::run(a),
         Command::Experiments(a) => experiments::run(a),
+        Command::Export(a) => export::run(a),
         Command::Config(c) => config::run(c),
         Command::Diagnose(c) => diagnose::run(c),
         Command::Node(a) => node::run(a),

@@ -174,8 +174,18 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     let mut last_rgb = None;
     let mut last_depth = None;
     let mut snapshots_written = vec![];
+    let mut mounts_written = false;
     while !sim.is_done() {
         let msgs = sim.step(&mut ctrl);
+        // The sensor mounts as `/tf_static`, once, at the first stamp (`idtrack export` passes
+        // them on).
+        if let (Some(w), Some(first)) = (writer.as_mut(), msgs.first()) {
+            if !mounts_written {
+                w.write_mounts(first.stamp(), &sim.laser_mount(), &sim.camera_mount())
+                    .context("writing the run")?;
+                mounts_written = true;
+            }
+        }
         for m in &msgs {
             counts[kind_index(m)] += 1;
             if let Some(w) = writer.as_mut() {

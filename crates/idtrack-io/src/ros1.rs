@@ -1,6 +1,6 @@
 //! The ROS1 wire format (little endian, `uint32`-length-prefixed strings and arrays) for the few
-//! message types idtrack reads and writes, and their `.msg` definitions as ROS1 concatenates them
-//! (`gendeps --cat`), which is what bags and MCAP `ros1msg` schemas carry.
+//! message types idtrack reads and writes. Their `.msg` definitions (re-exported here) are in
+//! [`crate::definitions`]; the field order of what is written is [`crate::encode`]'s.
 //!
 //! Decoding is by hand rather than by a dynamic-message library: the types are few and fixed, a
 //! hand decoder is a few lines each, and every failure names the field it was reading.

@@ -5,6 +5,7 @@ mod config_cli;
 mod data_cli;
 mod diagnose_cli;
 mod experiments_cli;
+mod export_cli;
 mod face_cli;
 mod identify_cli;
 mod node_cli;
