@@ -7,6 +7,7 @@ mod config;
 mod diagnose;
 mod eval;
 mod experiments;
+mod export;
 mod face;
 #[cfg(feature = "face")]
 mod identify;
@@ -50,6 +51,8 @@ enum Command {
     Face(face::FaceCommand),
     /// Score tracker output against ground truth (CLEAR-MOT, identity metrics).
     Eval(eval::EvalArgs),
+    /// A recorded run as a ROS1 bag and/or a rosbag2 MCAP file (`/scan`, `/odom`, `/tf`, ...).
+    Export(export::ExportArgs),
     /// Reproduce the paper's five experiments with every method.
     Experiments(experiments::ExperimentsArgs),
     /// The tables, checks and charts of an `experiments` run, made again from its results.json.
@@ -80,6 +83,7 @@ fn main() {
         Command::Eval(a) => eval::run(a),
         Command::Experiments(a) => experiments::run(a),
         Command::Report(a) => experiments::report(a),
+        Command::Export(a) => export::run(a),
         Command::Config(c) => config::run(c),
         Command::Diagnose(c) => diagnose::run(c),
         Command::Node(a) => node::run(a),
