@@ -19,6 +19,7 @@ pub mod controller;
 pub mod faces;
 pub mod geom;
 pub mod laser;
+pub mod robot;
 pub mod scenario;
 pub mod sim;
 pub mod snapshot;
