@@ -15,9 +15,36 @@ pub struct LaserSim {
     /// Beam directions in the laser frame.
     dirs: Vec<(f64, f64)>,
     scratch: Vec<Prim>,
-    /// Per primitive in `scratch`: the beams that can hit it, as `(first, count - 1)` modulo the
-    /// number of beams, so a beam tests only the few primitives around its bearing.
-    beams_of: Vec<(usize, usize)>,
+    /// Per primitive in `scratch`: the cone of laser-frame directions that can hit it, as the
+    /// unit vector of its centre bearing and the cosine of its half-width plus one beam, so a beam
+    /// tests only the few primitives around its bearing (a dot product, whatever the field of view).
+    cones: Vec<Cone>,
+}
+
+/// A cone of directions, laser frame: `dir . beam >= cos_half`.
+#[derive(Debug, Clone, Copy)]
+struct Cone {
+    dir: (f64, f64),
+    cos_half: f64,
+}
+impl Cone {
+    const ALL: Cone = Cone {
+        dir: (1.0, 0.0),
+        cos_half: -2.0,
+    };
+}
+
+/// First beam's angle and the step between beams, radians, for a field of view of `fov_deg`
+/// degrees and `n` beams (see [`LaserConfig::fov_deg`]): a full turn from behind in `n` equal
+/// steps, or `[-fov/2, +fov/2]` with both ends measured.
+pub fn scan_angles(fov_deg: f64, n: usize) -> (f64, f64) {
+    if fov_deg >= 360.0 {
+        let increment = 2.0 * std::f64::consts::PI / n as f64;
+        (-std::f64::consts::PI, increment)
+    } else {
+        let fov = fov_deg.to_radians();
+        (-0.5 * fov, fov / (n.max(2) - 1) as f64)
+    }
 }
 
 /// A scan plus who it saw.
@@ -30,8 +57,7 @@ pub struct LaserFrame {
 impl LaserSim {
     pub fn new(cfg: &LaserConfig) -> LaserSim {
         let n = cfg.beams;
-        let increment = 2.0 * std::f64::consts::PI / n as f64;
-        let angle_min = -std::f64::consts::PI;
+        let (angle_min, increment) = scan_angles(cfg.fov_deg, n);
         let dirs = (0..n)
             .map(|i| {
                 let a = angle_min + i as f64 * increment;
@@ -44,7 +70,7 @@ impl LaserSim {
             increment,
             dirs,
             scratch: Vec::with_capacity(128),
-            beams_of: Vec::with_capacity(128),
+            cones: Vec::with_capacity(128),
         }
     }
 
@@ -63,32 +89,31 @@ impl LaserSim {
             .extend(prims.iter().filter(|p| p.z0 <= height && p.z1 >= height));
         let (s, c) = pose.theta.sin_cos();
         let o = [pose.x, pose.y];
-        let n = self.dirs.len();
-        self.beams_of.clear();
+        self.cones.clear();
+        let margin = self.increment.abs();
         for p in &self.scratch {
-            self.beams_of.push(match p.bearing_interval(o, pose.theta) {
-                None => (0, n - 1),
+            self.cones.push(match p.bearing_interval(o, pose.theta) {
+                // The laser is inside the primitive's bounding circle: every beam may hit it.
+                None => Cone::ALL,
                 Some((lo, hi)) => {
-                    // One beam of margin each side; the interval is under half a turn.
-                    let first = ((lo - self.angle_min) / self.increment).floor() as i64 - 1;
-                    let last = ((hi - self.angle_min) / self.increment).ceil() as i64 + 1;
-                    (
-                        first.rem_euclid(n as i64) as usize,
-                        ((last - first) as usize).min(n - 1),
-                    )
+                    let mid = 0.5 * (lo + hi);
+                    Cone {
+                        dir: (mid.cos(), mid.sin()),
+                        // The interval is under half a turn, so the cone is under a full one.
+                        cos_half: (0.5 * (hi - lo) + margin).min(std::f64::consts::PI).cos(),
+                    }
                 }
             });
         }
         let mut ranges = Vec::with_capacity(self.dirs.len());
         let mut leg_returns = vec![0u32; n_people];
         let cfg = &self.cfg;
-        let beams_of = &self.beams_of;
-        for (k, &(dc, ds)) in self.dirs.iter().enumerate() {
+        let cones = &self.cones;
+        for &(dc, ds) in self.dirs.iter() {
             let d = [c * dc - s * ds, s * dc + c * ds];
             let keep = |i: usize| {
-                let (first, span) = beams_of[i];
-                let ahead = if k >= first { k - first } else { k + n - first };
-                ahead <= span
+                let k = &cones[i];
+                k.dir.0 * dc + k.dir.1 * ds >= k.cos_half
             };
             let Some((i, hit)) = cast_nearest_where(&self.scratch, o, d, keep) else {
                 ranges.push(f32::INFINITY);

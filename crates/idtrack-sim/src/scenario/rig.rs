@@ -70,7 +70,13 @@ pub struct LaserConfig {
     pub rate_hz: f64,
     /// First scan's stamp, seconds (so scans do not line up with camera frames).
     pub phase_s: f64,
+    /// Beams per scan. The resolution is `fov_deg / beams`.
     pub beams: usize,
+    /// Field of view, degrees, centred straight ahead of the laser. 360 (the default) is a full
+    /// turn starting behind (`angle_min = -pi`, `beams` equal steps); less than 360 spans
+    /// `[-fov/2, +fov/2]` with both ends measured (`fov / (beams - 1)` apart), as a Hokuyo or SICK
+    /// reports it.
+    pub fov_deg: f64,
     pub range_min: f64,
     pub range_max: f64,
     /// Range noise standard deviation: `noise_std + noise_rel * range`, metres.
@@ -87,6 +93,7 @@ impl Default for LaserConfig {
             rate_hz: 12.0,
             phase_s: 0.013,
             beams: 1600,
+            fov_deg: 360.0,
             range_min: 0.2,
             range_max: 25.0,
             noise_std: 0.006,

@@ -331,13 +331,30 @@ impl Scenario {
 
     fn check_sensors(&self, c: &Checker) -> Result<(), ScenarioError> {
         let l = &self.laser;
-        c.rate(At::of("laser", "rate_hz"), l.rate_hz, 1.0, 100.0)?;
+        // The span of real 2D lasers: 5-40 Hz, 90-360 deg, 0.1-1 deg between beams.
+        c.rate(At::of("laser", "rate_hz"), l.rate_hz, 5.0, 40.0)?;
         c.phase(At::of("laser", "phase_s"), l.phase_s)?;
-        if l.beams < 8 || l.beams > 100_000 {
+        c.range(
+            At::of("laser", "fov_deg"),
+            "",
+            l.fov_deg,
+            Lo::Incl(90.0),
+            360.0,
+            "degrees",
+        )?;
+        let resolution = l.fov_deg / l.beams as f64;
+        if !(0.1..=1.0).contains(&resolution) {
             return Err(c.err(
                 At::of("laser", "beams"),
                 "",
-                format!("must be in 8..=100000, got {}", l.beams),
+                format!(
+                    "{} beams over fov_deg {} is {resolution:.4} deg apart: the resolution \
+                     (fov_deg / beams) must be in [0.1, 1] deg, so {} to {} beams",
+                    l.beams,
+                    l.fov_deg,
+                    (l.fov_deg).ceil() as usize,
+                    (l.fov_deg / 0.1).floor() as usize
+                ),
             ));
         }
         c.distance_band(

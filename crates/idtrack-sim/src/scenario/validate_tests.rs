@@ -39,6 +39,7 @@ enabled = true
 rate_hz = 12.0
 phase_s = 0.013
 beams = 1600
+fov_deg = 360.0
 range_min = 0.2
 range_max = 25.0
 noise_std = 0.006
@@ -235,7 +236,7 @@ fn absurd_laser_rate_is_rejected_from_file_and_from_code() {
     let text = "name = \"x\"\n[laser]\nrate_hz = 1e9\n";
     let e = Scenario::from_toml_str(text, "l.toml").unwrap_err();
     assert_eq!((e.line, e.field.as_str()), (3, "laser.rate_hz"), "{e}");
-    assert!(e.message.contains("[1, 100] Hz, got 1000000000"), "{e}");
+    assert!(e.message.contains("[5, 40] Hz, got 1000000000"), "{e}");
     // Edited in code (as `sim --laser-rate` does): `check`, which the simulator runs, says so.
     let mut sc = Scenario::builtin("exp2").unwrap();
     sc.laser.rate_hz = 1e9;
@@ -275,4 +276,39 @@ fn every_numeric_value_out_of_range_is_an_error_naming_it() {
         }
     }
     assert!(n > 300, "{n} cases");
+}
+
+/// The laser spans real 2D lasers: 5-40 Hz, 90-360 deg, 0.1-1 deg between beams; each bound is
+/// an error naming the field, and the lasers of the office scenario (and its variants) pass.
+#[test]
+fn laser_rate_fov_and_resolution_are_bounded() {
+    let laser = |body: &str| format!("name = \"x\"\n[laser]\n{body}\n");
+    let err = |body: &str| Scenario::from_toml_str(&laser(body), "l.toml").unwrap_err();
+    let e = err("rate_hz = 4.0");
+    assert_eq!((e.line, e.field.as_str()), (3, "laser.rate_hz"), "{e}");
+    let e = err("rate_hz = 41.0");
+    assert_eq!(e.field, "laser.rate_hz", "{e}");
+    let e = err("fov_deg = 80.0\nbeams = 400");
+    assert_eq!((e.line, e.field.as_str()), (3, "laser.fov_deg"), "{e}");
+    assert!(e.message.contains("[90, 360] degrees, got 80"), "{e}");
+    let e = err("fov_deg = 361.0");
+    assert_eq!(e.field, "laser.fov_deg", "{e}");
+    // 360 deg in 100 beams is 3.6 deg apart; 270 deg in 5000 beams 0.054 deg.
+    let e = err("beams = 100");
+    assert_eq!((e.line, e.field.as_str()), (3, "laser.beams"), "{e}");
+    assert!(e.message.contains("360 to 3600 beams"), "{e}");
+    let e = err("fov_deg = 270.0\nbeams = 5000");
+    assert_eq!((e.line, e.field.as_str()), (4, "laser.beams"), "{e}");
+    assert!(e.message.contains("270 to 2700 beams"), "{e}");
+    for ok in [
+        "rate_hz = 7.5\nfov_deg = 270.0\nbeams = 811",
+        "rate_hz = 5.0\nfov_deg = 90.0\nbeams = 900",
+        "rate_hz = 40.0\nfov_deg = 180.0\nbeams = 180",
+    ] {
+        Scenario::from_toml_str(&laser(ok), "l.toml").unwrap_or_else(|e| panic!("{ok}: {e}"));
+    }
+    // Edited in code, as `--laser-fov` does.
+    let mut sc = Scenario::builtin("exp2").unwrap();
+    sc.laser.fov_deg = 45.0;
+    assert_eq!(sc.check().unwrap_err().field, "laser.fov_deg");
 }

@@ -1,0 +1,106 @@
+//! The moving-robot parts of the simulator checked against its ground truth: the laser's field of
+//! view, the patrol controller, wheel slip in odometry and the distance to static structure.
+
+use idtrack_core::{LaserScan, RunMessage, SensorMessage, Stationary};
+use idtrack_sim::faces::FaceSet;
+use idtrack_sim::scenario::PersonConfig;
+use idtrack_sim::{Scenario, Simulator};
+use std::sync::{Arc, OnceLock};
+
+fn faces() -> Arc<FaceSet> {
+    static F: OnceLock<Arc<FaceSet>> = OnceLock::new();
+    F.get_or_init(|| Arc::new(FaceSet::embedded().unwrap()))
+        .clone()
+}
+
+/// The scans of a run of `sc` with a robot that stands still, and who the laser saw at the end.
+fn scans(sc: &Scenario) -> (Vec<LaserScan>, Vec<bool>) {
+    let mut sim = Simulator::with_faces(sc, 3, faces()).unwrap();
+    let mut out = vec![];
+    sim.run_to_end(&mut Stationary, |m| {
+        if let RunMessage::Sensor(SensorMessage::Scan(s)) = m {
+            out.push(s.clone());
+        }
+    });
+    let seen = sim
+        .ground_truth()
+        .people
+        .iter()
+        .map(|p| p.visible_to_laser)
+        .collect();
+    (out, seen)
+}
+
+/// Two standing people, one 2 m ahead of the robot and one 2 m behind it; a noiseless laser.
+fn ahead_and_behind() -> Scenario {
+    let mut sc = Scenario {
+        name: "fov".into(),
+        duration_s: 0.3,
+        waypoint_jitter_m: 0.0,
+        ..Default::default()
+    };
+    sc.camera.enabled = false;
+    sc.robot.yaw_deg = 30.0;
+    let (s, c) = 30f64.to_radians().sin_cos();
+    for (name, d) in [("obama", 2.0), ("biden", -2.0)] {
+        sc.people.push(PersonConfig {
+            name: name.into(),
+            start: [d * c, d * s],
+            look_around_deg: 0.0,
+            ..Default::default()
+        });
+    }
+    sc.laser.noise_std = 0.0;
+    sc.laser.noise_rel = 0.0;
+    sc.laser.dropout = 0.0;
+    sc
+}
+
+#[test]
+fn the_field_of_view_sets_beam_count_and_angles_and_hides_what_is_outside() {
+    let sc = ahead_and_behind();
+    // The default: a full turn from behind in 1600 equal steps, as before the field existed.
+    let (full, seen) = scans(&sc);
+    assert_eq!(seen, [true, true]);
+    let f = full.last().unwrap();
+    assert_eq!(f.ranges.len(), 1600);
+    assert_eq!(f.angle_min, -std::f32::consts::PI);
+    assert_eq!(
+        f.angle_increment,
+        (2.0 * std::f64::consts::PI / 1600.0) as f32
+    );
+
+    // 270 deg in 811 beams: [-135, +135] deg, both ends measured, 1/3 deg apart.
+    let mut sc270 = sc.clone();
+    sc270.laser.fov_deg = 270.0;
+    sc270.laser.beams = 811;
+    let (s270, seen) = scans(&sc270);
+    assert_eq!(seen, [true, false], "the one behind is outside 270 deg");
+    let s = s270.last().unwrap();
+    assert_eq!(s.ranges.len(), 811);
+    assert!((s.angle_min as f64 - (-135f64).to_radians()).abs() < 1e-6);
+    assert!((s.angle_increment as f64 - (270.0 / 810.0f64).to_radians()).abs() < 1e-8);
+    let last = s.angle_min as f64 + 810.0 * s.angle_increment as f64;
+    assert!((last - 135f64.to_radians()).abs() < 1e-5, "{last}");
+
+    // A 180 deg laser with the 360 one's spacing (801 beams, 0.225 deg) measures the same ranges
+    // on the beams they share: the front half of the full scan.
+    let mut sc180 = sc.clone();
+    sc180.laser.fov_deg = 180.0;
+    sc180.laser.beams = 801;
+    let (s180, _) = scans(&sc180);
+    let h = s180.last().unwrap();
+    assert_eq!(h.ranges.len(), 801);
+    let mut hits_ahead = 0;
+    for (i, &r) in h.ranges.iter().enumerate() {
+        let q = f.ranges[400 + i];
+        assert!(
+            (r.is_infinite() && q.is_infinite()) || (r - q).abs() < 1e-4,
+            "beam {i}: {r} vs {q}"
+        );
+        hits_ahead += (r < 2.2) as usize;
+    }
+    assert!(hits_ahead >= 10, "the person ahead: {hits_ahead} returns");
+    // Nothing but the two people is within 2.2 m: the 270 deg scan has returns on the one ahead.
+    assert!(s.ranges.iter().filter(|&&r| r < 2.2).count() >= 10);
+}
