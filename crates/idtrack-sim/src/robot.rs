@@ -1,10 +1,82 @@
 //! The robot base: a differential drive that integrates commanded twists under its limits, and
 //! the odometry it reports.
 
-use crate::scenario::RobotConfig;
+use crate::scenario::{OdomConfig, RobotConfig};
 use crate::world::gauss;
 use idtrack_core::{wrap_angle, Pose2D, Twist};
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// Wheel slip and the per-run yaw scale error of odometry (see [`OdomConfig`]). It draws from its
+/// own random stream, so switching it on leaves every other stream of a run as it was, and off
+/// it multiplies the odometric twist by exactly 1.
+#[derive(Debug, Clone)]
+pub struct Slip {
+    rate_hz: f64,
+    duration_s: f64,
+    linear_std: f64,
+    angular_std: f64,
+    /// Per-run scale error of odometric yaw rate, fraction.
+    pub yaw_scale: f64,
+    /// Seconds left of the current slip event, and its linear and yaw-rate scale errors.
+    left_s: f64,
+    linear: f64,
+    angular: f64,
+    /// Slip events so far.
+    pub events: u64,
+    rng: ChaCha8Rng,
+}
+
+impl Slip {
+    /// No slip and no yaw scale error.
+    pub fn off() -> Slip {
+        Slip::new(&OdomConfig::default(), 0)
+    }
+
+    /// The slip of `cfg`, its per-run yaw scale error drawn from `seed`.
+    pub fn new(cfg: &OdomConfig, seed: u64) -> Slip {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let yaw_scale = if cfg.yaw_scale_std > 0.0 {
+            cfg.yaw_scale_std * gauss(&mut rng)
+        } else {
+            0.0
+        };
+        Slip {
+            rate_hz: cfg.slip_rate_hz,
+            duration_s: cfg.slip_duration_s,
+            linear_std: cfg.slip_linear_std,
+            angular_std: cfg.slip_angular_std,
+            yaw_scale,
+            left_s: 0.0,
+            linear: 0.0,
+            angular: 0.0,
+            events: 0,
+            rng,
+        }
+    }
+
+    /// Whether a slip event is under way.
+    pub fn slipping(&self) -> bool {
+        self.left_s > 0.0
+    }
+
+    /// Advance by `dt` and give the factors of odometric speed and yaw rate for this step.
+    fn step(&mut self, dt: f64) -> (f64, f64) {
+        if self.left_s <= 0.0 && self.rate_hz > 0.0 && self.rng.gen::<f64>() < self.rate_hz * dt {
+            self.left_s = self.duration_s;
+            self.linear = self.linear_std * gauss(&mut self.rng);
+            self.angular = self.angular_std * gauss(&mut self.rng);
+            self.events += 1;
+        }
+        let (lin, ang) = if self.left_s > 0.0 {
+            self.left_s -= dt;
+            (1.0 + self.linear, 1.0 + self.angular)
+        } else {
+            (1.0, 1.0)
+        };
+        (lin, (1.0 + self.yaw_scale) * ang)
+    }
+}
 
 /// A differential-drive base that integrates a commanded twist under speed and acceleration limits.
 #[derive(Debug, Clone)]
@@ -17,6 +89,8 @@ pub struct Robot {
     /// Per-run odometric scale error (fraction) and current yaw-rate bias (rad/s).
     pub odom_scale: f64,
     pub yaw_bias: f64,
+    /// Wheel slip and yaw scale error of the odometry ([`Slip::off`] unless the simulator sets it).
+    pub slip: Slip,
     /// Times the base refused to move because it would have hit something.
     pub bumps: u64,
 }
@@ -32,6 +106,7 @@ impl Robot {
             cfg: cfg.clone(),
             odom_scale,
             yaw_bias: 0.0,
+            slip: Slip::off(),
             bumps: 0,
         }
     }
@@ -73,8 +148,9 @@ impl Robot {
         if angular_noise > 0.0 {
             self.yaw_bias += angular_noise * dt.sqrt() * gauss(rng);
         }
-        let vo = self.twist.linear * (1.0 + self.odom_scale);
-        let wo = self.twist.angular
+        let (slip_v, slip_w) = self.slip.step(dt);
+        let vo = self.twist.linear * (1.0 + self.odom_scale) * slip_v;
+        let wo = self.twist.angular * slip_w
             + if self.twist.linear != 0.0 || self.twist.angular != 0.0 {
                 self.yaw_bias
             } else {

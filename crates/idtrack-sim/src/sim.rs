@@ -5,6 +5,7 @@ use crate::camera::{CameraFrame, CameraRenderer, FaceEpisode};
 use crate::faces::FaceSet;
 use crate::geom::Prim;
 use crate::laser::LaserSim;
+use crate::robot::Slip;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::world::{gauss, static_prims, Person, Robot, BODY_RADIUS};
 use idtrack_core::{
@@ -38,6 +39,8 @@ pub struct SimStats {
     pub faces_missing: u64,
     /// Times the robot base refused to move into an obstacle.
     pub bumps: u64,
+    /// Wheel-slip events of the odometry (`[odom] slip_rate_hz`).
+    pub slip_events: u64,
 }
 
 /// Internal integration step bound, seconds.
@@ -126,7 +129,8 @@ impl Simulator {
             .map(|(i, p)| Person::new(i, p, sc.waypoint_jitter_m, robot_pose, &mut rng_people))
             .collect();
         let odom_scale = sc.odom.linear_scale_std * gauss(&mut rng_odom);
-        let robot = Robot::new(&sc.robot, odom_scale);
+        let mut robot = Robot::new(&sc.robot, odom_scale);
+        robot.slip = Slip::new(&sc.odom, base ^ 5);
         let n = people.len();
         let camera = CameraRenderer::new(&sc.camera, &mut rng_camera);
         let statics = static_prims(&sc);
@@ -335,6 +339,7 @@ impl Simulator {
         if next > self.end_ns {
             self.done = true;
             self.stats.bumps = self.robot.bumps;
+            self.stats.slip_events = self.robot.slip.events;
             return vec![];
         }
         let t0 = Instant::now();

@@ -1,10 +1,10 @@
 //! The moving-robot parts of the simulator checked against its ground truth: the laser's field of
 //! view, the patrol controller, wheel slip in odometry and the distance to static structure.
 
-use idtrack_core::{LaserScan, RunMessage, SensorMessage, Stationary};
+use idtrack_core::{LaserScan, Pose2D, RunMessage, SensorMessage, Stationary};
 use idtrack_sim::faces::FaceSet;
 use idtrack_sim::scenario::PersonConfig;
-use idtrack_sim::{Scenario, Simulator};
+use idtrack_sim::{GroundTruthController, Scenario, Simulator};
 use std::sync::{Arc, OnceLock};
 
 fn faces() -> Arc<FaceSet> {
@@ -103,4 +103,78 @@ fn the_field_of_view_sets_beam_count_and_angles_and_hides_what_is_outside() {
     assert!(hits_ahead >= 10, "the person ahead: {hits_ahead} returns");
     // Nothing but the two people is within 2.2 m: the 270 deg scan has returns on the one ahead.
     assert!(s.ranges.iter().filter(|&&r| r < 2.2).count() >= 10);
+}
+
+/// Per odometry message: the pose odometry reports and the true pose at that stamp.
+fn odometry_and_truth(sc: &Scenario, seed: u64) -> (Vec<(Pose2D, Pose2D)>, u64, Vec<u64>) {
+    let mut sim = Simulator::with_faces(sc, seed, faces()).unwrap();
+    let mut ctrl = GroundTruthController::for_scenario(sc);
+    let mut out = vec![];
+    let mut odom = None;
+    let mut scans = vec![];
+    sim.run_to_end(&mut ctrl, |m| match m {
+        RunMessage::Sensor(SensorMessage::Odometry(o)) => odom = Some(o.odom),
+        RunMessage::Sensor(SensorMessage::Scan(s)) => scans.push(hash_ranges(s)),
+        RunMessage::GroundTruth(gt) => {
+            if let Some(o) = odom.take() {
+                out.push((o, gt.robot));
+            }
+        }
+        _ => {}
+    });
+    (out, sim.stats().slip_events, scans)
+}
+
+fn hash_ranges(s: &LaserScan) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    s.ranges.iter().for_each(|r| r.to_bits().hash(&mut h));
+    h.finish()
+}
+
+#[test]
+fn wheel_slip_makes_odometry_diverge_from_truth_and_changes_nothing_else() {
+    // Exp 4: the robot follows people round the room, driving and turning.
+    let mut sc = Scenario::builtin("exp4").unwrap();
+    sc.duration_s = 30.0;
+    sc.camera.enabled = false;
+    // Off (the default): odometry is the true pose, exactly.
+    let (off, events, scans_off) = odometry_and_truth(&sc, 4);
+    assert_eq!(events, 0);
+    assert!(off.len() >= 1400);
+    assert!(
+        off.iter().all(|(o, t)| o == t),
+        "exact odometry without slip"
+    );
+    let travelled: f64 = off
+        .windows(2)
+        .map(|w| (w[1].1.x - w[0].1.x).hypot(w[1].1.y - w[0].1.y))
+        .sum();
+    assert!(travelled > 3.0, "the robot moved {travelled:.1} m");
+
+    // On: events happen, odometry drifts off the truth, and only odometry changes (the slip has
+    // its own random stream, the controller drives on ground truth).
+    sc.odom.slip_rate_hz = 1.0;
+    sc.odom.slip_duration_s = 0.4;
+    sc.odom.slip_linear_std = 0.3;
+    sc.odom.slip_angular_std = 0.3;
+    sc.odom.yaw_scale_std = 0.05;
+    let (on, events, scans_on) = odometry_and_truth(&sc, 4);
+    assert!(
+        (15..=45).contains(&events),
+        "about 30 events in 30 s: {events}"
+    );
+    assert_eq!(scans_on, scans_off, "slip changes the odometry only");
+    assert_eq!(on.len(), off.len());
+    assert!(on.iter().zip(&off).all(|((_, a), (_, b))| a == b));
+    let (o, t) = on.last().unwrap();
+    let err = (o.x - t.x).hypot(o.y - t.y);
+    let yaw_err = idtrack_core::wrap_angle(o.theta - t.theta).abs();
+    assert!(
+        err > 0.05 || yaw_err > 0.02,
+        "drift {err:.3} m, {yaw_err:.3} rad"
+    );
+    // Two seeds slip differently.
+    let (other, _, _) = odometry_and_truth(&sc, 5);
+    assert_ne!(other.last().unwrap().0, o.clone());
 }

@@ -174,16 +174,34 @@ impl Default for CameraConfig {
     }
 }
 
-/// Odometry: rate of `Robot` messages and optional drift.
+/// Odometry: rate of `Robot` messages, drift and wheel slip. Every error is off by default (exact
+/// odometry); each is what a real differential base does to its odometry.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OdomConfig {
     pub rate_hz: f64,
     pub phase_s: f64,
-    /// Standard deviation of the (per-run) scale error of odometric speed, fraction.
+    /// Standard deviation of the (per-run) scale error of odometric speed, fraction: a wheel
+    /// radius off by this much (tyre wear, load) scales every distance.
     pub linear_scale_std: f64,
-    /// Random-walk yaw-rate bias noise, rad/s per sqrt(s).
+    /// Random-walk yaw-rate bias noise, rad/s per sqrt(s): heading drift while moving.
     pub angular_noise: f64,
+    /// Standard deviation of the (per-run) scale error of odometric yaw rate, fraction: the
+    /// effective track width of a base differs from the nominal one (wheel contact patches), so
+    /// every turn is reported too large or too small by the same fraction.
+    pub yaw_scale_std: f64,
+    /// Mean number of wheel-slip events per second (a Poisson process; 0 = none). A wheel spins
+    /// on a smooth floor, a door sill or a cable, or is dragged while the other turns.
+    pub slip_rate_hz: f64,
+    /// Length of one slip event, seconds.
+    pub slip_duration_s: f64,
+    /// Standard deviation of the scale error of odometric speed during a slip event, fraction,
+    /// drawn per event: positive over-reports (a wheel spins), negative under-reports (dragged).
+    pub slip_linear_std: f64,
+    /// Standard deviation of the scale error of odometric yaw rate during a slip event,
+    /// fraction, drawn per event: a slipping wheel in a turn in place makes the largest heading
+    /// errors of a real base.
+    pub slip_angular_std: f64,
 }
 impl Default for OdomConfig {
     fn default() -> Self {
@@ -192,6 +210,11 @@ impl Default for OdomConfig {
             phase_s: 0.0,
             linear_scale_std: 0.0,
             angular_noise: 0.0,
+            yaw_scale_std: 0.0,
+            slip_rate_hz: 0.0,
+            slip_duration_s: 0.3,
+            slip_linear_std: 0.0,
+            slip_angular_std: 0.0,
         }
     }
 }

@@ -481,7 +481,17 @@ impl Scenario {
             Lo::Incl(0.0),
             1.0,
             "rad/s per sqrt(s)",
-        )
+        )?;
+        for (key, v, hi, unit) in [
+            ("yaw_scale_std", o.yaw_scale_std, 0.5, ""),
+            ("slip_rate_hz", o.slip_rate_hz, 10.0, "per s"),
+            ("slip_duration_s", o.slip_duration_s, 10.0, "s"),
+            ("slip_linear_std", o.slip_linear_std, 1.0, ""),
+            ("slip_angular_std", o.slip_angular_std, 1.0, ""),
+        ] {
+            c.range(At::of("odom", key), "", v, Lo::Incl(0.0), hi, unit)?;
+        }
+        Ok(())
     }
 
     fn check_clutter(&self, c: &Checker) -> Result<(), ScenarioError> {

@@ -84,6 +84,11 @@ rate_hz = 50.0
 phase_s = 0.001
 linear_scale_std = 0.01
 angular_noise = 0.001
+yaw_scale_std = 0.01
+slip_rate_hz = 0.1
+slip_duration_s = 0.3
+slip_linear_std = 0.2
+slip_angular_std = 0.2
 
 [[wall]]
 from = [-1.0, 3.0]
