@@ -122,6 +122,11 @@ pub fn follow_mode(sc: &Scenario) -> anyhow::Result<Option<FollowMode>> {
         ControllerKind::FaceTarget => Some(FollowMode::FaceTarget(target()?)),
         ControllerKind::FollowClosest => Some(FollowMode::FollowClosest),
         ControllerKind::FollowTarget => Some(FollowMode::FollowTarget(target()?)),
+        ControllerKind::Patrol => anyhow::bail!(
+            "scenario {}: a patrol is driven by the simulator's patrol controller, not by a \
+             following task: run it with `idtrack sim` or `idtrack track-sim`",
+            sc.name
+        ),
     })
 }
 

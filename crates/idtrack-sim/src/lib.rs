@@ -23,9 +23,11 @@ pub mod robot;
 pub mod scenario;
 pub mod sim;
 pub mod snapshot;
+pub mod statics;
 pub mod world;
 
 pub use controller::{GroundTruthController, GtControllerConfig};
 pub use faces::FaceSet;
 pub use scenario::{ControllerKind, Scenario, ScenarioError};
 pub use sim::{SimError, SimStats, Simulator};
+pub use statics::StaticStructure;

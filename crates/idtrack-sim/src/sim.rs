@@ -222,6 +222,10 @@ impl Simulator {
     pub fn static_prims(&self) -> &[Prim] {
         &self.statics
     }
+    /// Ground truth of the static structure, for scoring (distance of a world point to it).
+    pub fn static_structure(&self) -> crate::statics::StaticStructure {
+        crate::statics::StaticStructure::from_prims(&self.statics)
+    }
     /// The last scan and the laser's world pose when it was taken (for the top-down snapshot).
     pub fn last_scan(&self) -> Option<(&idtrack_core::LaserScan, Pose2D)> {
         self.last_scan.as_ref().map(|s| (s, self.last_laser_pose))

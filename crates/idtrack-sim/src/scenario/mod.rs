@@ -15,7 +15,7 @@ mod validate_tests;
 
 pub use load::ScenarioError;
 pub use people::{Facing, PersonConfig, Waypoint};
-pub use rig::{CameraConfig, LaserConfig, MountConfig, OdomConfig, RobotConfig};
+pub use rig::{CameraConfig, LaserConfig, MountConfig, OdomConfig, PatrolPoint, RobotConfig};
 pub use room::{
     BoxConfig, ChairConfig, CylinderConfig, LightSpot, Lighting, Room, TableConfig, WallConfig,
 };
@@ -35,6 +35,9 @@ pub enum ControllerKind {
     FollowClosest,
     /// Follow the named target (Exp 5).
     FollowTarget,
+    /// Drive the round of `[robot] waypoints` in a loop, as a navigation stack would: the
+    /// moving-robot scenarios (`office_patrol`).
+    Patrol,
 }
 
 /// A whole scenario.

@@ -18,7 +18,19 @@ pub struct RobotConfig {
     pub max_linear_acc: f64,
     pub max_angular_acc_deg: f64,
     pub colour: [u8; 3],
+    /// The round the patrol controller (`controller = "patrol"`) drives, in order and then from
+    /// the first again, world frame, metres.
+    pub waypoints: Vec<PatrolPoint>,
 }
+
+/// A place on the robot's patrol round.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PatrolPoint {
+    pub x: f64,
+    pub y: f64,
+}
+
 impl Default for RobotConfig {
     fn default() -> Self {
         RobotConfig {
@@ -31,6 +43,7 @@ impl Default for RobotConfig {
             max_linear_acc: 1.0,
             max_angular_acc_deg: 200.0,
             colour: [200, 40, 30],
+            waypoints: vec![],
         }
     }
 }

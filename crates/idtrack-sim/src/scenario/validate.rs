@@ -326,6 +326,25 @@ impl Scenario {
                 "robot start is outside the room".into(),
             ));
         }
+        let at = At::of("robot", "waypoints");
+        for (j, w) in r.waypoints.iter().enumerate() {
+            c.coord(at, &format!("[{j}].x"), w.x)?;
+            c.coord(at, &format!("[{j}].y"), w.y)?;
+            if !self.inside(w.x, w.y, r.radius) {
+                return Err(c.err(
+                    at,
+                    &format!("[{j}]"),
+                    format!("waypoint ({}, {}) is outside the room", w.x, w.y),
+                ));
+            }
+        }
+        if self.controller == ControllerKind::Patrol && r.waypoints.is_empty() {
+            return Err(c.err(
+                At::top("controller"),
+                "",
+                "the patrol controller needs `[robot] waypoints = [{ x = .., y = .. }, ..]`".into(),
+            ));
+        }
         Ok(())
     }
 

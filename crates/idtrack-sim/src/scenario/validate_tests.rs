@@ -33,6 +33,7 @@ max_angular_deg = 300.0
 max_linear_acc = 1.0
 max_angular_acc_deg = 200.0
 colour = [200, 40, 30]
+waypoints = [{ x = -2.0, y = 0.5 }, { x = 2.0, y = -1.0 }]
 
 [laser]
 enabled = true
