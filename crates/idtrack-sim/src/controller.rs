@@ -25,6 +25,12 @@ pub struct GtControllerConfig {
     pub patrol_turn_in_place: f64,
     /// Patrol: a waypoint is reached within this distance, metres.
     pub patrol_reach: f64,
+    /// Patrol: after this long stopped for someone in the way, seconds, back off slowly (at
+    /// `patrol_back_off` m/s for `patrol_back_off_s`), as a navigation stack's recovery would: in
+    /// a doorway neither would pass otherwise.
+    pub patrol_blocked_s: f64,
+    pub patrol_back_off: f64,
+    pub patrol_back_off_s: f64,
 }
 
 impl Default for GtControllerConfig {
@@ -40,6 +46,9 @@ impl Default for GtControllerConfig {
             patrol_max_angular: 0.8,
             patrol_turn_in_place: 0.35,
             patrol_reach: 0.3,
+            patrol_blocked_s: 2.0,
+            patrol_back_off: 0.15,
+            patrol_back_off_s: 2.5,
         }
     }
 }
@@ -58,6 +67,10 @@ pub struct GroundTruthController {
     /// Index of the waypoint the patrol drives to, and how many it has reached.
     next: usize,
     reached: u64,
+    /// Since when someone stands in the patrol's way, and until when the patrol backs off,
+    /// seconds.
+    blocked_since: Option<f64>,
+    backing_until: f64,
 }
 
 impl GroundTruthController {
@@ -69,6 +82,8 @@ impl GroundTruthController {
             waypoints: vec![],
             next: 0,
             reached: 0,
+            blocked_since: None,
+            backing_until: f64::NEG_INFINITY,
         }
     }
     /// The controller the scenario asks for (`controller = ...`, `target = ...`,
@@ -111,8 +126,22 @@ impl GroundTruthController {
         let bearing = heading(g.x, g.y);
         let wmax = self.cfg.patrol_max_angular;
         let w = (self.cfg.k_angular * bearing).clamp(-wmax, wmax);
-        if bearing.abs() > self.cfg.patrol_turn_in_place || self.person_ahead(&gt.people_in_base())
-        {
+        let t = gt.stamp.secs_f64();
+        let back_off = Twist::new(-self.cfg.patrol_back_off, 0.0);
+        if t < self.backing_until {
+            return back_off;
+        }
+        if self.person_ahead(&gt.people_in_base()) {
+            let since = *self.blocked_since.get_or_insert(t);
+            if t - since > self.cfg.patrol_blocked_s {
+                self.blocked_since = None;
+                self.backing_until = t + self.cfg.patrol_back_off_s;
+                return back_off;
+            }
+            return Twist::new(0.0, w);
+        }
+        self.blocked_since = None;
+        if bearing.abs() > self.cfg.patrol_turn_in_place {
             return Twist::new(0.0, w);
         }
         let v =

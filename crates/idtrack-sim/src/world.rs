@@ -174,6 +174,8 @@ pub struct Person {
     next_look: f64,
     /// Standing to wait for a robot that fell behind (`PersonConfig::wait_for_robot`).
     waiting_for_robot: bool,
+    /// Where the current waypoint was last in sight (`PersonConfig::keep_to_path`).
+    in_sight_at: Option<[f64; 2]>,
 }
 
 /// Social-force parameters (Helbing & Molnar 1995 style, tuned for a small room).
@@ -230,6 +232,7 @@ impl Person {
             look_target: 0.0,
             next_look: rng.gen::<f64>() * 2.0,
             waiting_for_robot: false,
+            in_sight_at: None,
         }
     }
 
@@ -244,13 +247,33 @@ impl Person {
     }
     /// Whether no wall or screen stands between this person and the robot.
     fn sees(&self, robot: Pose2D, statics: &[Prim]) -> bool {
-        let d = [robot.x - self.x, robot.y - self.y];
+        self.sees_point([robot.x, robot.y], statics)
+    }
+    /// Whether no wall or screen stands between this person and `p`.
+    fn sees_point(&self, p: [f64; 2], statics: &[Prim]) -> bool {
+        let d = [p[0] - self.x, p[1] - self.y];
         !statics.iter().any(|s| {
             s.owner == Owner::Wall
                 && s.shape
                     .intersect([self.x, self.y], d)
                     .is_some_and(|h| h.t_in > 0.0 && h.t_in < 1.0)
         })
+    }
+    /// Where to walk now: the current waypoint, or with `keep_to_path`, while a wall hides it,
+    /// back to where it was last in sight (unless already there).
+    fn heading_for(&mut self, statics: &[Prim]) -> [f64; 2] {
+        let g = self.waypoints[self.wp];
+        if !self.cfg.keep_to_path {
+            return g;
+        }
+        if self.sees_point(g, statics) {
+            self.in_sight_at = Some([self.x, self.y]);
+            return g;
+        }
+        match self.in_sight_at {
+            Some(p) if (p[0] - self.x).hypot(p[1] - self.y) > 0.15 => p,
+            _ => g,
+        }
     }
     fn turning_away(&self, t: f64) -> bool {
         self.cfg.turn_away.iter().any(|w| t >= w[0] && t < w[1])
@@ -276,6 +299,7 @@ impl Person {
             match self.plan {
                 Plan::Delayed { until } if t >= until => self.plan = Plan::Walking,
                 Plan::Waiting { until } if t >= until => {
+                    self.in_sight_at = None;
                     if self.wp + 1 < self.waypoints.len() {
                         self.wp += 1;
                         self.plan = Plan::Walking;
@@ -314,7 +338,7 @@ impl Person {
         match self.plan {
             Plan::Walking if self.waiting_for_robot => facing = Facing::Robot,
             Plan::Walking => {
-                let g = self.waypoints[self.wp];
+                let g = self.heading_for(statics);
                 let (dx, dy) = (g[0] - self.x, g[1] - self.y);
                 let d = (dx * dx + dy * dy).sqrt().max(1e-6);
                 let v = self.cfg.speed * (d / 0.6).min(1.0);

@@ -178,3 +178,46 @@ fn wheel_slip_makes_odometry_diverge_from_truth_and_changes_nothing_else() {
     let (other, _, _) = odometry_and_truth(&sc, 5);
     assert_ne!(other.last().unwrap().0, o.clone());
 }
+
+/// When the robot came within `reach` of each waypoint of its round, in order (the true pose),
+/// and how often the base refused to move into something.
+fn patrol_times(sc: &Scenario, reach: f64) -> (Vec<f64>, u64) {
+    let mut sim = Simulator::with_faces(sc, 1, faces()).unwrap();
+    let mut ctrl = GroundTruthController::for_scenario(sc);
+    let wps = sc.robot.waypoints.clone();
+    let mut times = vec![];
+    sim.run_to_end(&mut ctrl, |m| {
+        if let RunMessage::GroundTruth(g) = m {
+            let w = wps[times.len() % wps.len()];
+            if (g.robot.x - w.x).hypot(g.robot.y - w.y) < reach {
+                times.push(g.stamp.secs_f64());
+            }
+        }
+    });
+    (times, sim.stats().bumps)
+}
+
+#[test]
+fn the_patrol_visits_the_office_waypoints_in_order() {
+    let mut sc = Scenario::builtin("office_patrol").unwrap();
+    sc.camera.enabled = false;
+    sc.laser.enabled = false;
+    let n = sc.robot.waypoints.len();
+    let (times, bumps) = patrol_times(&sc, 0.35);
+    // The whole round (corridor, meeting room B, office D), people crossing and standing in the
+    // way included, in under 115 s of the 120, without touching anything.
+    assert!(
+        times.len() >= n,
+        "reached {} of {n}: {times:?}",
+        times.len()
+    );
+    assert!(times[n - 1] < 115.0, "{times:?}");
+    assert_eq!(bumps, 0);
+    // The controller counts the same waypoints.
+    let mut sim = Simulator::with_faces(&sc, 1, faces()).unwrap();
+    let mut ctrl = GroundTruthController::for_scenario(&sc);
+    sim.run_to_end(&mut ctrl, |_| {});
+    let (next, reached) = ctrl.patrol_progress();
+    assert!(reached as usize >= n, "{reached}");
+    assert_eq!(next, reached as usize % n);
+}

@@ -284,7 +284,7 @@ fn every_scenario_runs_to_the_end() {
                     *longest = longest.max(t - *since);
                     // Nobody walks through walls.
                     assert!(
-                        p.x.abs() < 4.0 && p.y.abs() < 4.0,
+                        p.x.abs() < sc.room.width / 2.0 && p.y.abs() < sc.room.depth / 2.0,
                         "{name}: {} at {} {}",
                         p.name,
                         p.x,

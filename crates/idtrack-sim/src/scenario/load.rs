@@ -32,7 +32,7 @@ impl std::fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
-const BUILTIN: [(&str, &str); 7] = [
+const BUILTIN: [(&str, &str); 8] = [
     ("exp1", include_str!("../../scenarios/exp1.toml")),
     ("exp2", include_str!("../../scenarios/exp2.toml")),
     ("exp3", include_str!("../../scenarios/exp3.toml")),
@@ -45,6 +45,10 @@ const BUILTIN: [(&str, &str); 7] = [
     (
         "exp5_target_leaves",
         include_str!("../../scenarios/exp5_target_leaves.toml"),
+    ),
+    (
+        "office_patrol",
+        include_str!("../../scenarios/office_patrol.toml"),
     ),
 ];
 

@@ -62,6 +62,11 @@ pub struct PersonConfig {
     /// Only while no wall or screen stands between them: one who cannot see the robot walks on.
     /// Absent: the person ignores the robot.
     pub wait_for_robot: Option<[f64; 2]>,
+    /// Someone pushed off the way to their next waypoint (stepping aside for the robot into a
+    /// doorway) so that a wall stands between them and it walks back to where they last had it
+    /// in sight, instead of pressing against the wall: people know the way round. Off by
+    /// default (the paper's room has no doors to be pushed through).
+    pub keep_to_path: bool,
     pub shirt: [u8; 3],
     pub trousers: [u8; 3],
     pub hair: [u8; 3],
@@ -82,6 +87,7 @@ impl Default for PersonConfig {
             look_around_deg: 25.0,
             turn_away: vec![],
             wait_for_robot: None,
+            keep_to_path: false,
             shirt: [40, 90, 170],
             trousers: [50, 50, 60],
             hair: [45, 32, 22],

@@ -150,6 +150,7 @@ loop = true
 look_around_deg = 25.0
 turn_away = [[10.0, 12.0]]
 wait_for_robot = [2.5, 1.5]
+keep_to_path = true
 shirt = [1, 2, 3]
 trousers = [1, 2, 3]
 hair = [1, 2, 3]
