@@ -19,12 +19,15 @@ pub mod controller;
 pub mod faces;
 pub mod geom;
 pub mod laser;
+pub mod robot;
 pub mod scenario;
 pub mod sim;
 pub mod snapshot;
+pub mod statics;
 pub mod world;
 
 pub use controller::{GroundTruthController, GtControllerConfig};
 pub use faces::FaceSet;
 pub use scenario::{ControllerKind, Scenario, ScenarioError};
 pub use sim::{SimError, SimStats, Simulator};
+pub use statics::StaticStructure;

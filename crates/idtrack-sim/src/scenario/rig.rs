@@ -18,7 +18,19 @@ pub struct RobotConfig {
     pub max_linear_acc: f64,
     pub max_angular_acc_deg: f64,
     pub colour: [u8; 3],
+    /// The round the patrol controller (`controller = "patrol"`) drives, in order and then from
+    /// the first again, world frame, metres.
+    pub waypoints: Vec<PatrolPoint>,
 }
+
+/// A place on the robot's patrol round.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PatrolPoint {
+    pub x: f64,
+    pub y: f64,
+}
+
 impl Default for RobotConfig {
     fn default() -> Self {
         RobotConfig {
@@ -31,6 +43,7 @@ impl Default for RobotConfig {
             max_linear_acc: 1.0,
             max_angular_acc_deg: 200.0,
             colour: [200, 40, 30],
+            waypoints: vec![],
         }
     }
 }
@@ -70,7 +83,13 @@ pub struct LaserConfig {
     pub rate_hz: f64,
     /// First scan's stamp, seconds (so scans do not line up with camera frames).
     pub phase_s: f64,
+    /// Beams per scan. The resolution is `fov_deg / beams`.
     pub beams: usize,
+    /// Field of view, degrees, centred straight ahead of the laser. 360 (the default) is a full
+    /// turn starting behind (`angle_min = -pi`, `beams` equal steps); less than 360 spans
+    /// `[-fov/2, +fov/2]` with both ends measured (`fov / (beams - 1)` apart), as a Hokuyo or SICK
+    /// reports it.
+    pub fov_deg: f64,
     pub range_min: f64,
     pub range_max: f64,
     /// Range noise standard deviation: `noise_std + noise_rel * range`, metres.
@@ -87,6 +106,7 @@ impl Default for LaserConfig {
             rate_hz: 12.0,
             phase_s: 0.013,
             beams: 1600,
+            fov_deg: 360.0,
             range_min: 0.2,
             range_max: 25.0,
             noise_std: 0.006,
@@ -167,16 +187,34 @@ impl Default for CameraConfig {
     }
 }
 
-/// Odometry: rate of `Robot` messages and optional drift.
+/// Odometry: rate of `Robot` messages, drift and wheel slip. Every error is off by default (exact
+/// odometry); each is what a real differential base does to its odometry.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OdomConfig {
     pub rate_hz: f64,
     pub phase_s: f64,
-    /// Standard deviation of the (per-run) scale error of odometric speed, fraction.
+    /// Standard deviation of the (per-run) scale error of odometric speed, fraction: a wheel
+    /// radius off by this much (tyre wear, load) scales every distance.
     pub linear_scale_std: f64,
-    /// Random-walk yaw-rate bias noise, rad/s per sqrt(s).
+    /// Random-walk yaw-rate bias noise, rad/s per sqrt(s): heading drift while moving.
     pub angular_noise: f64,
+    /// Standard deviation of the (per-run) scale error of odometric yaw rate, fraction: the
+    /// effective track width of a base differs from the nominal one (wheel contact patches), so
+    /// every turn is reported too large or too small by the same fraction.
+    pub yaw_scale_std: f64,
+    /// Mean number of wheel-slip events per second (a Poisson process; 0 = none). A wheel spins
+    /// on a smooth floor, a door sill or a cable, or is dragged while the other turns.
+    pub slip_rate_hz: f64,
+    /// Length of one slip event, seconds.
+    pub slip_duration_s: f64,
+    /// Standard deviation of the scale error of odometric speed during a slip event, fraction,
+    /// drawn per event: positive over-reports (a wheel spins), negative under-reports (dragged).
+    pub slip_linear_std: f64,
+    /// Standard deviation of the scale error of odometric yaw rate during a slip event,
+    /// fraction, drawn per event: a slipping wheel in a turn in place makes the largest heading
+    /// errors of a real base.
+    pub slip_angular_std: f64,
 }
 impl Default for OdomConfig {
     fn default() -> Self {
@@ -185,6 +223,11 @@ impl Default for OdomConfig {
             phase_s: 0.0,
             linear_scale_std: 0.0,
             angular_noise: 0.0,
+            yaw_scale_std: 0.0,
+            slip_rate_hz: 0.0,
+            slip_duration_s: 0.3,
+            slip_linear_std: 0.0,
+            slip_angular_std: 0.0,
         }
     }
 }

@@ -326,18 +326,54 @@ impl Scenario {
                 "robot start is outside the room".into(),
             ));
         }
+        let at = At::of("robot", "waypoints");
+        for (j, w) in r.waypoints.iter().enumerate() {
+            c.coord(at, &format!("[{j}].x"), w.x)?;
+            c.coord(at, &format!("[{j}].y"), w.y)?;
+            if !self.inside(w.x, w.y, r.radius) {
+                return Err(c.err(
+                    at,
+                    &format!("[{j}]"),
+                    format!("waypoint ({}, {}) is outside the room", w.x, w.y),
+                ));
+            }
+        }
+        if self.controller == ControllerKind::Patrol && r.waypoints.is_empty() {
+            return Err(c.err(
+                At::top("controller"),
+                "",
+                "the patrol controller needs `[robot] waypoints = [{ x = .., y = .. }, ..]`".into(),
+            ));
+        }
         Ok(())
     }
 
     fn check_sensors(&self, c: &Checker) -> Result<(), ScenarioError> {
         let l = &self.laser;
-        c.rate(At::of("laser", "rate_hz"), l.rate_hz, 1.0, 100.0)?;
+        // The span of real 2D lasers: 5-40 Hz, 90-360 deg, 0.1-1 deg between beams.
+        c.rate(At::of("laser", "rate_hz"), l.rate_hz, 5.0, 40.0)?;
         c.phase(At::of("laser", "phase_s"), l.phase_s)?;
-        if l.beams < 8 || l.beams > 100_000 {
+        c.range(
+            At::of("laser", "fov_deg"),
+            "",
+            l.fov_deg,
+            Lo::Incl(90.0),
+            360.0,
+            "degrees",
+        )?;
+        let resolution = l.fov_deg / l.beams as f64;
+        if !(0.1..=1.0).contains(&resolution) {
             return Err(c.err(
                 At::of("laser", "beams"),
                 "",
-                format!("must be in 8..=100000, got {}", l.beams),
+                format!(
+                    "{} beams over fov_deg {} is {resolution:.4} deg apart: the resolution \
+                     (fov_deg / beams) must be in [0.1, 1] deg, so {} to {} beams",
+                    l.beams,
+                    l.fov_deg,
+                    (l.fov_deg).ceil() as usize,
+                    (l.fov_deg / 0.1).floor() as usize
+                ),
             ));
         }
         c.distance_band(
@@ -464,7 +500,17 @@ impl Scenario {
             Lo::Incl(0.0),
             1.0,
             "rad/s per sqrt(s)",
-        )
+        )?;
+        for (key, v, hi, unit) in [
+            ("yaw_scale_std", o.yaw_scale_std, 0.5, ""),
+            ("slip_rate_hz", o.slip_rate_hz, 10.0, "per s"),
+            ("slip_duration_s", o.slip_duration_s, 10.0, "s"),
+            ("slip_linear_std", o.slip_linear_std, 1.0, ""),
+            ("slip_angular_std", o.slip_angular_std, 1.0, ""),
+        ] {
+            c.range(At::of("odom", key), "", v, Lo::Incl(0.0), hi, unit)?;
+        }
+        Ok(())
     }
 
     fn check_clutter(&self, c: &Checker) -> Result<(), ScenarioError> {
