@@ -264,9 +264,10 @@ impl Pipeline {
     fn on_message_inner(&mut self, msg: &SensorMessage) -> Option<FollowCommand> {
         match msg {
             SensorMessage::CameraInfo { info, .. } => self.set_camera_info(*info),
-            SensorMessage::Transforms { .. } => {
+            SensorMessage::Transforms { is_static, .. } => {
                 self.frames.on_message(msg);
-                if !self.frames.config().fixed_frame.is_empty() {
+                // Static transforms are mounts, stamped 0 or whenever: no base pose from them.
+                if !is_static && !self.frames.config().fixed_frame.is_empty() {
                     if let Some(p) = self.frames.base_pose(msg.stamp()) {
                         self.set_odom(p);
                     }

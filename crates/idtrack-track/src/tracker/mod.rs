@@ -54,6 +54,23 @@ pub struct TrackerStats {
     pub static_legs: u64,
 }
 
+/// Legs of the laser frame in the base frame.
+fn legs_in_base(
+    mount: &SensorMount,
+    legs: &[idtrack_core::LegDetection],
+) -> Vec<idtrack_core::LegDetection> {
+    legs.iter()
+        .map(|l| {
+            let p = laser_to_base(mount, l.x, l.y);
+            idtrack_core::LegDetection {
+                x: p.x,
+                y: p.y,
+                confidence: l.confidence,
+            }
+        })
+        .collect()
+}
+
 /// The person tracker: laser legs + depth upper bodies -> fused detections -> tracks.
 pub struct PersonTracker {
     config: TrackerConfig,
@@ -190,18 +207,7 @@ impl PersonTracker {
         self.stats.dropped_beams += ls.dropped.total() as u64;
         self.stats.rejected_segments += ls.rejected_segments as u64;
         self.stats.legs += ls.legs.len() as u64;
-        let legs_base: Vec<_> = ls
-            .legs
-            .iter()
-            .map(|l| {
-                let p = laser_to_base(laser_mount, l.x, l.y);
-                idtrack_core::LegDetection {
-                    x: p.x,
-                    y: p.y,
-                    confidence: l.confidence,
-                }
-            })
-            .collect();
+        let legs_base = legs_in_base(laser_mount, &ls.legs);
         let people = pair_legs(&legs_base, &ls.widths, scan.stamp, &self.config.pairing);
         self.stats.laser_people += people.len() as u64;
         let weak = self.weak_people(&people, &legs_base, &ls, laser_mount, scan.stamp);
@@ -251,10 +257,12 @@ impl PersonTracker {
         odom: Pose2D,
     ) {
         let before = ls.legs.len() + ls.weak_legs.len();
+        let (raw_legs, raw_widths) = (ls.legs.clone(), ls.widths.clone());
         let map = &self.static_map;
         let on_structure = |l: &idtrack_core::LegDetection| {
             map.is_static(odom.transform_point(laser_to_base(laser_mount, l.x, l.y)))
         };
+        // Keeps the legs off structure (with their widths).
         let keep = |legs: &mut Vec<idtrack_core::LegDetection>, widths: &mut Vec<f64>| {
             let mut k = 0;
             for i in 0..legs.len() {
@@ -269,6 +277,7 @@ impl PersonTracker {
         };
         keep(&mut ls.legs, &mut ls.widths);
         keep(&mut ls.weak_legs, &mut ls.weak_widths);
+
         self.stats.static_legs += (before - ls.legs.len() - ls.weak_legs.len()) as u64;
         let laser = Pose2D::from_iso(
             &(odom.iso() * Pose2D::new(laser_mount.x, laser_mount.y, laser_mount.yaw).iso()),
@@ -279,12 +288,27 @@ impl PersonTracker {
             None => 0.1,
         };
         self.last_scan = Some(scan.stamp);
-        let people: Vec<Point2<f64>> = self
+        // People, not structure: confirmed tracks that have walked or that the upper-body
+        // detector saw (a track that started on a wall before the wall was mapped has done
+        // neither, so it cannot keep its wall out of the map), tracks that showed two legs, and
+        // this scan's leg pairs (a person standing still shows two legs; a wall seldom does), so
+        // a person who stands before the tracker has confirmed them is not mapped either.
+        let motion = self.config.lifecycle.motion_evidence;
+        let mut people: Vec<Point2<f64>> = self
             .tracks
             .iter()
-            .filter(|t| t.confirmed)
+            .filter(|t| {
+                (t.confirmed && (t.max_travel >= motion || t.depth_hits > 0)) || t.two_leg_hits > 0
+            })
             .map(|t| Point2::new(t.x[0], t.x[1]))
             .collect();
+        let base = legs_in_base(laser_mount, &raw_legs);
+        people.extend(
+            pair_legs(&base, &raw_widths, scan.stamp, &self.config.pairing)
+                .iter()
+                .filter(|p| p.legs == 2)
+                .map(|p| odom.transform_point(Point2::new(p.detection.x, p.detection.y))),
+        );
         self.static_map.update(scan, laser, dt, &people);
     }
 
@@ -306,14 +330,7 @@ impl PersonTracker {
         }
         let mut legs = strong_base.to_vec();
         let mut widths = ls.widths.clone();
-        legs.extend(ls.weak_legs.iter().map(|l| {
-            let p = laser_to_base(laser_mount, l.x, l.y);
-            idtrack_core::LegDetection {
-                x: p.x,
-                y: p.y,
-                confidence: l.confidence,
-            }
-        }));
+        legs.extend(legs_in_base(laser_mount, &ls.weak_legs));
         widths.extend_from_slice(&ls.weak_widths);
         let relaxed = PairingConfig {
             single_leg_min_confidence: lc.track_min_confidence,
