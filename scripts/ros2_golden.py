@@ -14,7 +14,9 @@ from pathlib import Path
 
 from cyclonedds.idl._support import Endianness
 
-from ros2_msgs import Header, LaserScan, People, Person, Point, Time
+from ros2_msgs import (DiagnosticArray, DiagnosticStatus, Header, KeyValue, LaserScan, Odometry, People,
+                       Person, Point, Pose, PoseWithCovariance, Quaternion, TFMessage, Time, Transform,
+                       TransformStamped, Twist, TwistWithCovariance, Vector3)
 
 
 def laser_scan():
@@ -56,12 +58,55 @@ def people():
     )
 
 
+def odometry():
+    # Every covariance entry distinct (36 * row + column, halved), so a row-major/column-major or
+    # padding mistake shows.
+    cov = [0.5 * k for k in range(36)]
+    return Odometry(
+        header=Header(stamp=Time(sec=1700000001, nanosec=250000000), frame_id="odom"),
+        child_frame_id="base_link",
+        pose=PoseWithCovariance(
+            pose=Pose(position=Point(x=1.5, y=-2.25, z=0.0),
+                      orientation=Quaternion(x=0.0, y=0.0, z=0.6, w=0.8)),
+            covariance=cov),
+        twist=TwistWithCovariance(
+            twist=Twist(linear=Vector3(x=0.5, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=-0.125)),
+            covariance=[-c for c in cov]),
+    )
+
+
+def tf_message():
+    return TFMessage(transforms=[
+        TransformStamped(header=Header(stamp=Time(sec=0, nanosec=0), frame_id="base_link"),
+                         child_frame_id="laser",
+                         transform=Transform(translation=Vector3(x=0.25, y=0.0, z=0.375),
+                                             rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))),
+        TransformStamped(header=Header(stamp=Time(sec=7, nanosec=9), frame_id="odom"),
+                         child_frame_id="base_footprint",
+                         transform=Transform(translation=Vector3(x=-1.0, y=2.0, z=0.0),
+                                             rotation=Quaternion(x=0.0, y=0.0, z=-0.6, w=0.8))),
+    ])
+
+
+def diagnostics():
+    return DiagnosticArray(
+        header=Header(stamp=Time(sec=12, nanosec=3), frame_id=""),
+        status=[DiagnosticStatus(level=1, name="idtrack: tracker", message="2 scans skipped",
+                                 hardware_id="",
+                                 values=[KeyValue(key="scans received", value="10"),
+                                         KeyValue(key="scans skipped", value="2")])],
+    )
+
+
 def main(out):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     # Values exact in float32, so a round trip compares equal.
     for name, msg in [("laser_scan.cdr", laser_scan()), ("people.cdr", people()),
-                      ("people_empty.cdr", People(header=Header(Time(0, 0), ""), people=[]))]:
+                      ("people_empty.cdr", People(header=Header(Time(0, 0), ""), people=[])),
+                      ("odometry.cdr", odometry()), ("tf_message.cdr", tf_message()),
+                      ("tf_message_empty.cdr", TFMessage(transforms=[])),
+                      ("diagnostics.cdr", diagnostics())]:
         data = msg.serialize(endianness=Endianness.Little, use_version_2=False)
         assert data[:2] == b"\x00\x01", data[:4]  # CDR_LE: XCDR1, as ROS 2 uses
         assert type(msg).deserialize(data) == msg

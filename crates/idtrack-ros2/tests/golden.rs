@@ -3,7 +3,11 @@
 //! messages these must equal). Encoding and decoding go through RustDDS's own CDR adapters, the
 //! ones the node's publisher and subscription use.
 
-use idtrack_ros2::msg::{Header, LaserScan, People, Person, Point, Time};
+use idtrack_ros2::msg::{
+    DiagnosticArray, DiagnosticStatus, Header, KeyValue, LaserScan, Odometry, People, Person,
+    Point, Pose, PoseWithCovariance, Quaternion, TfMessage, Time, Transform, TransformStamped,
+    Twist, TwistWithCovariance, Vector3,
+};
 use ros2_client::dds::rustdds::no_key::{DeserializerAdapter, SerializerAdapter};
 use ros2_client::dds::rustdds::{
     CDRDeserializerAdapter, CDRSerializerAdapter, RepresentationIdentifier,
@@ -112,6 +116,120 @@ fn people_bytes_equal_cyclone_dds() {
     };
     check("people.cdr", &people);
     check("people_empty.cdr", &People::default());
+}
+
+/// 36 distinct values, row-major (`0.5 * k` at row `k / 6`, column `k % 6`), negated for the
+/// twist's: a transposed or padded covariance shows.
+fn covariance(sign: f64) -> [[f64; 6]; 6] {
+    std::array::from_fn(|r| std::array::from_fn(|c| sign * 0.5 * (6 * r + c) as f64))
+}
+
+fn header(sec: i32, nanosec: u32, frame_id: &str) -> Header {
+    Header {
+        stamp: Time { sec, nanosec },
+        frame_id: frame_id.into(),
+    }
+}
+
+#[test]
+fn odometry_bytes_equal_cyclone_dds_with_nested_covariance_arrays() {
+    let odom = Odometry {
+        header: header(1_700_000_001, 250_000_000, "odom"),
+        child_frame_id: "base_link".into(),
+        pose: PoseWithCovariance {
+            pose: Pose {
+                position: Point {
+                    x: 1.5,
+                    y: -2.25,
+                    z: 0.0,
+                },
+                orientation: Quaternion {
+                    x: 0.0,
+                    y: 0.0,
+                    z: 0.6,
+                    w: 0.8,
+                },
+            },
+            covariance: covariance(1.0),
+        },
+        twist: TwistWithCovariance {
+            twist: Twist {
+                linear: Vector3 {
+                    x: 0.5,
+                    y: 0.0,
+                    z: 0.0,
+                },
+                angular: Vector3 {
+                    x: 0.0,
+                    y: 0.0,
+                    z: -0.125,
+                },
+            },
+            covariance: covariance(-1.0),
+        },
+    };
+    check("odometry.cdr", &odom);
+    // `float64[36]` is 288 bytes with no length: header (4 + 8 + 9 + 14 bytes, padded to 40),
+    // pose 56, covariance 288, twist 48, covariance 288.
+    assert_eq!(golden("odometry.cdr").len(), 4 + 40 + 56 + 288 + 48 + 288);
+}
+
+#[test]
+fn tf_message_bytes_equal_cyclone_dds() {
+    let stamped = |h: Header, child: &str, t: [f64; 3], q: [f64; 4]| TransformStamped {
+        header: h,
+        child_frame_id: child.into(),
+        transform: Transform {
+            translation: Vector3 {
+                x: t[0],
+                y: t[1],
+                z: t[2],
+            },
+            rotation: Quaternion {
+                x: q[0],
+                y: q[1],
+                z: q[2],
+                w: q[3],
+            },
+        },
+    };
+    let m = TfMessage {
+        transforms: vec![
+            stamped(
+                header(0, 0, "base_link"),
+                "laser",
+                [0.25, 0.0, 0.375],
+                [0.0, 0.0, 0.0, 1.0],
+            ),
+            stamped(
+                header(7, 9, "odom"),
+                "base_footprint",
+                [-1.0, 2.0, 0.0],
+                [0.0, 0.0, -0.6, 0.8],
+            ),
+        ],
+    };
+    check("tf_message.cdr", &m);
+    check("tf_message_empty.cdr", &TfMessage::default());
+}
+
+#[test]
+fn diagnostics_bytes_equal_cyclone_dds() {
+    let kv = |k: &str, v: &str| KeyValue {
+        key: k.into(),
+        value: v.into(),
+    };
+    let m = DiagnosticArray {
+        header: header(12, 3, ""),
+        status: vec![DiagnosticStatus {
+            level: DiagnosticStatus::WARN,
+            name: "idtrack: tracker".into(),
+            message: "2 scans skipped".into(),
+            hardware_id: String::new(),
+            values: vec![kv("scans received", "10"), kv("scans skipped", "2")],
+        }],
+    };
+    check("diagnostics.cdr", &m);
 }
 
 #[test]

@@ -49,7 +49,7 @@ impl LaserScan {
         let scan = idtrack_core::LaserScan {
             stamp,
             frame: Frame::Laser,
-            frame_id: String::new(),
+            frame_id: self.header.frame_id.clone(),
             angle_min: self.angle_min,
             angle_increment: self.angle_increment,
             time_increment: self.time_increment,
@@ -93,6 +93,8 @@ mod tests {
     fn a_scan_converts_with_its_no_return_beams_and_bad_ones_are_refused() {
         let s = scan().to_scan("/scan").unwrap();
         assert_eq!(s.stamp.nanos(), 12_500_000_000);
+        // The frame id goes along: the pipeline looks the laser's mount up by it.
+        assert_eq!(s.frame_id, "laser");
         assert_eq!(s.ranges.len(), 4);
         assert!(s.ranges[1].is_nan());
 

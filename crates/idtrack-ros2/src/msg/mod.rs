@@ -1,14 +1,25 @@
 //! The ROS 2 messages the node speaks, written by hand with serde (no ROS install, no generated
 //! code). Field order is the wire order: CDR has no field names, so a struct here must list its
 //! fields exactly as the `.msg` file does, with the same types (`int32` is `i32`, `float32[]` is
-//! `Vec<f32>`, `string[]` is `Vec<String>`, a nested message is its struct).
+//! `Vec<f32>`, `string[]` is `Vec<String>`, `byte` is `u8`, a nested message is its struct).
 //!
 //! Checked against bytes that Cyclone DDS's Python binding encodes (`tests/golden.rs`).
 
+mod diagnostics;
+mod geometry;
 mod header;
 mod laser_scan;
+mod odometry;
 mod people;
+mod tf;
 
+pub use diagnostics::{DiagnosticArray, DiagnosticStatus, KeyValue};
+pub use geometry::{
+    rotation, Covariance, Point, Pose, PoseWithCovariance, Quaternion, Transform, TransformStamped,
+    Twist, TwistWithCovariance, Vector3, QUATERNION_TOLERANCE,
+};
 pub use header::{Header, Time};
 pub use laser_scan::{LaserScan, ScanProblem};
-pub use people::{People, Person, Point};
+pub use odometry::Odometry;
+pub use people::{People, Person};
+pub use tf::{TfMessage, Transforms};

@@ -5,16 +5,8 @@
 //! commit appends `PositionMeasurement position_measurement` to `Person`: no release carries it,
 //! and Nav2's social layers and HuNavSim read the six fields below.
 
-use super::Header;
+use super::{Header, Point};
 use serde::{Deserialize, Serialize};
-
-/// `geometry_msgs/msg/Point`: `float64 x, y, z`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct Point {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-}
 
 /// `people_msgs/msg/Person`: `string name`, `geometry_msgs/Point position`,
 /// `geometry_msgs/Point velocity`, `float64 reliability`, `string[] tagnames`, `string[] tags`.
