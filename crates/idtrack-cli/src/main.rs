@@ -58,7 +58,8 @@ enum Command {
     /// The pipeline's configuration file: print the defaults, or check a file.
     #[command(subcommand)]
     Config(config::ConfigCommand),
-    /// The live ROS 2 node: laser scans in, `people_msgs/People` out (no ROS install needed).
+    /// The live ROS 2 node: laser scans, odometry and TF in, `people_msgs/People` and
+    /// `/diagnostics` out (no ROS install needed).
     Node(node::NodeArgs),
     /// Who is where: tracker, face networks and identity fusion over a recording (MCAP or ROS1 bag).
     #[cfg(feature = "face")]

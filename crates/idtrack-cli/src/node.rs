@@ -11,8 +11,9 @@ use std::time::Duration;
 
 #[derive(Args)]
 pub struct NodeArgs {
-    /// A ROS 2 parameter file (`idtrack: ros__parameters: ...`): `scan_topic`, `people_topic`,
-    /// `config` (a pipeline TOML, see `idtrack config default`).
+    /// A ROS 2 parameter file (`idtrack: ros__parameters: ...`): `scan_topic`, `odom_topic`,
+    /// `tf_topic`, `tf_static_topic`, `people_topic`, `diagnostics_topic`, `config` (a pipeline
+    /// TOML, see `idtrack config default`), `fixed_frame`, `base_frame`.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Rename a topic, ROS style: `/scan:=/front/scan` (repeatable; after the parameter file).
@@ -29,21 +30,40 @@ pub struct NodeArgs {
 pub fn run(a: NodeArgs) -> Result<()> {
     let mut settings = NodeSettings::load(a.params.as_deref())?;
     settings.remap(&a.remap)?;
-    let pipeline = match &settings.config {
+    let mut pipeline = match &settings.config {
         Some(p) => PipelineConfig::load(p)?,
         None => PipelineConfig::default(),
     };
+    settings.apply_frames(&mut pipeline);
     let timeout = a.timeout_s.map(Duration::from_secs_f64);
     let domain_id = idtrack_ros2::domain_id_from_env()?;
     if pipeline.follow.mode != FollowKind::Off {
         eprintln!("warning: follow.mode is set, but the node publishes no /cmd_vel yet");
     }
+    let f = &pipeline.frames;
+    let people_frame = if f.fixed_frame.is_empty() {
+        format!(
+            "the odometry frame of {}, else the scan's",
+            settings.odom_topic
+        )
+    } else {
+        format!(
+            "{} from {}, else the scan's",
+            f.fixed_frame, settings.tf_topic
+        )
+    };
     eprintln!(
-        "idtrack node: domain {domain_id}, ROS 2 {} discovery, {} -> {} (scan frame), config {}, \
-         fusion {} (laser only: people stay anonymous)",
+        "idtrack node: domain {domain_id}, ROS 2 {} discovery, {} + {} + {} + {} -> {} \
+         ({people_frame}) + {}, base frame {}, config {}, fusion {} (laser only: people stay \
+         anonymous)",
         idtrack_ros2::ros_distro(),
         settings.scan_topic,
+        settings.odom_topic,
+        settings.tf_topic,
+        settings.tf_static_topic,
         settings.people_topic,
+        settings.diagnostics_topic,
+        f.base_frame,
         settings
             .config
             .as_ref()

@@ -223,6 +223,19 @@ impl Pipeline {
         &self.frames
     }
 
+    /// The base pose in the fixed (odometry) frame as of the latest message (`None` before any
+    /// odometry or fixed-frame pose). Right after a scan it is the pose the scan was tracked
+    /// with, so it maps that scan's base-frame people into the fixed frame exactly.
+    pub fn base_pose(&self) -> Option<Pose2D> {
+        self.odom
+    }
+
+    /// The laser mount in use: the configured one, or the transform tree's once found
+    /// (`mounts.laser_from_tf`).
+    pub fn laser_mount(&self) -> SensorMount {
+        self.laser_mount
+    }
+
     /// One message. On a laser scan with following on, the command.
     pub fn on_message(&mut self, msg: &SensorMessage) -> Option<FollowCommand> {
         match msg {

@@ -23,6 +23,19 @@ pub struct Counts {
     /// Beams without a return (NaN, infinite, zero or outside the range limits): dropped by the
     /// tracker, their scans used.
     pub beams_without_return: u64,
+    /// Messages taken from the odometry topic, usable or not.
+    pub odometry_received: u64,
+    /// Odometry messages skipped: undecodable, a bad stamp, an empty frame, a non-finite pose or
+    /// twist, a quaternion tf2 would refuse.
+    pub bad_odometry: u64,
+    /// Messages taken from `/tf` and `/tf_static`.
+    pub tf_messages: u64,
+    /// Transforms passed to the pipeline.
+    pub transforms: u64,
+    /// Transforms skipped (an empty or equal frame name, a non-finite number, a quaternion off
+    /// unit length, a bad stamp), or whole messages that did not decode.
+    pub bad_transforms: u64,
+    /// `People` and `DiagnosticArray` messages DDS refused to send.
     pub publish_errors: u64,
 }
 
@@ -38,7 +51,8 @@ impl std::fmt::Display for Counts {
         write!(
             f,
             "{} scans received, {} People published, {} skipped ({} undecodable, {} empty, {} bad \
-             stamp, {} bad fields, {} tracker errors), {} beams without return, {} publish errors",
+             stamp, {} bad fields, {} tracker errors), {} beams without return, {} odometry \
+             messages ({} skipped), {} transforms ({} skipped), {} publish errors",
             self.scans_received,
             self.people_published,
             self.skipped(),
@@ -48,6 +62,10 @@ impl std::fmt::Display for Counts {
             self.bad_fields,
             self.tracker_errors,
             self.beams_without_return,
+            self.odometry_received,
+            self.bad_odometry,
+            self.transforms,
+            self.bad_transforms,
             self.publish_errors
         )
     }

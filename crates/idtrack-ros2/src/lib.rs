@@ -1,18 +1,22 @@
 //! idtrack as a live ROS 2 node, in pure Rust: DDS through `ros2-client` on RustDDS, so no ROS
 //! install is needed, and it talks to ROS 2 nodes on Cyclone DDS or Fast DDS.
 //!
-//! This first slice runs the pipeline laser only: it subscribes `sensor_msgs/msg/LaserScan` on
-//! `/scan` (best effort, as sensor drivers publish) and answers each usable scan with one
-//! `people_msgs/msg/People` on `/people`, stamped with the scan's stamp and in the scan's frame.
-//! Topics and the pipeline config come from a ROS 2 parameter file and remappings
-//! ([`params`]); bad input is skipped and counted ([`Counts`]).
+//! This slice runs the pipeline laser only: it subscribes `sensor_msgs/msg/LaserScan` on
+//! `/scan` (best effort, as sensor drivers publish), `nav_msgs/msg/Odometry` on `/odom` and
+//! `tf2_msgs/msg/TFMessage` on `/tf` and `/tf_static`, and answers each usable scan with one
+//! `people_msgs/msg/People` on `/people`, stamped with the scan's stamp, in the odometry (or
+//! fixed) frame once there is odometry, else in the scan's frame. `/diagnostics` reports the
+//! counts once a second. Topics and the pipeline config come from a ROS 2 parameter file and
+//! remappings ([`params`]); bad input is skipped and counted ([`Counts`]).
 //!
 //! * [`msg`]: the messages, hand-written serde structs in ROS 2 wire order;
-//! * [`handler`]: one scan through the pipeline to its answer (no DDS);
-//! * [`people_out`]: the answer as `People`, moved from the base into the laser frame;
+//! * [`handler`]: messages through the pipeline, each scan to its answer (no DDS);
+//! * [`people_out`]: the answer as `People`, placed in the output frame;
+//! * [`diagnostics`]: the `/diagnostics` report;
 //! * [`live`]: the DDS loop.
 
 pub mod counts;
+pub mod diagnostics;
 pub mod handler;
 pub mod live;
 pub mod msg;

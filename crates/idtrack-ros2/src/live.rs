@@ -1,16 +1,20 @@
-//! The node over DDS: subscribe the scans, answer each with `People`, until stopped.
+//! The node over DDS: subscribe scans, odometry and transforms, answer each scan with `People`,
+//! report on `/diagnostics`, until stopped.
 
 use crate::counts::Counts;
-use crate::handler::ScanHandler;
-use crate::msg::{LaserScan, People};
+use crate::diagnostics::Reporter;
+use crate::handler::{Handler, Input};
+use crate::msg::{DiagnosticArray, LaserScan, Odometry, People, TfMessage, Time};
 use crate::params::{NodeSettings, NODE_NAME};
 use anyhow::{Context as _, Result};
 use idtrack_pipeline::PipelineConfig;
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{
-    Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions, QosProfile,
+    Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
+    QosProfile, Subscription,
 };
+use serde::{de::DeserializeOwned, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -18,6 +22,8 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Clone)]
 pub struct RunOptions {
     pub settings: NodeSettings,
+    /// The pipeline config, the node's frame parameters already applied
+    /// ([`NodeSettings::apply_frames`]).
     pub pipeline: PipelineConfig,
     pub domain_id: u16,
     /// Stop after answering this many scans.
@@ -44,19 +50,32 @@ pub fn people_type() -> MessageTypeName {
     MessageTypeName::new("people_msgs", "People")
 }
 
+/// How often `/diagnostics` is published, wall clock (as `diagnostic_updater`'s default).
+pub const DIAGNOSTICS_PERIOD: Duration = Duration::from_secs(1);
+
 /// The sensor-data QoS of `rclcpp::SensorDataQoS` (best effort, volatile), with a deeper queue
-/// than its 5 so a burst between two polls is not lost.
-fn scan_qos() -> QosProfile {
-    QosProfile::subscription_default().history(History::KeepLast { depth: 16 })
+/// than its 5 so a burst between two polls is not lost. A best-effort reader also matches
+/// reliable writers (most odometry publishers).
+fn sensor_qos(depth: usize) -> QosProfile {
+    QosProfile::subscription_default().history(History::KeepLast { depth })
 }
 
 /// ROS 2's default QoS (reliable, volatile, keep last 10), which Nav2's and HuNavSim's
-/// subscribers use.
-fn people_qos() -> QosProfile {
+/// subscribers and `diagnostic_aggregator` use.
+fn default_qos() -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::DEFAULT)
         .durability(Durability::Volatile)
         .history(History::KeepLast { depth: 10 })
+}
+
+/// tf2's static listener QoS: reliable, transient local, keep last 100, so mounts latched
+/// before the node started are delivered to it.
+fn tf_static_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 100 })
 }
 
 /// `ROS_DOMAIN_ID` (0 when unset or empty), as ROS 2 reads it: 0 to 232.
@@ -71,10 +90,57 @@ pub fn domain_id_from_env() -> Result<u16> {
     }
 }
 
+fn topic_name(t: &str) -> Result<Name> {
+    Name::parse(t).map_err(|e| anyhow::anyhow!("topic `{t}`: {e:?}"))
+}
+
+fn subscribe<M: DeserializeOwned + 'static>(
+    node: &mut Node,
+    topic: &str,
+    ty: MessageTypeName,
+    qos: QosProfile,
+) -> Result<Subscription<M>> {
+    let t = node
+        .create_topic(&topic_name(topic)?, ty, &qos)
+        .with_context(|| format!("topic {topic}"))?;
+    node.create_subscription::<M>(&t, None)
+        .with_context(|| format!("subscribing {topic}"))
+}
+
+fn publisher<M: Serialize>(
+    node: &mut Node,
+    topic: &str,
+    ty: MessageTypeName,
+) -> Result<Publisher<M>> {
+    let t = node
+        .create_topic(&topic_name(topic)?, ty, &default_qos())
+        .with_context(|| format!("topic {topic}"))?;
+    node.create_publisher::<M>(&t, None)
+        .with_context(|| format!("publishing {topic}"))
+}
+
+/// Takes what `sub` holds, each through `f` (a decode error as `Err`), until it is empty or
+/// `f` says stop. Bounded: a reader error that did not consume its sample cannot spin forever.
+fn drain<M: DeserializeOwned + 'static>(
+    sub: &Subscription<M>,
+    mut f: impl FnMut(Result<M, String>) -> bool,
+) {
+    for _ in 0..10_000 {
+        let go_on = match sub.take() {
+            Ok(None) => return,
+            Ok(Some((m, _info))) => f(Ok(m)),
+            Err(e) => f(Err(format!("{e:?}"))),
+        };
+        if !go_on {
+            return;
+        }
+    }
+}
+
 /// Runs the node until `stop` is set, `max_scans` scans are answered or `timeout` passes.
 pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
     let s = &opts.settings;
-    let mut handler = ScanHandler::new(&opts.pipeline, &s.scan_topic)?;
+    let mut handler = Handler::new(&opts.pipeline, s)?;
     let ctx = Context::with_options(ContextOptions::new().domain_id(opts.domain_id))
         .with_context(|| format!("starting DDS on domain {}", opts.domain_id))?;
     let mut node = ctx
@@ -83,68 +149,106 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
             NodeOptions::new().enable_rosout(false),
         )
         .context("creating the node")?;
-    let name = |t: &str| Name::parse(t).map_err(|e| anyhow::anyhow!("topic `{t}`: {e:?}"));
-    let scan_topic = node
-        .create_topic(&name(&s.scan_topic)?, laser_scan_type(), &scan_qos())
-        .with_context(|| format!("topic {}", s.scan_topic))?;
-    let mut scans = node
-        .create_subscription::<LaserScan>(&scan_topic, None)
-        .with_context(|| format!("subscribing {}", s.scan_topic))?;
-    let people_topic = node
-        .create_topic(&name(&s.people_topic)?, people_type(), &people_qos())
-        .with_context(|| format!("topic {}", s.people_topic))?;
-    let people = node
-        .create_publisher::<People>(&people_topic, None)
-        .with_context(|| format!("publishing {}", s.people_topic))?;
+    let mut scans: Subscription<LaserScan> =
+        subscribe(&mut node, &s.scan_topic, laser_scan_type(), sensor_qos(16))?;
+    let mut odom: Subscription<Odometry> = subscribe(
+        &mut node,
+        &s.odom_topic,
+        MessageTypeName::new("nav_msgs", "Odometry"),
+        sensor_qos(32),
+    )?;
+    let tf_type = || MessageTypeName::new("tf2_msgs", "TFMessage");
+    let mut tf: Subscription<TfMessage> =
+        subscribe(&mut node, &s.tf_topic, tf_type(), sensor_qos(100))?;
+    let mut tf_static: Subscription<TfMessage> =
+        subscribe(&mut node, &s.tf_static_topic, tf_type(), tf_static_qos())?;
+    let people: Publisher<People> = publisher(&mut node, &s.people_topic, people_type())?;
+    let diagnostics: Publisher<DiagnosticArray> = publisher(
+        &mut node,
+        &s.diagnostics_topic,
+        MessageTypeName::new("diagnostic_msgs", "DiagnosticArray"),
+    )?;
 
     let mut poll = Poll::new().context("poll")?;
-    poll.registry()
-        .register(&mut scans, Token(0), Interest::READABLE)
+    let reg = poll.registry();
+    reg.register(&mut scans, Token(0), Interest::READABLE)
+        .context("poll")?;
+    reg.register(&mut odom, Token(1), Interest::READABLE)
+        .context("poll")?;
+    reg.register(&mut tf, Token(2), Interest::READABLE)
+        .context("poll")?;
+    reg.register(&mut tf_static, Token(3), Interest::READABLE)
         .context("poll")?;
     let mut events = Events::with_capacity(8);
     let start = Instant::now();
+    let mut reporter = Reporter::new(start, DIAGNOSTICS_PERIOD);
+    let report = |h: &mut Handler, r: &mut Reporter| {
+        let stamp = h.last_scan_stamp.map_or(Time::default(), Time::from_stamp);
+        let msg = r.report(Instant::now(), h.snapshot(), stamp, &h.people_frame);
+        if diagnostics.publish(msg).is_err() {
+            h.counts.publish_errors += 1;
+        }
+    };
+    let done = |h: &Handler| {
+        opts.max_scans
+            .is_some_and(|n| h.counts.people_published >= n)
+    };
     let stopped_by = loop {
         if stop.load(Ordering::Relaxed) {
             break "signal";
         }
-        if opts
-            .max_scans
-            .is_some_and(|n| handler.counts.people_published >= n)
-        {
+        if done(&handler) {
             break "max-scans";
         }
         if opts.timeout.is_some_and(|t| start.elapsed() >= t) {
             break "timeout";
         }
-        // Short waits, so a signal or the timeout is seen promptly; the subscription is
-        // edge-triggered, so each wake-up takes everything that is there.
+        if reporter.due(Instant::now()) {
+            report(&mut handler, &mut reporter);
+        }
+        // Short waits, so a signal, the timeout and the report are seen promptly; the
+        // subscriptions are edge-triggered, so each wake-up takes everything that is there.
         if let Err(e) = poll.poll(&mut events, Some(Duration::from_millis(50))) {
             if e.kind() != std::io::ErrorKind::Interrupted {
                 return Err(e).context("poll");
             }
         }
-        // A bounded drain: a reader error that did not consume its sample cannot spin forever.
-        for _ in 0..10_000 {
-            match scans.take() {
-                Ok(None) => break,
-                Ok(Some((scan, _info))) => {
+        // Frames first, so a scan uses the odometry and mounts that came with it.
+        for (sub, input) in [(&tf_static, Input::TfStatic), (&tf, Input::Tf)] {
+            drain(sub, |m| {
+                match m {
+                    Ok(m) => handler.on_tf(&m, input),
+                    Err(e) => handler.undecodable(input, &e),
+                }
+                true
+            });
+        }
+        drain(&odom, |m| {
+            match m {
+                Ok(m) => handler.on_odometry(&m),
+                Err(e) => handler.undecodable(Input::Odometry, &e),
+            }
+            true
+        });
+        drain(&scans, |m| {
+            match m {
+                Ok(scan) => {
                     if let Some(msg) = handler.on_scan(&scan) {
                         match people.publish(msg) {
                             Ok(()) => handler.counts.people_published += 1,
                             Err(_) => handler.counts.publish_errors += 1,
                         }
                     }
-                    if opts
-                        .max_scans
-                        .is_some_and(|n| handler.counts.people_published >= n)
-                    {
-                        break;
-                    }
                 }
-                Err(e) => handler.undecodable(&format!("{e:?}")),
+                Err(e) => handler.undecodable(Input::Scan, &e),
             }
-        }
+            !done(&handler)
+        });
     };
+    // A last report with the final totals, and a moment for DDS to deliver it (and the last
+    // People) to reliable subscribers before the participant goes.
+    report(&mut handler, &mut reporter);
+    std::thread::sleep(Duration::from_millis(300));
     Ok(RunSummary {
         counts: handler.counts,
         stopped_by,

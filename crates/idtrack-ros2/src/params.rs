@@ -2,9 +2,13 @@
 //! remappings (`/scan:=/front/scan`), over the defaults.
 //!
 //! Parameters, with nested maps read as dotted names as ROS 2 does:
-//! * `scan_topic` (default `/scan`), `people_topic` (default `/people`);
+//! * topics: `scan_topic` (default `/scan`), `odom_topic` (`/odom`), `tf_topic` (`/tf`),
+//!   `tf_static_topic` (`/tf_static`), `people_topic` (`/people`), `diagnostics_topic`
+//!   (`/diagnostics`);
 //! * `config`: a pipeline TOML file (`idtrack config default`), relative to the parameter file's
 //!   folder; default: the built-in config;
+//! * `fixed_frame`, `base_frame`: the pipeline's `[frames]` names (default: the config's, `""`
+//!   and `base_link`): with a fixed frame the base pose comes from `/tf`, else from `/odom`;
 //! * `use_sim_time`: accepted (launch files add it) and without effect: the node's only clock is
 //!   the stamps of its scans.
 //!
@@ -38,22 +42,80 @@ pub enum ParamsError {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct NodeSettings {
     pub scan_topic: String,
+    pub odom_topic: String,
+    pub tf_topic: String,
+    pub tf_static_topic: String,
     pub people_topic: String,
+    pub diagnostics_topic: String,
     /// The pipeline's TOML file (`None`: the built-in defaults).
     pub config: Option<PathBuf>,
+    /// `[frames] fixed_frame` and `base_frame` over the config's (`None`: the config's).
+    pub fixed_frame: Option<String>,
+    pub base_frame: Option<String>,
 }
 
 impl Default for NodeSettings {
     fn default() -> Self {
         NodeSettings {
             scan_topic: "/scan".into(),
+            odom_topic: "/odom".into(),
+            tf_topic: "/tf".into(),
+            tf_static_topic: "/tf_static".into(),
             people_topic: "/people".into(),
+            diagnostics_topic: "/diagnostics".into(),
             config: None,
+            fixed_frame: None,
+            base_frame: None,
         }
     }
 }
 
+/// The topic parameters, by name.
+const TOPICS: [&str; 6] = [
+    "scan_topic",
+    "odom_topic",
+    "tf_topic",
+    "tf_static_topic",
+    "people_topic",
+    "diagnostics_topic",
+];
+
 impl NodeSettings {
+    /// The topic parameter `name` (one of [`TOPICS`]).
+    fn topic_mut(&mut self, name: &str) -> Option<&mut String> {
+        Some(match name {
+            "scan_topic" => &mut self.scan_topic,
+            "odom_topic" => &mut self.odom_topic,
+            "tf_topic" => &mut self.tf_topic,
+            "tf_static_topic" => &mut self.tf_static_topic,
+            "people_topic" => &mut self.people_topic,
+            "diagnostics_topic" => &mut self.diagnostics_topic,
+            _ => return None,
+        })
+    }
+
+    /// Every topic, as `(parameter, name)`, in [`TOPICS`] order.
+    pub fn topics(&self) -> [(&'static str, &str); 6] {
+        [
+            (TOPICS[0], &self.scan_topic),
+            (TOPICS[1], &self.odom_topic),
+            (TOPICS[2], &self.tf_topic),
+            (TOPICS[3], &self.tf_static_topic),
+            (TOPICS[4], &self.people_topic),
+            (TOPICS[5], &self.diagnostics_topic),
+        ]
+    }
+
+    /// The pipeline config with the node's frame parameters over its `[frames]`.
+    pub fn apply_frames(&self, cfg: &mut idtrack_pipeline::PipelineConfig) {
+        if let Some(f) = &self.fixed_frame {
+            cfg.frames.fixed_frame = f.clone();
+        }
+        if let Some(b) = &self.base_frame {
+            cfg.frames.base_frame = b.clone();
+        }
+    }
+
     /// The defaults with the parameters of `file` (`None`: none).
     pub fn load(file: Option<&Path>) -> Result<NodeSettings, ParamsError> {
         let mut s = NodeSettings::default();
@@ -129,9 +191,16 @@ impl NodeSettings {
             message: message.into(),
         };
         let string = || v.as_str().ok_or_else(|| err("expected a string"));
+        if TOPICS.contains(&key) {
+            let t = topic(string()?).map_err(|m| err(&m))?;
+            if let Some(field) = self.topic_mut(key) {
+                *field = t;
+            }
+            return Ok(());
+        }
         match key {
-            "scan_topic" => self.scan_topic = topic(string()?).map_err(|m| err(&m))?,
-            "people_topic" => self.people_topic = topic(string()?).map_err(|m| err(&m))?,
+            "fixed_frame" => self.fixed_frame = Some(frame(string()?, true).map_err(|m| err(&m))?),
+            "base_frame" => self.base_frame = Some(frame(string()?, false).map_err(|m| err(&m))?),
             "config" => {
                 let p = Path::new(string()?);
                 let dir = file.parent().unwrap_or(Path::new(""));
@@ -145,9 +214,10 @@ impl NodeSettings {
                 v.as_bool().ok_or_else(|| err("expected true or false"))?;
             }
             _ => {
-                return Err(err(
-                    "unknown parameter (known: scan_topic, people_topic, config, use_sim_time)",
-                ))
+                return Err(err(&format!(
+                    "unknown parameter (known: {}, config, fixed_frame, base_frame, use_sim_time)",
+                    TOPICS.join(", ")
+                )))
             }
         }
         Ok(())
@@ -167,15 +237,21 @@ impl NodeSettings {
             let to = topic(to).map_err(err)?;
             let from = topic(from).map_err(err)?;
             let defaults = NodeSettings::default();
-            if from == self.scan_topic || from == defaults.scan_topic {
-                self.scan_topic = to;
-            } else if from == self.people_topic || from == defaults.people_topic {
-                self.people_topic = to;
-            } else {
-                return Err(err(format!(
-                    "the node has no topic `{from}` (its topics: {}, {})",
-                    self.scan_topic, self.people_topic
-                )));
+            let hit = self
+                .topics()
+                .iter()
+                .zip(defaults.topics())
+                .find(|((_, now), (_, default))| *now == from || *default == from)
+                .map(|((param, _), _)| *param);
+            match hit.and_then(|param| self.topic_mut(param)) {
+                Some(field) => *field = to,
+                None => {
+                    let names: Vec<&str> = self.topics().iter().map(|(_, n)| *n).collect();
+                    return Err(err(format!(
+                        "the node has no topic `{from}` (its topics: {})",
+                        names.join(", ")
+                    )));
+                }
             }
         }
         Ok(())
@@ -192,6 +268,20 @@ fn topic(name: &str) -> Result<String, String> {
     };
     ros2_client::Name::parse(&abs).map_err(|e| format!("`{name}` is not a topic name: {e:?}"))?;
     Ok(abs)
+}
+
+/// A frame name for the transform tree: not starting with `/` (tf2 refuses those); empty only
+/// where `may_be_empty` (no fixed frame: odometry messages give the pose).
+fn frame(name: &str, may_be_empty: bool) -> Result<String, String> {
+    if name.is_empty() && !may_be_empty {
+        return Err("expected a frame name, got an empty string".into());
+    }
+    if name.starts_with('/') || name.chars().any(char::is_whitespace) {
+        return Err(format!(
+            "`{name}` is not a tf2 frame name (no leading `/`, no spaces)"
+        ));
+    }
+    Ok(name.into())
 }
 
 /// `(dotted key, value)` of every leaf under `v`; a key whose value is neither a scalar, a list
@@ -254,6 +344,48 @@ mod tests {
     }
 
     #[test]
+    fn every_topic_and_the_frames_are_parameters() {
+        let s = load(
+            "idtrack:\n  ros__parameters:\n    odom_topic: /wheel/odom\n    tf_topic: tf2\n    \
+             tf_static_topic: /robot/tf_static\n    diagnostics_topic: /diag\n    \
+             fixed_frame: odom\n    base_frame: base_footprint\n",
+        )
+        .unwrap();
+        assert_eq!(
+            s.topics(),
+            [
+                ("scan_topic", "/scan"),
+                ("odom_topic", "/wheel/odom"),
+                ("tf_topic", "/tf2"),
+                ("tf_static_topic", "/robot/tf_static"),
+                ("people_topic", "/people"),
+                ("diagnostics_topic", "/diag"),
+            ]
+        );
+        let mut cfg = idtrack_pipeline::PipelineConfig::default();
+        NodeSettings::default().apply_frames(&mut cfg);
+        assert_eq!(cfg.frames, idtrack_pipeline::FramesConfig::default());
+        s.apply_frames(&mut cfg);
+        assert_eq!(
+            (
+                cfg.frames.fixed_frame.as_str(),
+                cfg.frames.base_frame.as_str()
+            ),
+            ("odom", "base_footprint")
+        );
+        // No fixed frame is allowed (odometry messages then); no base frame is not.
+        let s = load("idtrack:\n  ros__parameters:\n    fixed_frame: ''\n").unwrap();
+        assert_eq!(s.fixed_frame.as_deref(), Some(""));
+        for bad in ["base_frame: ''", "fixed_frame: /odom", "base_frame: 3"] {
+            let e = load(&format!("idtrack:\n  ros__parameters:\n    {bad}\n"))
+                .unwrap_err()
+                .to_string();
+            let key = bad.split(':').next().unwrap();
+            assert!(e.contains(&format!("`{key}`")), "{e}");
+        }
+    }
+
+    #[test]
     fn unknown_or_mistyped_parameters_name_the_file_and_the_key() {
         let e = load("idtrack:\n  ros__parameters:\n    scan_topc: /scan\n")
             .unwrap_err()
@@ -303,9 +435,26 @@ mod tests {
             .unwrap();
         assert_eq!(s.scan_topic, "/front/scan");
         assert_eq!(s.people_topic, "/social/people");
-        let e = s.remap(&["/odom:=/x".into()]).unwrap_err().to_string();
+        s.remap(&[
+            "/odom:=/wheel/odom".into(),
+            "/tf_static:=/r/tf_static".into(),
+        ])
+        .unwrap();
+        s.remap(&["/wheel/odom:=/odom2".into(), "tf:=/r/tf".into()])
+            .unwrap();
+        s.remap(&["/diagnostics:=/r/diagnostics".into()]).unwrap();
+        assert_eq!(
+            (
+                s.odom_topic.as_str(),
+                s.tf_topic.as_str(),
+                s.tf_static_topic.as_str(),
+                s.diagnostics_topic.as_str()
+            ),
+            ("/odom2", "/r/tf", "/r/tf_static", "/r/diagnostics")
+        );
+        let e = s.remap(&["/cmd_vel:=/x".into()]).unwrap_err().to_string();
         assert!(
-            e.contains("/odom:=/x") && e.contains("no topic `/odom`"),
+            e.contains("/cmd_vel:=/x") && e.contains("no topic `/cmd_vel`"),
             "{e}"
         );
         let e = s.remap(&["/scan=/x".into()]).unwrap_err().to_string();

@@ -1,7 +1,9 @@
 //! `idtrack node` against a ROS 2 peer nobody here wrote: Cyclone DDS (PyPI `cyclonedds`)
-//! publishes the leg_tracker demo's scans on `rt/scan` and records `rt/people`
-//! (scripts/ros2_peer.py). Every scan must be answered once, with the tracks `track-bag` finds in
-//! the same scans; bad input must be skipped and counted.
+//! publishes the leg_tracker demo's scans on `rt/scan`, a latched laser mount on `rt/tf_static`
+//! and a base pose on `rt/odom`, and records `rt/people` and `rt/diagnostics`
+//! (scripts/ros2_peer.py). Every scan must be answered once, in the odometry frame, with the
+//! tracks `track-bag` finds in the same scans moved by that mount and pose; bad input must be
+//! skipped and counted, on `/diagnostics` too.
 
 use crate::common::{failed, idtrack, succeeded};
 use idtrack_core::SensorMessage;
@@ -75,16 +77,24 @@ fn write_scans(bag: &Path, out: &Path) -> Vec<i64> {
     stamps
 }
 
+/// The laser's mount on `base_link` the peer latches on `/tf_static` (x, y, z, yaw): not the
+/// config's, so the answers show that the node took it.
+const MOUNT: [f64; 4] = [0.3, -0.05, 0.35, 0.1];
+/// The base pose in `odom` the peer sends (x, y, yaw): a quarter turn and whole cells of the
+/// tracker's 0.1 m static-structure grid (which lives in the odometry frame), so the grid maps
+/// cell to cell and the tracks equal those `track-bag` finds with the robot at the origin.
+const ODOM: [f64; 3] = [2.0, -1.0, std::f64::consts::FRAC_PI_2];
+
 /// `track-bag`'s rows by stamp: `(track id, x, y)`, laser frame.
 fn reference(bag: &Path, dir: &Path) -> BTreeMap<i64, Vec<(u64, f64, f64)>> {
     let csv = dir.join("reference.csv");
-    // The node's default laser mount (the pipeline's), so both trackers see the same base frame.
-    let m = idtrack_pipeline::PipelineConfig::default().mounts.laser;
+    // The mount the node gets from /tf_static, so both trackers see the same base frame.
+    let [x, y, z, yaw] = MOUNT;
     let out = idtrack()
         .arg("track-bag")
         .arg(bag)
         .arg("--laser-mount")
-        .arg(format!("{},{},{},{},{}", m.x, m.y, m.z, m.yaw, m.pitch))
+        .arg(format!("{x},{y},{z},{yaw},0"))
         .arg("--out")
         .arg(&csv)
         .output()
@@ -102,8 +112,33 @@ fn reference(bag: &Path, dir: &Path) -> BTreeMap<i64, Vec<(u64, f64, f64)>> {
     by_stamp
 }
 
+/// A laser-frame point in `odom`: through the mount into the base frame, then by the pose.
+fn laser_to_odom(x: f64, y: f64) -> (f64, f64) {
+    let (s, c) = MOUNT[3].sin_cos();
+    let (bx, by) = (MOUNT[0] + c * x - s * y, MOUNT[1] + s * x + c * y);
+    let (s, c) = ODOM[2].sin_cos();
+    (ODOM[0] + c * bx - s * by, ODOM[1] + s * bx + c * by)
+}
+
+/// The values of a `/diagnostics` report, as numbers.
+fn report_value(d: &serde_json::Value, key: &str) -> u64 {
+    d["values"][key]
+        .as_str()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("report without `{key}`: {d}"))
+}
+
+/// Report totals that count something dropped: a period in which one rose must be WARN.
+const DROPPED: [&str; 5] = [
+    "scans skipped",
+    "odometry skipped",
+    "transforms skipped",
+    "tf lookups failed",
+    "publish errors",
+];
+
 #[test]
-fn node_answers_every_scan_of_a_cyclone_dds_peer_with_the_track_bag_tracks() {
+fn node_answers_every_scan_of_a_cyclone_dds_peer_with_the_track_bag_tracks_in_the_odom_frame() {
     let Some(python) = cyclonedds_python() else {
         return;
     };
@@ -140,6 +175,10 @@ fn node_answers_every_scan_of_a_cyclone_dds_peer_with_the_track_bag_tracks() {
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/ros2_peer.py"))
         .args(["--domain", &domain.to_string(), "--scans"])
         .arg(&scans)
+        .arg("--mount")
+        .arg(MOUNT.map(|v| v.to_string()).join(","))
+        .arg("--odom")
+        .arg(ODOM.map(|v| v.to_string()).join(","))
         .arg("--out")
         .arg(&people)
         .output()
@@ -162,17 +201,20 @@ fn node_answers_every_scan_of_a_cyclone_dds_peer_with_the_track_bag_tracks() {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    let (summary, got) = lines.split_last().unwrap();
+    let (summary, log) = lines.split_last().unwrap();
     let summary = &summary["summary"];
     assert_eq!(summary["scans_sent"], n);
     assert_eq!(summary["missing"], 0, "{summary}");
     assert_eq!(summary["all_nan_answered"], true, "{summary}");
+    assert_eq!(summary["final_report_seen"], true, "{summary}");
+    let (reports, got): (Vec<&serde_json::Value>, Vec<&serde_json::Value>) =
+        log.iter().partition(|m| m.get("diagnostics").is_some());
     // One answer per good scan, the all-NaN one included; none for the bad input.
     assert_eq!(got.len() as u64, n + 1, "{summary}");
     let mut answers: BTreeMap<i64, Vec<&serde_json::Value>> = BTreeMap::new();
     for m in got {
         let ns = m["sec"].as_i64().unwrap() * 1_000_000_000 + m["nanosec"].as_i64().unwrap();
-        assert_eq!(m["frame_id"], "laser");
+        assert_eq!(m["frame_id"], "odom", "odometry came before the first scan");
         answers.entry(ns).or_default().push(m);
     }
     let mut max_diff = 0.0f64;
@@ -197,7 +239,17 @@ fn node_answers_every_scan_of_a_cyclone_dds_peer_with_the_track_bag_tracks() {
                 )
             })
             .collect();
-        let mut theirs = want.get(ns).cloned().unwrap_or_default();
+        let mut theirs: Vec<(u64, f64, f64)> = want
+            .get(ns)
+            .map(|v| {
+                v.iter()
+                    .map(|&(id, x, y)| {
+                        let (ox, oy) = laser_to_odom(x, y);
+                        (id, ox, oy)
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
         mine.sort_by_key(|t| t.0);
         theirs.sort_by_key(|t| t.0);
         let ids = |v: &[(u64, f64, f64)]| v.iter().map(|t| t.0).collect::<Vec<_>>();
@@ -207,11 +259,18 @@ fn node_answers_every_scan_of_a_cyclone_dds_peer_with_the_track_bag_tracks() {
             compared += 1;
         }
     }
-    // track-bag writes 4 decimals.
-    assert!(max_diff <= 5.1e-5, "max position difference {max_diff} m");
+    // track-bag writes 4 decimals: an error of up to 5e-5 m on each laser-frame coordinate,
+    // turned by the mount's and the pose's yaw, is up to 5e-5 (|cos| + |sin|) on each odom one.
+    let (s, c) = (MOUNT[3] + ODOM[2]).sin_cos();
+    let tolerance = 5e-5 * (s.abs() + c.abs()) + 1e-6;
+    assert!(
+        max_diff <= tolerance,
+        "max position difference {max_diff} m (tolerance {tolerance} m)"
+    );
     assert!(compared > 500, "only {compared} tracks compared");
     eprintln!(
-        "node interop: {n} scans, {compared} tracks equal to track-bag within {max_diff:.2e} m"
+        "node interop: {n} scans, {compared} tracks equal to track-bag (moved into odom) within \
+         {max_diff:.2e} m"
     );
     assert!(
         node_err.contains(&format!(
@@ -221,6 +280,72 @@ fn node_answers_every_scan_of_a_cyclone_dds_peer_with_the_track_bag_tracks() {
             n + 1
         )),
         "{node_err}"
+    );
+    // The pose before the first scan, one before each scan, two bad ones. Best effort: the first
+    // may be lost to discovery (then the one before the first scan still comes first, as every
+    // answer being in `odom` shows); the others were sent long after it.
+    let odom_sent = summary["odometry_sent"].as_u64().unwrap();
+    assert_eq!(odom_sent, n + 3, "{summary}");
+
+    // /diagnostics: the last report has the final totals; each report is WARN exactly when
+    // something was dropped since the one before.
+    let reports: Vec<&serde_json::Value> = reports.iter().map(|r| &r["diagnostics"]).collect();
+    assert!(reports.len() >= 2, "{} reports", reports.len());
+    let last = reports.last().unwrap();
+    assert_eq!(last["name"], "idtrack: tracker");
+    // Odometry gaps: consecutive scans (so odometry messages) further apart than 0.5 s.
+    let gaps = stamps
+        .windows(2)
+        .filter(|w| w[1] - w[0] > 500_000_000)
+        .count() as u64;
+    for (key, want) in [
+        ("scans received", n + 6),
+        ("scans answered", n + 1),
+        ("scans skipped", 5),
+        ("scans skipped: undecodable", 1),
+        ("scans skipped: bad fields", 2),
+        ("people published", n + 1),
+        ("odometry skipped", 2),
+        ("odometry gaps", gaps),
+        ("odometry jumps", 0),
+        ("transforms", 2),
+        ("transforms skipped", 2),
+        ("tf lookups failed", 0),
+        ("publish errors", 0),
+    ] {
+        assert_eq!(report_value(last, key), want, "{key}: {last}");
+    }
+    assert_eq!(last["values"]["people frame"], "odom", "{last}");
+    report_value(last, "legs on static structure");
+    // The all-NaN scan's: the peer stamps its bad input from the second after the last scan's.
+    let last_stamp = (stamps.last().unwrap().div_euclid(1_000_000_000) + 6) * 1_000_000_000;
+    assert_eq!(
+        last["sec"].as_i64().unwrap() * 1_000_000_000 + last["nanosec"].as_i64().unwrap(),
+        last_stamp,
+        "stamped with the newest scan"
+    );
+    let odom_got = report_value(last, "odometry messages");
+    assert!(
+        (n + 2..=odom_sent).contains(&odom_got),
+        "{odom_got} of {odom_sent} odometry messages received"
+    );
+    assert!(
+        node_err.contains(&format!(
+            "{odom_got} odometry messages (2 skipped), 2 transforms (2 skipped), 0 publish errors"
+        )),
+        "{node_err}"
+    );
+    let mut warned = 0;
+    for w in reports.windows(2) {
+        let rose = DROPPED
+            .iter()
+            .any(|k| report_value(w[1], k) > report_value(w[0], k));
+        assert_eq!(w[1]["level"], if rose { 1 } else { 0 }, "{}", w[1]);
+        warned += rose as usize;
+    }
+    assert!(
+        warned >= 1 && reports[0]["level"] == 0,
+        "the bad input made a WARN report: {reports:?}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -259,12 +384,12 @@ fn node_refuses_unknown_parameters_and_remappings() {
     );
     let err = failed(
         idtrack()
-            .args(["node", "-r", "/odom:=/x"])
+            .args(["node", "-r", "/cmd_vel:=/x"])
             .output()
             .unwrap(),
     );
     assert!(
-        err.contains("/odom:=/x") && err.contains("no topic"),
+        err.contains("/cmd_vel:=/x") && err.contains("no topic"),
         "{err}"
     );
     let mut bad_domain = idtrack();
