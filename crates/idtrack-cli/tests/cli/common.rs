@@ -1,6 +1,7 @@
 //! Helpers shared by the CLI's integration tests: run the built binary and check its exit.
 #![allow(dead_code)] // without the `face` feature the face tests, and some helpers, are left out
 
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// The `idtrack` binary built for these tests.
@@ -42,4 +43,28 @@ pub fn face_models_or_skip(models: &[idtrack_face::models::ModelFile]) -> Option
         }
     }
     Some(())
+}
+
+/// The Python of a test's peer from the environment variable `var` (which scripts/test.sh sets
+/// to a venv it installs), checked by importing `module`; or None after a message, so the test
+/// skips. With `CI=true` a missing peer fails instead.
+pub fn peer_python(var: &str, module: &str, peer: &str) -> Option<PathBuf> {
+    let why = match std::env::var_os(var) {
+        None => format!("{var} is not set (scripts/test.sh installs the {peer} peer)"),
+        Some(p) => {
+            let ok = Command::new(&p)
+                .args(["-c", &format!("import {module}")])
+                .status()
+                .is_ok_and(|s| s.success());
+            if ok {
+                return Some(p.into());
+            }
+            format!("{}: cannot import {module}", Path::new(&p).display())
+        }
+    };
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("the {peer} peer is missing in CI: {why}");
+    }
+    eprintln!("skipping the {peer} interop test: {why}");
+    None
 }

@@ -11,24 +11,28 @@ use std::process::Command;
 /// The Python with `rosbags` (`IDTRACK_ROSBAGS_PYTHON`, which scripts/test.sh sets), or None
 /// after a message, so the test skips; with `CI=true` a missing peer fails instead.
 fn rosbags_python() -> Option<PathBuf> {
-    let why = match std::env::var_os("IDTRACK_ROSBAGS_PYTHON") {
-        None => "IDTRACK_ROSBAGS_PYTHON is not set (scripts/test.sh installs rosbags)".into(),
-        Some(p) => {
-            let ok = Command::new(&p)
-                .args(["-c", "import rosbags.highlevel"])
-                .status()
-                .is_ok_and(|s| s.success());
-            if ok {
-                return Some(p.into());
-            }
-            format!("{}: cannot import rosbags", Path::new(&p).display())
-        }
-    };
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("the rosbags peer is missing in CI: {why}");
-    }
-    eprintln!("skipping the rosbags interop test: {why}");
-    None
+    crate::common::peer_python("IDTRACK_ROSBAGS_PYTHON", "rosbags.highlevel", "rosbags")
+}
+
+/// `idtrack sim --scenario exp1 --duration SECONDS --quiet --out OUT` with `sensors` flags.
+fn sim(out: &Path, seconds: &str, sensors: &str) {
+    succeeded(
+        idtrack()
+            .args([
+                "sim",
+                "--scenario",
+                "exp1",
+                "--duration",
+                seconds,
+                sensors,
+                "--quiet",
+            ])
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap(),
+        "idtrack sim",
+    );
 }
 
 /// Scans and odometry of a recording, as `track-bag` and `identify` read them.
@@ -66,23 +70,7 @@ fn exported_run_reads_the_same_in_idtrack_and_in_rosbags() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run.mcap");
     let (bag, mcap) = (dir.path().join("run.bag"), dir.path().join("run2.mcap"));
-    succeeded(
-        idtrack()
-            .args([
-                "sim",
-                "--scenario",
-                "exp1",
-                "--duration",
-                "3",
-                "--no-images",
-                "--quiet",
-            ])
-            .arg("--out")
-            .arg(&run)
-            .output()
-            .unwrap(),
-        "idtrack sim",
-    );
+    sim(&run, "3", "--no-images");
     let out = succeeded(
         idtrack()
             .arg("export")
@@ -218,23 +206,7 @@ fn exported_run_reads_the_same_in_idtrack_and_in_rosbags() {
 fn export_refuses_to_overwrite_its_input_and_needs_an_output() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run.mcap");
-    succeeded(
-        idtrack()
-            .args([
-                "sim",
-                "--scenario",
-                "exp1",
-                "--duration",
-                "1",
-                "--no-camera",
-                "--quiet",
-            ])
-            .arg("--out")
-            .arg(&run)
-            .output()
-            .unwrap(),
-        "idtrack sim",
-    );
+    sim(&run, "1", "--no-camera");
     let before = std::fs::read(&run).unwrap();
     let e = failed(
         idtrack()

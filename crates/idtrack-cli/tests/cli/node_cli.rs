@@ -15,24 +15,7 @@ use std::time::{Duration, Instant};
 /// The Python with `cyclonedds` (`IDTRACK_CYCLONEDDS_PYTHON`, which scripts/test.sh sets), or
 /// None after a message, so the test skips; with `CI=true` a missing peer fails instead.
 fn cyclonedds_python() -> Option<PathBuf> {
-    let why = match std::env::var_os("IDTRACK_CYCLONEDDS_PYTHON") {
-        None => "IDTRACK_CYCLONEDDS_PYTHON is not set (scripts/test.sh installs cyclonedds)".into(),
-        Some(p) => {
-            let ok = Command::new(&p)
-                .args(["-c", "import cyclonedds"])
-                .status()
-                .is_ok_and(|s| s.success());
-            if ok {
-                return Some(p.into());
-            }
-            format!("{}: cannot import cyclonedds", Path::new(&p).display())
-        }
-    };
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("the Cyclone DDS peer is missing in CI: {why}");
-    }
-    eprintln!("skipping the DDS interop test: {why}");
-    None
+    crate::common::peer_python("IDTRACK_CYCLONEDDS_PYTHON", "cyclonedds", "Cyclone DDS")
 }
 
 fn hex_f32(v: &[f32]) -> String {
