@@ -1,6 +1,7 @@
 //! `idtrack export`: a simulated run as a ROS1 bag and a rosbag2 MCAP file, read back by idtrack
 //! and by a peer nobody here wrote (PyPI `rosbags`, scripts/rosbags_peer.py): the same topics and
-//! counts, the run's scans bit-exact, its odometry, the ROS MD5 sums.
+//! counts, the run's scans bit-exact, its odometry, the ROS MD5 sums; and `track-bag` finds the
+//! same tracks in the run and in its exports.
 
 use crate::common::{failed, idtrack, succeeded};
 use idtrack_core::{LaserScan, Odometry, RunMessage, SensorMessage};
@@ -125,6 +126,29 @@ fn exported_run_reads_the_same_in_idtrack_and_in_rosbags() {
         }
         assert_eq!(tf, odom.len() + 1);
     }
+
+    // `track-bag` finds the same tracks in the run and in both exports.
+    let tracks = |input: &Path| {
+        let csv = dir.path().join(format!(
+            "{}.csv",
+            input.file_name().unwrap().to_string_lossy()
+        ));
+        succeeded(
+            idtrack()
+                .arg("track-bag")
+                .arg(input)
+                .args(["--scan-topic", "/scan", "--out"])
+                .arg(&csv)
+                .output()
+                .unwrap(),
+            "idtrack track-bag",
+        );
+        std::fs::read_to_string(&csv).unwrap()
+    };
+    let from_run = tracks(&run);
+    assert!(from_run.lines().count() > 10, "{from_run}");
+    assert_eq!(tracks(&bag), from_run);
+    assert_eq!(tracks(&mcap), from_run);
 
     let Some(python) = rosbags_python() else {
         return;
