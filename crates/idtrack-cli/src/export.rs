@@ -1,6 +1,6 @@
 //! `idtrack export`: a recorded run as a robot's recording, a ROS1 bag and/or a rosbag2 MCAP
 //! file (CDR), for ROS tools and for `track-bag` and `identify` (see docs/export.md).
-use anyhow::{bail, Context};
+use anyhow::bail;
 use clap::Args;
 use idtrack_io::ExportOptions;
 use std::path::PathBuf;
@@ -41,16 +41,15 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     }
     crate::output::refuse_inputs(&outputs, &[&a.run])?;
     let src = a.run.display().to_string();
-    let total =
-        idtrack_io::export::run_message_count(&a.run).with_context(|| format!("opening {src}"))?;
-    let bar = crate::progress::bar(total, "messages", src.clone(), a.quiet);
+    // Errors of the reader and writers name their file.
+    let total = idtrack_io::export::run_message_count(&a.run)?;
+    let bar = crate::progress::bar(total, "messages", src, a.quiet);
     let opts = ExportOptions {
         bag: a.bag.clone(),
         ros2_mcap: a.ros2_mcap.clone(),
         images: a.images,
     };
-    let summary = idtrack_io::export_run(&a.run, &opts, |n| bar.set_position(n))
-        .with_context(|| format!("exporting {src}"))?;
+    let summary = idtrack_io::export_run(&a.run, &opts, |n| bar.set_position(n))?;
     bar.finish_and_clear();
     if let Some(e) = &summary.first_skipped {
         eprintln!(

@@ -244,5 +244,30 @@ fn export_refuses_to_overwrite_its_input_and_needs_an_output() {
     assert!(e.contains("--bag") && e.contains("input"), "{e}");
     let e = failed(idtrack().arg("export").arg(&run).output().unwrap());
     assert!(e.contains("--bag") && e.contains("--ros2-mcap"), "{e}");
+    // A file that is not a run is named once.
+    let bag = dir.path().join("x.bag");
+    let e = failed(
+        idtrack()
+            .arg("export")
+            .arg(&bag)
+            .arg("--bag")
+            .arg(&bag)
+            .output()
+            .unwrap(),
+    );
+    assert!(e.contains("input"), "{e}");
+    let not_run = dir.path().join("not_a_run.mcap");
+    std::fs::write(&not_run, b"hello").unwrap();
+    let e = failed(
+        idtrack()
+            .arg("export")
+            .arg(&not_run)
+            .arg("--bag")
+            .arg(&bag)
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(e.matches("not_a_run.mcap").count(), 1, "{e}");
+    assert!(!bag.exists());
     assert_eq!(std::fs::read(&run).unwrap(), before);
 }
