@@ -1,6 +1,7 @@
 //! `idtrack export`: a simulated run as a ROS1 bag and a rosbag2 MCAP file, read back by idtrack
 //! and by a peer nobody here wrote (PyPI `rosbags`, scripts/rosbags_peer.py): the same topics and
-//! counts, the run's scans bit-exact, its odometry, the ROS MD5 sums.
+//! counts, the run's scans bit-exact, its odometry, the ROS MD5 sums; and `track-bag` finds the
+//! same tracks in the run and in its exports.
 
 use crate::common::{failed, idtrack, succeeded};
 use idtrack_core::{LaserScan, Odometry, RunMessage, SensorMessage};
@@ -11,24 +12,28 @@ use std::process::Command;
 /// The Python with `rosbags` (`IDTRACK_ROSBAGS_PYTHON`, which scripts/test.sh sets), or None
 /// after a message, so the test skips; with `CI=true` a missing peer fails instead.
 fn rosbags_python() -> Option<PathBuf> {
-    let why = match std::env::var_os("IDTRACK_ROSBAGS_PYTHON") {
-        None => "IDTRACK_ROSBAGS_PYTHON is not set (scripts/test.sh installs rosbags)".into(),
-        Some(p) => {
-            let ok = Command::new(&p)
-                .args(["-c", "import rosbags.highlevel"])
-                .status()
-                .is_ok_and(|s| s.success());
-            if ok {
-                return Some(p.into());
-            }
-            format!("{}: cannot import rosbags", Path::new(&p).display())
-        }
-    };
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("the rosbags peer is missing in CI: {why}");
-    }
-    eprintln!("skipping the rosbags interop test: {why}");
-    None
+    crate::common::peer_python("IDTRACK_ROSBAGS_PYTHON", "rosbags.highlevel", "rosbags")
+}
+
+/// `idtrack sim --scenario exp1 --duration SECONDS --quiet --out OUT` with `sensors` flags.
+fn sim(out: &Path, seconds: &str, sensors: &str) {
+    succeeded(
+        idtrack()
+            .args([
+                "sim",
+                "--scenario",
+                "exp1",
+                "--duration",
+                seconds,
+                sensors,
+                "--quiet",
+            ])
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap(),
+        "idtrack sim",
+    );
 }
 
 /// Scans and odometry of a recording, as `track-bag` and `identify` read them.
@@ -66,23 +71,7 @@ fn exported_run_reads_the_same_in_idtrack_and_in_rosbags() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run.mcap");
     let (bag, mcap) = (dir.path().join("run.bag"), dir.path().join("run2.mcap"));
-    succeeded(
-        idtrack()
-            .args([
-                "sim",
-                "--scenario",
-                "exp1",
-                "--duration",
-                "3",
-                "--no-images",
-                "--quiet",
-            ])
-            .arg("--out")
-            .arg(&run)
-            .output()
-            .unwrap(),
-        "idtrack sim",
-    );
+    sim(&run, "3", "--no-images");
     let out = succeeded(
         idtrack()
             .arg("export")
@@ -137,6 +126,29 @@ fn exported_run_reads_the_same_in_idtrack_and_in_rosbags() {
         }
         assert_eq!(tf, odom.len() + 1);
     }
+
+    // `track-bag` finds the same tracks in the run and in both exports.
+    let tracks = |input: &Path| {
+        let csv = dir.path().join(format!(
+            "{}.csv",
+            input.file_name().unwrap().to_string_lossy()
+        ));
+        succeeded(
+            idtrack()
+                .arg("track-bag")
+                .arg(input)
+                .args(["--scan-topic", "/scan", "--out"])
+                .arg(&csv)
+                .output()
+                .unwrap(),
+            "idtrack track-bag",
+        );
+        std::fs::read_to_string(&csv).unwrap()
+    };
+    let from_run = tracks(&run);
+    assert!(from_run.lines().count() > 10, "{from_run}");
+    assert_eq!(tracks(&bag), from_run);
+    assert_eq!(tracks(&mcap), from_run);
 
     let Some(python) = rosbags_python() else {
         return;
@@ -218,23 +230,7 @@ fn exported_run_reads_the_same_in_idtrack_and_in_rosbags() {
 fn export_refuses_to_overwrite_its_input_and_needs_an_output() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run.mcap");
-    succeeded(
-        idtrack()
-            .args([
-                "sim",
-                "--scenario",
-                "exp1",
-                "--duration",
-                "1",
-                "--no-camera",
-                "--quiet",
-            ])
-            .arg("--out")
-            .arg(&run)
-            .output()
-            .unwrap(),
-        "idtrack sim",
-    );
+    sim(&run, "1", "--no-camera");
     let before = std::fs::read(&run).unwrap();
     let e = failed(
         idtrack()
@@ -248,5 +244,30 @@ fn export_refuses_to_overwrite_its_input_and_needs_an_output() {
     assert!(e.contains("--bag") && e.contains("input"), "{e}");
     let e = failed(idtrack().arg("export").arg(&run).output().unwrap());
     assert!(e.contains("--bag") && e.contains("--ros2-mcap"), "{e}");
+    // A file that is not a run is named once.
+    let bag = dir.path().join("x.bag");
+    let e = failed(
+        idtrack()
+            .arg("export")
+            .arg(&bag)
+            .arg("--bag")
+            .arg(&bag)
+            .output()
+            .unwrap(),
+    );
+    assert!(e.contains("input"), "{e}");
+    let not_run = dir.path().join("not_a_run.mcap");
+    std::fs::write(&not_run, b"hello").unwrap();
+    let e = failed(
+        idtrack()
+            .arg("export")
+            .arg(&not_run)
+            .arg("--bag")
+            .arg(&bag)
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(e.matches("not_a_run.mcap").count(), 1, "{e}");
+    assert!(!bag.exists());
     assert_eq!(std::fs::read(&run).unwrap(), before);
 }
