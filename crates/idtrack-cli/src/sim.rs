@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-/// Options shared by `sim` and `bench`: which sensors to render and how fast.
+/// Options shared by `sim`, `bench` and `track-sim`: which sensors to render and how fast.
 #[derive(Args, Clone, Debug, Default)]
 pub struct SensorOverrides {
     /// Override the scenario length, seconds.
@@ -16,9 +16,16 @@ pub struct SensorOverrides {
     /// Camera frame rate, Hz (scenario default 30).
     #[arg(long, value_parser = crate::args::positive)]
     pub camera_rate: Option<f64>,
-    /// Laser scan rate, Hz (scenario default 12).
+    /// Laser scan rate, Hz (scenario default 12; 5-40).
     #[arg(long, value_parser = crate::args::positive)]
     pub laser_rate: Option<f64>,
+    /// Laser field of view, degrees, centred ahead (scenario default 360; 90-360). The beam count
+    /// stays unless `--laser-beams` is given, so the resolution changes with it.
+    #[arg(long, value_parser = crate::args::positive)]
+    pub laser_fov: Option<f64>,
+    /// Laser beams per scan (the resolution, fov / beams, must be 0.1-1 deg).
+    #[arg(long)]
+    pub laser_beams: Option<usize>,
     /// Camera tilt, degrees, positive looks down (scenario default 0; `camera.mount.pitch_deg`).
     #[arg(long, allow_hyphen_values = true, value_parser = crate::args::finite)]
     pub camera_pitch: Option<f64>,
@@ -44,7 +51,7 @@ pub struct SensorOverrides {
 }
 
 impl SensorOverrides {
-    fn apply(&self, sc: &mut Scenario) -> anyhow::Result<()> {
+    pub(crate) fn apply(&self, sc: &mut Scenario) -> anyhow::Result<()> {
         if let Some(d) = self.duration {
             sc.duration_s = d;
         }
@@ -53,6 +60,12 @@ impl SensorOverrides {
         }
         if let Some(r) = self.laser_rate {
             sc.laser.rate_hz = r;
+        }
+        if let Some(f) = self.laser_fov {
+            sc.laser.fov_deg = f;
+        }
+        if let Some(n) = self.laser_beams {
+            sc.laser.beams = n;
         }
         if let Some(p) = self.camera_pitch {
             sc.camera.mount.pitch_deg = p;
@@ -81,7 +94,7 @@ impl SensorOverrides {
         Ok(())
     }
 
-    fn faces(&self) -> anyhow::Result<Arc<FaceSet>> {
+    pub(crate) fn faces(&self) -> anyhow::Result<Arc<FaceSet>> {
         let set = match &self.faces_dir {
             Some(dir) => {
                 FaceSet::from_dir(dir).with_context(|| format!("--faces-dir {}", dir.display()))?

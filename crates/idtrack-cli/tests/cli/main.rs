@@ -10,3 +10,4 @@ mod identify_cli;
 mod node_cli;
 mod numbers_cli;
 mod track_bag;
+mod track_sim_cli;
