@@ -13,3 +13,4 @@ mod node_cli;
 mod numbers_cli;
 mod soak_cli;
 mod track_bag;
+mod track_sim_cli;
