@@ -10,7 +10,9 @@
 //!   describes.
 //!
 //! Every message comes as a [`RunMessage`]; those of a bag or a foreign MCAP file are all
-//! [`RunMessage::Sensor`].
+//! [`RunMessage::Sensor`]. `tf2_msgs/TFMessage` topics ([`StreamKind::Tf`],
+//! [`StreamKind::TfStatic`]) come as [`SensorMessage::Transforms`], a zero transform stamp taking
+//! the record time; an idtrack run's own `/tf` (the true pose, for viewing) is never read.
 
 use crate::bag::{Bag, BagItem, BagMessage};
 use crate::error::IoError;
