@@ -422,11 +422,9 @@ where
                             }),
                             Err(e) => Err(IoError::decode(path, &self.topic, index, e)),
                         };
-                        let failed = item.is_err();
+                        // A message that does not decode is one item; the chunk's other
+                        // messages are still read.
                         self.pending.push_back(item);
-                        if failed {
-                            return true;
-                        }
                     }
                     Ok(MessageRecord::Connection(_)) => {}
                     Err(e) => {
@@ -480,7 +478,8 @@ where
             return None;
         }
         let item = self.pending.pop_front()?;
-        if item.is_err() {
+        // A broken container ends the stream; one undecodable message does not.
+        if matches!(&item, Err(e) if !matches!(e, IoError::Decode { .. })) {
             self.done = true;
             self.pending.clear();
         }

@@ -62,8 +62,11 @@ fn verify_crcs(map: &[u8]) -> Result<(), String> {
 /// 9 KB file made it allocate gigabytes (found by `idtrack-fuzz`).
 fn check_summary_records(map: &[u8]) -> Result<(), String> {
     let len = map.len();
-    if len < FOOTER_LEN + 8 {
-        return Err("truncated MCAP file: too short for a footer".into());
+    if len < FOOTER_LEN + 8 || !map.ends_with(mcap::MAGIC) {
+        return Err(
+            "truncated or corrupt MCAP file (was the recording finished?): no footer at the end"
+                .into(),
+        );
     }
     let footer = &map[len - FOOTER_LEN..];
     let summary_start = u64::from_le_bytes(footer[9..17].try_into().unwrap());

@@ -432,10 +432,12 @@ pub(crate) fn mcap_stream<'b>(
             Some(Ok(None)) => continue,
             Some(Ok(Some(r))) => {
                 index += 1;
-                r.map_err(|e| IoError::decode(&file.path, &topic, index - 1, e))
+                // One undecodable message is one item; the stream goes on.
+                return Some(r.map_err(|e| IoError::decode(&file.path, &topic, index - 1, e)));
             }
             Some(Err(e)) => Err(e),
         };
+        // A broken container ends the stream.
         done = r.is_err();
         return Some(r);
     });

@@ -457,9 +457,9 @@ fn crafted_tf_messages_are_skipped_and_counted() {
             first.contains("/tf") && first.contains("message 1") && first.contains(bad[0].1),
             "{first}"
         );
-        // A topic's stream ends at its first bad message (as for every stream kind): the good
-        // message before it comes through, that one is counted.
-        assert_eq!((s.skipped, n), (1, 1), "{s:?}");
+        // Each bad message is skipped and counted, and the stream goes on: both good messages,
+        // before and after the bad ones, come through (no silent loss of the rest of a topic).
+        assert_eq!((s.skipped, n), (5, 2), "{s:?}");
         // Each crafted message alone names its field.
         for (b, field) in &bad {
             let e = if cdr {
