@@ -80,6 +80,61 @@ impl TrackerConfig {
             "lifecycle.weak_max_distance",
             self.lifecycle.weak_max_distance,
         )?;
+        // Probabilities in [0, 1]; distances finite and within what a 2D laser can mean.
+        let unit = |name: &str, v: f64| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(InputError::bad_field(
+                    source,
+                    name,
+                    format!("must be in [0, 1], got {v}"),
+                ))
+            }
+        };
+        let metres = |name: &str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(InputError::bad_field(
+                    source,
+                    name,
+                    format!("must be in [{lo}, {hi}] m, got {v}"),
+                ))
+            }
+        };
+        let (lg, pr, lc) = (&self.legs, &self.pairing, &self.lifecycle);
+        unit("legs.min_confidence", lg.min_confidence)?;
+        metres("legs.max_range", lg.max_range, 0.1, 100.0)?;
+        metres("legs.max_segment_width", lg.max_segment_width, 0.01, 10.0)?;
+        metres("pairing.max_leg_distance", pr.max_leg_distance, 0.0, 5.0)?;
+        unit(
+            "pairing.single_leg_min_confidence",
+            pr.single_leg_min_confidence,
+        )?;
+        unit("pairing.single_leg_factor", pr.single_leg_factor)?;
+        metres(
+            "pairing.merged_pair_min_width",
+            pr.merged_pair_min_width,
+            0.0,
+            5.0,
+        )?;
+        unit(
+            "pairing.merged_pair_min_confidence",
+            pr.merged_pair_min_confidence,
+        )?;
+        unit(
+            "lifecycle.min_new_track_confidence",
+            lc.min_new_track_confidence,
+        )?;
+        unit("lifecycle.min_track_confidence", lc.min_track_confidence)?;
+        metres(
+            "lifecycle.min_new_track_separation",
+            lc.min_new_track_separation,
+            0.0,
+            10.0,
+        )?;
+        metres("lifecycle.motion_evidence", lc.motion_evidence, 0.0, 100.0)?;
         let tm = self.legs.track_min_confidence;
         if !(0.0..=1.0).contains(&tm) {
             return Err(InputError::bad_field(
@@ -121,5 +176,35 @@ impl TrackerConfig {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Negative, absurd or NaN leg, pairing and lifecycle values are refused by name.
+    #[test]
+    fn absurd_values_are_refused_by_name() {
+        let cases: [(&str, fn(&mut TrackerConfig)); 5] = [
+            ("legs.min_confidence", |c| c.legs.min_confidence = -3.0),
+            ("legs.max_range", |c| c.legs.max_range = 1e9),
+            ("pairing.max_leg_distance", |c| {
+                c.pairing.max_leg_distance = f64::NAN
+            }),
+            ("pairing.single_leg_factor", |c| {
+                c.pairing.single_leg_factor = 2.0
+            }),
+            ("lifecycle.min_new_track_separation", |c| {
+                c.lifecycle.min_new_track_separation = -1.0
+            }),
+        ];
+        assert!(TrackerConfig::new().validate("t").is_ok());
+        for (field, set) in cases {
+            let mut c = TrackerConfig::new();
+            set(&mut c);
+            let e = c.validate("t").unwrap_err().to_string();
+            assert!(e.contains(&format!("`{field}`")), "{field}: {e}");
+        }
     }
 }
