@@ -186,7 +186,8 @@ mod tests {
     /// Negative, absurd or NaN leg, pairing and lifecycle values are refused by name.
     #[test]
     fn absurd_values_are_refused_by_name() {
-        let cases: [(&str, fn(&mut TrackerConfig)); 5] = [
+        type Edit = fn(&mut TrackerConfig);
+        let cases: [(&str, Edit); 5] = [
             ("legs.min_confidence", |c| c.legs.min_confidence = -3.0),
             ("legs.max_range", |c| c.legs.max_range = 1e9),
             ("pairing.max_leg_distance", |c| {
