@@ -1,8 +1,8 @@
 //! `idtrack diagnose`: tools that show why a closed-loop run went as it did (not part of the
-//! experiments' figures).
+//! experiments' figures). Each prints a table to stdout; progress and timings go to stderr.
 use anyhow::Context;
-use clap::{Args, Subcommand};
-use idtrack_experiments::diagnose::trace::{trace, TraceOptions};
+use clap::{Args, Subcommand, ValueEnum};
+use idtrack_experiments::diagnose::{self, Runs};
 use idtrack_experiments::Method;
 
 #[derive(Subcommand)]
@@ -10,6 +10,19 @@ pub enum DiagnoseCommand {
     /// One closed-loop run second by second: the target's true place and face, what the method
     /// believes, and the follower's command.
     Trace(TraceArgs),
+    /// Per-seed figures of the experiments (MOTA, strict MOTA, target-correct frames, the
+    /// tracker's MOTA and switches, the closed-loop outcome) and their means.
+    Seeds(SeedsArgs),
+    /// Why a method has incorrect frames: each incorrect person-scan put down to its cause.
+    Misnames(MisnamesArgs),
+    /// Why a method leaves people unnamed: each missed person-scan put down to its cause.
+    Unnamed(UnnamedArgs),
+    /// What the follower does while the target's name is in doubt (improved fusion).
+    DoubtHolds(DoubtHoldsArgs),
+    /// The improved fusion with one change off at a time, and SNNTS, on the same messages.
+    Ablation(AblationArgs),
+    /// The appearance descriptor's distances, same person against different people.
+    AppearanceDistances(DistancesArgs),
 }
 
 #[derive(Args)]
@@ -31,31 +44,251 @@ pub struct TraceArgs {
     pub window: Vec<f64>,
 }
 
+/// The runs of a multi-seed diagnostic.
+#[derive(Args)]
+pub struct SeedRuns {
+    /// A built-in scenario (exp1..exp5, exp5_crossing, exp5_target_leaves).
+    #[arg(long, default_value = "exp5")]
+    pub exp: String,
+    /// Simulator seeds, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,5,6")]
+    pub seeds: Vec<u64>,
+    /// Cut the scenario to this many seconds.
+    #[arg(long, value_parser = crate::args::positive)]
+    pub duration: Option<f64>,
+}
+
+impl SeedRuns {
+    fn runs(self) -> Runs {
+        Runs {
+            exp: self.exp,
+            seeds: self.seeds,
+            duration_s: self.duration,
+        }
+    }
+}
+
+/// Changes of the improved fusion to switch off, for an A/B within one build.
+#[derive(Args)]
+pub struct ImprovedOff {
+    /// Comma-separated: `pending` (pending_face_s), `apart` (elimination_apart), `revoke`
+    /// (elimination_apart_revoke).
+    #[arg(long, value_delimiter = ',',
+          value_parser = clap::builder::PossibleValuesParser::new(diagnose::IMPROVED_CHANGES))]
+    pub improved_off: Vec<String>,
+}
+
+#[derive(Args)]
+pub struct SeedsArgs {
+    /// Experiments, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "exp1,exp2,exp3,exp4,exp5"
+    )]
+    pub exp: Vec<String>,
+    /// Methods, comma-separated (default all four).
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Vec<String>,
+    /// Simulator seeds, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    pub seeds: Vec<u64>,
+    /// Cut each scenario to this many seconds.
+    #[arg(long, value_parser = crate::args::positive)]
+    pub duration: Option<f64>,
+    /// Simulations run at once (the figures do not depend on it).
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..))]
+    pub jobs: u64,
+}
+
+#[derive(Args)]
+pub struct MisnamesArgs {
+    #[command(flatten)]
+    pub runs: SeedRuns,
+    /// The method: snnts, improved, facenet_depth, tracker_first_frame_ids.
+    #[arg(long, default_value = "improved")]
+    pub method: String,
+    #[command(flatten)]
+    pub off: ImprovedOff,
+    /// The improved fusion's `elimination_max_unheld_s`, seconds (default: its default).
+    #[arg(long, value_parser = crate::args::non_negative)]
+    pub max_unheld: Option<f64>,
+    /// Also print every incorrect scan on a ghost track and every guess episode.
+    #[arg(long)]
+    pub verbose: bool,
+}
+
+#[derive(Args)]
+pub struct UnnamedArgs {
+    #[command(flatten)]
+    pub runs: SeedRuns,
+    /// The method: snnts, improved, facenet_depth, tracker_first_frame_ids.
+    #[arg(long, default_value = "improved")]
+    pub method: String,
+    #[command(flatten)]
+    pub off: ImprovedOff,
+}
+
+#[derive(Args)]
+pub struct DoubtHoldsArgs {
+    #[command(flatten)]
+    pub runs: SeedRuns,
+    #[command(flatten)]
+    pub off: ImprovedOff,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FaceModelArg {
+    /// The measured face model shipped with idtrack.
+    Model,
+    /// The shaped, unmeasured model with wrong names: a harder recogniser.
+    Placeholder,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum VariantsArg {
+    /// SNNTS, the improved fusion, and the improved fusion with each change off in turn.
+    Changes,
+    /// SNNTS, the improved fusion, and the improved fusion with the appearance cue.
+    Appearance,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DriverArg {
+    /// The default improved fusion drives Exp 3-5.
+    Improved,
+    /// The improved fusion with the appearance cue drives Exp 3-5.
+    Appearance,
+}
+
+#[derive(Args)]
+pub struct AblationArgs {
+    /// Experiments, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "exp1,exp2,exp3,exp4,exp5"
+    )]
+    pub exp: Vec<String>,
+    /// Simulator seeds, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub seeds: Vec<u64>,
+    /// Cut each scenario to this many seconds.
+    #[arg(long, value_parser = crate::args::positive)]
+    pub duration: Option<f64>,
+    /// The face model that feeds every variant.
+    #[arg(long, value_enum, default_value = "model")]
+    pub face_model: FaceModelArg,
+    /// Which variants to compare.
+    #[arg(long, value_enum, default_value = "changes")]
+    pub set: VariantsArg,
+    /// Who drives the robot in the closed-loop experiments.
+    #[arg(long, value_enum, default_value = "improved")]
+    pub driver: DriverArg,
+}
+
+#[derive(Args)]
+pub struct DistancesArgs {
+    /// Experiments, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "exp2")]
+    pub exp: Vec<String>,
+    /// Simulator seeds, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub seeds: Vec<u64>,
+    /// Cut each scenario to this many seconds (default: in full).
+    #[arg(long, value_parser = crate::args::positive)]
+    pub duration: Option<f64>,
+}
+
+/// A method by its `results.json` key; the error lists the keys.
+fn method(key: &str) -> anyhow::Result<Method> {
+    Method::from_key(key).with_context(|| {
+        format!(
+            "--method: expected one of {}, got {key:?}",
+            Method::ALL.map(|m| m.key()).join(", ")
+        )
+    })
+}
+
+/// The improved fusion's configuration for `--improved-off`.
+fn improved(off: &ImprovedOff) -> anyhow::Result<idtrack_fusion::ImprovedConfig> {
+    diagnose::improved_config_without(&off.improved_off)
+}
+
 pub fn run(c: DiagnoseCommand) -> anyhow::Result<()> {
+    let out = &mut std::io::stdout().lock();
     match c {
         DiagnoseCommand::Trace(a) => {
-            let method = Method::from_key(&a.method).with_context(|| {
-                format!(
-                    "--method: expected one of {}, got {:?}",
-                    Method::ALL.map(|m| m.key()).join(", "),
-                    a.method
-                )
-            })?;
             let window = match a.window.as_slice() {
                 [] => None,
                 [from, to] if from <= to => Some((*from, *to)),
                 w => anyhow::bail!("--window: expected FROM,TO with FROM <= TO, got {w:?}"),
             };
-            let o = TraceOptions {
+            let o = diagnose::trace::TraceOptions {
                 exp: a.exp,
-                method,
+                method: method(&a.method)?,
                 seed: a.run.seed,
                 duration_s: a.run.duration,
                 camera_rate_hz: a.run.camera_rate,
                 target: a.target,
                 window,
             };
-            trace(&o, &mut std::io::stdout().lock())
+            diagnose::trace::trace(&o, out)
+        }
+        DiagnoseCommand::Seeds(a) => {
+            let methods = if a.methods.is_empty() {
+                Method::ALL.to_vec()
+            } else {
+                a.methods
+                    .iter()
+                    .map(|k| method(k).context("--methods"))
+                    .collect::<anyhow::Result<_>>()?
+            };
+            let o = diagnose::seeds::SeedsOptions {
+                exps: a.exp,
+                methods,
+                seeds: a.seeds,
+                duration_s: a.duration,
+                jobs: a.jobs as usize,
+            };
+            diagnose::seeds::seeds(&o, out)
+        }
+        DiagnoseCommand::Misnames(a) => {
+            let mut improved = improved(&a.off)?;
+            if let Some(s) = a.max_unheld {
+                improved.elimination_max_unheld_s = s;
+            }
+            let o = diagnose::misnames::MisnamesOptions {
+                method: method(&a.method)?,
+                runs: a.runs.runs(),
+                improved,
+                verbose: a.verbose,
+            };
+            diagnose::misnames::misnames(&o, out)
+        }
+        DiagnoseCommand::Unnamed(a) => {
+            let m = method(&a.method)?;
+            diagnose::unnamed::unnamed(&a.runs.runs(), m, &improved(&a.off)?, out)
+        }
+        DiagnoseCommand::DoubtHolds(a) => {
+            diagnose::doubt_holds::doubt_holds(&a.runs.runs(), &improved(&a.off)?, out)
+        }
+        DiagnoseCommand::Ablation(a) => {
+            let o = diagnose::ablation::AblationOptions {
+                exps: a.exp,
+                seeds: a.seeds,
+                duration_s: a.duration,
+                placeholder_faces: a.face_model == FaceModelArg::Placeholder,
+                set: match a.set {
+                    VariantsArg::Changes => diagnose::ablation::VariantSet::Changes,
+                    VariantsArg::Appearance => diagnose::ablation::VariantSet::Appearance,
+                },
+                appearance_driver: a.driver == DriverArg::Appearance,
+            };
+            diagnose::ablation::ablation(&o, out)
+        }
+        DiagnoseCommand::AppearanceDistances(a) => {
+            diagnose::distances::distances(&a.exp, &a.seeds, a.duration, out)
         }
     }
 }

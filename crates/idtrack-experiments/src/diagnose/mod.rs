@@ -1,9 +1,15 @@
-//! Closed-loop diagnostics (`idtrack diagnose ...`): one method's runtime pipeline driving the
-//! simulated robot, with faces from the measured face model, and per-step views of what it
-//! believes beside the simulator's ground truth. Tools for finding out why a run went as it did;
-//! nothing here is part of the experiments' figures.
+//! Closed-loop diagnostics (`idtrack diagnose ...`), one per file: one method's runtime pipeline
+//! driving the simulated robot ([`Rig`], [`start_run`]), with faces from the measured face model,
+//! and per-step views of what it believes beside the simulator's ground truth. Tools for finding
+//! out why a run went as it did; nothing here is part of the experiments' figures.
 
+pub mod ablation;
+pub mod distances;
+pub mod doubt_holds;
+pub mod misnames;
+pub mod seeds;
 pub mod trace;
+pub mod unnamed;
 
 use crate::face_model::FaceModelParams;
 use crate::runner::{gallery_names, ModelFaces, SimFaceSource};
@@ -11,9 +17,20 @@ use idtrack_core::{
     ControlInput, Controller, FollowCommand, GroundTruthFrame, RunMessage, SensorMessage, Stamp,
     Twist,
 };
-use idtrack_fusion::CameraGeometry;
+use idtrack_fusion::{CameraGeometry, FollowMode, ImprovedConfig};
 use idtrack_pipeline::Pipeline;
-use idtrack_sim::{Scenario, Simulator};
+use idtrack_sim::{FaceSet, Scenario, Simulator};
+use std::sync::Arc;
+
+/// The runs of a multi-seed diagnostic: one experiment, its seeds, optionally cut short.
+#[derive(Debug, Clone)]
+pub struct Runs {
+    /// A built-in scenario name.
+    pub exp: String,
+    pub seeds: Vec<u64>,
+    /// Cut the scenario to this many seconds.
+    pub duration_s: Option<f64>,
+}
 
 /// The robot of one run: the runtime pipeline (following), faces from the model.
 pub struct Rig {
@@ -96,4 +113,70 @@ pub fn truth_and_scan(msgs: &[RunMessage]) -> Option<(&GroundTruthFrame, Option<
         _ => None,
     });
     Some((gt, scan))
+}
+
+/// One seed of a diagnostic run: the simulator of `exp` (cut to `duration_s`) and the rig
+/// driving it with the pipeline `make(sim, mode)` builds for it. Stationary experiments run the
+/// follower in `fallback` mode and drop its commands.
+pub fn start_run(
+    exp: &str,
+    seed: u64,
+    duration_s: Option<f64>,
+    method: crate::Method,
+    face_set: &Arc<FaceSet>,
+    fallback: impl FnOnce(&str) -> FollowMode,
+    make: impl FnOnce(&Simulator, &FollowMode) -> anyhow::Result<Pipeline>,
+) -> anyhow::Result<(Scenario, Simulator, Rig)> {
+    use crate::runner::{follow_mode, scenario, RunSettings};
+    let settings = RunSettings {
+        duration_s,
+        camera_rate_hz: None,
+        methods: vec![method],
+    };
+    let sc = scenario(exp, &settings)?;
+    let mode = follow_mode(&sc)?;
+    let sim = Simulator::with_faces(&sc, seed, face_set.clone())?;
+    let target = sc.target.clone().unwrap_or_default();
+    let drive = mode.is_some();
+    let pipeline = make(&sim, &mode.unwrap_or_else(|| fallback(&target)))?;
+    let rig = Rig::new(&sc, &sim, pipeline, drive, target, seed)?;
+    Ok((sc, sim, rig))
+}
+
+/// The changes of the improved fusion a diagnostic can switch off, for an A/B within one build.
+pub const IMPROVED_CHANGES: [&str; 3] = ["pending", "apart", "revoke"];
+
+/// The improved fusion's default configuration with the changes named in `off` switched off:
+/// `pending` = `pending_face_s`, `apart` = `elimination_apart`, `revoke` =
+/// `elimination_apart_revoke`.
+pub fn improved_config_without(off: &[String]) -> anyhow::Result<ImprovedConfig> {
+    let mut cfg = ImprovedConfig::default();
+    for k in off.iter().map(|k| k.trim()).filter(|k| !k.is_empty()) {
+        match k {
+            "pending" => cfg.pending_face_s = 0.0,
+            "apart" => cfg.elimination_apart = false,
+            "revoke" => cfg.elimination_apart_revoke = false,
+            _ => anyhow::bail!(
+                "--improved-off: unknown change `{k}` (expected {})",
+                IMPROVED_CHANGES.join(", ")
+            ),
+        }
+    }
+    Ok(cfg)
+}
+
+/// The pipeline of `method` for a diagnostic: the improved fusion with `improved`, any other
+/// method as the experiments build it.
+pub fn method_pipeline(
+    method: crate::Method,
+    improved: &ImprovedConfig,
+    sim: &Simulator,
+    mode: &FollowMode,
+) -> anyhow::Result<Pipeline> {
+    match method {
+        crate::Method::Improved => {
+            crate::pipeline::improved_pipeline(improved.clone(), sim, Some(mode))
+        }
+        _ => crate::pipeline::pipeline(method, sim, Some(mode)),
+    }
 }

@@ -1,19 +1,18 @@
-//! Why a method has incorrect frames in a closed-loop run: every scan, each person scored
-//! `Incorrect` (the paper's "incorrectly tracked") is put down to what made it so, and the
-//! position error is split the same way. The causes: the person's name sits on a track near
-//! another person (`name on <who>`), or on a track with no person within the gate (`name on
-//! ghost`, with how long that track has gone without a detection and how long it has been a
-//! ghost), or another name sits on the person (`foreign name`). Names with less than the improved
-//! fusion's `min_evidence` on their track are guesses by elimination.
-//! `cargo run --release -p idtrack-experiments --example misnames -- exp5 improved 1,2,3 [seconds]`
-//! (`MISNAMES_VERBOSE=1` prints every incorrect scan and guess; `IMPROVED_OFF=pending,apart`
-//! switches those changes off; owned by the fusion engineer, a diagnostic).
-mod common;
-use common::{exp_and_method, improved_config_from_env, seed_list, start_run, truth_and_scan};
-use idtrack_experiments::pipeline::{improved_pipeline, pipeline};
-use idtrack_experiments::Method;
+//! `idtrack diagnose misnames`: why a method has incorrect frames in a closed-loop run. Every
+//! scan, each person scored `Incorrect` (the paper's "incorrectly tracked") is put down to what
+//! made it so, and the position error is split the same way. The causes: the person's name sits
+//! on a track near another person (`name on <who>`), or on a track with no person within the gate
+//! (`name on ghost`, with how long that track has gone without a detection and how long it has
+//! been a ghost), or another name sits on the person (`foreign name`). Names with less than the
+//! improved fusion's `min_evidence` on their track are guesses by elimination; their episodes are
+//! summed by what could have told them apart.
+
+use super::{method_pipeline, start_run, truth_and_scan, Runs};
+use crate::Method;
+use idtrack_fusion::ImprovedConfig;
 use idtrack_sim::FaceSet;
 use std::collections::{BTreeMap, HashMap};
+use std::io::Write;
 use std::sync::Arc;
 
 const GATE: f64 = 0.75;
@@ -64,37 +63,31 @@ fn bucket(s: f64) -> &'static str {
     }
 }
 
-fn main() -> anyhow::Result<()> {
-    let a: Vec<String> = std::env::args().collect();
-    let (exp, method) = exp_and_method(&a, Method::Improved);
-    let seeds = seed_list(a.get(3));
-    let dur: Option<f64> = a.get(4).and_then(|s| s.parse().ok());
-    let verbose = std::env::var("MISNAMES_VERBOSE").is_ok();
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct MisnamesOptions {
+    pub runs: Runs,
+    pub method: Method,
+    /// The improved fusion's configuration (used when `method` is the improved fusion).
+    pub improved: ImprovedConfig,
+    /// Also print every incorrect scan on a ghost and every guess episode.
+    pub verbose: bool,
+}
+
+/// Runs every seed and writes, per seed and for all, the share of scans with each cause and its
+/// error sum, then the guess episodes and the ghosts' time without a detection.
+pub fn misnames(o: &MisnamesOptions, out: &mut dyn Write) -> anyhow::Result<()> {
+    let (exp, method, verbose, dur) = (&o.runs.exp, o.method, o.verbose, o.runs.duration_s);
     let face_set = Arc::new(FaceSet::embedded()?);
     let mut all = Tally::default();
     let mut all_episodes: Vec<Episode> = Vec::new();
-    for seed in seeds {
-        // `MISNAMES_MAX_UNHELD=S` runs the improved fusion with that `elimination_max_unheld_s`.
-        let max_unheld: Option<f64> = std::env::var("MISNAMES_MAX_UNHELD")
-            .ok()
-            .and_then(|v| v.parse().ok());
+    for &seed in &o.runs.seeds {
         // Stationary experiments: the follower runs (following the closest) but its commands
         // are dropped.
         let fallback = |_: &str| idtrack_fusion::FollowMode::FollowClosest;
         let (_, mut sim, mut rig) =
-            start_run(&exp, seed, dur, method, &face_set, fallback, |sim, mode| {
-                Ok(match method {
-                    Method::Improved => improved_pipeline(
-                        idtrack_fusion::ImprovedConfig {
-                            elimination_max_unheld_s: max_unheld
-                                .unwrap_or(improved_config_from_env().elimination_max_unheld_s),
-                            ..improved_config_from_env()
-                        },
-                        sim,
-                        Some(mode),
-                    )?,
-                    _ => pipeline(method, sim, Some(mode))?,
-                })
+            start_run(exp, seed, dur, method, &face_set, fallback, |sim, mode| {
+                method_pipeline(method, &o.improved, sim, mode)
             })?;
         let mut t = Tally::default();
         // Per track: stamp of its last scan within the gate of a true person.
@@ -235,10 +228,10 @@ fn main() -> anyhow::Result<()> {
                                 *t.ghost_misses.entry(bucket(misses)).or_default() += 1;
                                 *t.ghost_age.entry(bucket(ghost_for)).or_default() += 1;
                                 if verbose {
-                                    println!(
+                                    writeln!(out,
                                         "  seed {seed} {now:6.1} {} on ghost #{:?} at {:.1} m from them, no detection for {misses:.1} s, ghost for {ghost_for:.1} s, conf {:.2} ({kind})",
                                         g.1, e.track_id, d, e.name_confidence
-                                    );
+                                    )?;
                                 }
                                 format!("{}: name on ghost ({kind})", g.1)
                             }
@@ -273,25 +266,27 @@ fn main() -> anyhow::Result<()> {
                 t.incorrect_scans += 1;
             }
         }
-        println!(
+        writeln!(
+            out,
             "seed {seed}: incorrect scans {:.1} % of {}, mean abs error {:.3} m",
             100.0 * t.incorrect_scans as f64 / t.scans.max(1) as f64,
             t.scans,
             t.err_sum / t.err_n.max(1) as f64
-        );
+        )?;
         for (c, n) in &t.causes {
-            println!(
+            writeln!(
+                out,
                 "    {c:42} {:5.1} % of scans, error sum {:7.1} m",
                 100.0 * *n as f64 / t.scans as f64,
                 t.err.get(c).copied().unwrap_or(0.0)
-            );
+            )?;
         }
         if verbose {
             for ((id, n), e) in &episodes {
-                println!(
+                writeln!(out,
                     "  guess {n:14} on #{id:<4} at {:6.1} s: {:4} scans, correct {:4} other {:4} ghost {:4} | name last held {:5.1} s before, track born {:5.1} s after that, {:4.1} m away; track age {:4.1} s; free names {} open tracks {} disp {:.2}",
                     e.start, e.scans, e.correct, e.other, e.ghost, e.gap, e.birth_after_loss, e.birth_dist, e.age, e.free, e.open, e.disp
-                );
+                )?;
             }
         }
         all_episodes.extend(episodes.into_values());
@@ -312,20 +307,21 @@ fn main() -> anyhow::Result<()> {
             *all.ghost_age.entry(c).or_default() += n;
         }
     }
-    println!(
+    writeln!(out,
         "all: incorrect scans {:.1} % of {}, mean abs error {:.3} m (error sum {:.0} m over {} person-scans)",
         100.0 * all.incorrect_scans as f64 / all.scans.max(1) as f64,
         all.scans,
         all.err_sum / all.err_n.max(1) as f64,
         all.err_sum,
         all.err_n
-    );
+    )?;
     for (c, n) in &all.causes {
-        println!(
+        writeln!(
+            out,
             "    {c:42} {:5.1} % of scans, error sum {:7.1} m",
             100.0 * *n as f64 / all.scans as f64,
             all.err.get(c).copied().unwrap_or(0.0)
-        );
+        )?;
     }
     // Guess episodes by whether the track could be the person: born within reach of where the
     // name was last held (1 m + 1.5 m/s * time since).
@@ -358,22 +354,24 @@ fn main() -> anyhow::Result<()> {
     ] {
         let sel: Vec<&Episode> = all_episodes.iter().filter(|e| f(e)).collect();
         let sum = |g: fn(&Episode) -> u64| sel.iter().map(|e| g(e)).sum::<u64>();
-        println!(
+        writeln!(out,
             "  guesses {label:26}: {:4} episodes, {:6} scans: correct {:6} on another person {:6} on a ghost {:6}",
             sel.len(),
             sum(|e| e.scans),
             sum(|e| e.correct),
             sum(|e| e.other),
             sum(|e| e.ghost)
-        );
+        )?;
     }
-    println!(
+    writeln!(
+        out,
         "  ghost person-scans by time without a detection: {:?}",
         all.ghost_misses
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "  ghost person-scans by time since near anyone:   {:?}",
         all.ghost_age
-    );
+    )?;
     Ok(())
 }

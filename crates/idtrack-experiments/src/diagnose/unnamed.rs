@@ -1,6 +1,6 @@
-//! Why a method leaves people unnamed in a closed-loop run: every scan, each person the paper's
-//! scoring calls missed or unidentified (no estimate anywhere carries their name, and no foreign
-//! name covers them) is put down to one cause:
+//! `idtrack diagnose unnamed`: why a method leaves people unnamed in a closed-loop run. Every scan,
+//! each person the paper's scoring calls missed or unidentified (no estimate anywhere carries
+//! their name, and no foreign name covers them) is put down to one cause:
 //! * `no track`: no output track within the gate (`tentative only`: the tracker has one, not yet
 //!   confirmed);
 //! * `neighbour's name`: the only tracks within the gate carry the names of people standing there;
@@ -16,18 +16,16 @@
 //!
 //! For the improved fusion each cause is split by what elimination knew of the name: `never
 //! recognised`, `known, below the session minimum` (less than `elimination_min_session_evidence`),
-//! `stale` (no track held it for
-//! more than `elimination_max_unheld_s`), or `recent` (it could have been guessed). Also printed:
-//! how long the track had been unnamed, and how many other unnamed tracks and free names there were.
-//! `cargo run --release -p idtrack-experiments --example unnamed -- exp4 improved 1,2,3 [seconds]`
-//! (`IMPROVED_OFF=pending,apart` switches those changes off)
-//! (owned by the fusion engineer; a diagnostic).
-mod common;
-use common::{exp_and_method, improved_config_from_env, seed_list, start_run, truth_and_scan};
-use idtrack_experiments::pipeline::{improved_pipeline, pipeline};
-use idtrack_experiments::Method;
+//! `stale` (no track held it for more than `elimination_max_unheld_s`), or `recent` (it could have
+//! been guessed). Also printed: how long the track had been unnamed, and how many other unnamed
+//! tracks and free names there were.
+
+use super::{method_pipeline, start_run, truth_and_scan, Runs};
+use crate::Method;
+use idtrack_fusion::ImprovedConfig;
 use idtrack_sim::FaceSet;
 use std::collections::{BTreeMap, HashMap};
+use std::io::Write;
 use std::sync::Arc;
 
 const GATE: f64 = 0.75;
@@ -66,49 +64,54 @@ impl Tally {
         }
     }
 
-    fn print(&self, label: &str) {
+    fn print(&self, label: &str, out: &mut dyn Write) -> std::io::Result<()> {
         let pct = |n: u64| 100.0 * n as f64 / self.person_scans.max(1) as f64;
-        println!(
+        writeln!(
+            out,
             "{label}: missed/unidentified {:.1} % of {} person-scans",
             pct(self.missed),
             self.person_scans
-        );
+        )?;
         for (c, n) in &self.causes {
-            println!(
+            writeln!(
+                out,
                 "    {c:58} {:5.1} % of person-scans ({:4.1} % of the missed)",
                 pct(*n),
                 100.0 * *n as f64 / self.missed.max(1) as f64
-            );
+            )?;
         }
-        println!("  unnamed track's time unnamed: {:?}", self.unnamed_for);
-        println!(
+        writeln!(
+            out,
+            "  unnamed track's time unnamed: {:?}",
+            self.unnamed_for
+        )?;
+        writeln!(
+            out,
             "  context (unnamed tracks / free names at the miss): {:?}",
             self.context
-        );
+        )
     }
 }
 
-fn main() -> anyhow::Result<()> {
-    let a: Vec<String> = std::env::args().collect();
-    let (exp, method) = exp_and_method(&a, Method::Improved);
-    let seeds = seed_list(a.get(3));
-    let dur: Option<f64> = a.get(4).and_then(|s| s.parse().ok());
+/// Runs every seed of `runs` with `method` (the improved fusion configured as `improved`) and
+/// writes, per seed and for all seeds, the share of person-scans missed for each cause, how long
+/// the unnamed tracks had been unnamed and the context; per seed also when each person's face was
+/// first in view, first recognised and first named.
+pub fn unnamed(
+    runs: &Runs,
+    method: Method,
+    improved: &ImprovedConfig,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let (exp, dur) = (&runs.exp, runs.duration_s);
     let face_set = Arc::new(FaceSet::embedded()?);
     let mut all = Tally::default();
-    for seed in seeds {
+    for &seed in &runs.seeds {
         let fallback = |_: &str| idtrack_fusion::FollowMode::FollowClosest;
-        let (_, mut sim, mut rig) = start_run(
-            &exp,
-            seed,
-            dur,
-            method,
-            &face_set,
-            fallback,
-            |sim, mode| match method {
-                Method::Improved => improved_pipeline(improved_config_from_env(), sim, Some(mode)),
-                _ => pipeline(method, sim, Some(mode)),
-            },
-        )?;
+        let (_, mut sim, mut rig) =
+            start_run(exp, seed, dur, method, &face_set, fallback, |sim, mode| {
+                method_pipeline(method, improved, sim, mode)
+            })?;
         let mut t = Tally::default();
         // Per track: first scan it was output; last scan it carried a name.
         let mut born: HashMap<u64, f64> = HashMap::new();
@@ -273,15 +276,15 @@ fn main() -> anyhow::Result<()> {
                 *t.causes.entry(cause).or_default() += 1;
             }
         }
-        t.print(&format!("seed {seed}"));
+        t.print(&format!("seed {seed}"), out)?;
         for (n, f) in &firsts {
-            println!(
+            writeln!(out,
                 "  {n:16} face first in view {:6.1} s, first recognised {:6.1} s, first named {:6.1} s",
                 f[0], f[1], f[2]
-            );
+            )?;
         }
         all.add(&t);
     }
-    all.print("all");
+    all.print("all", out)?;
     Ok(())
 }

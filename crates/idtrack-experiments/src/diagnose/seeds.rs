@@ -1,52 +1,46 @@
-//! Per-seed figures of the experiments (what `results.json` averages): for each experiment, method
-//! and seed the MOTA, strict MOTA, target-correct frames, the anonymous tracker's MOTA and id
-//! switches, and the closed-loop outcome. For checking that a change helps on every seed, not on
-//! one. `cargo run --release -p idtrack-experiments --example seeds -- exp5 snnts,improved 1,2,3 [seconds]`
-//! (a diagnostic, not part of the experiments; measured face model, two simulations at a time).
-use idtrack_experiments::face_model::FaceModelParams;
-use idtrack_experiments::runner::{model_faces, run_plan_parallel, Plan, RunSettings};
-use idtrack_experiments::Method;
+//! `idtrack diagnose seeds`: per-seed figures of the experiments (what `results.json` averages).
+//! For each experiment, method and seed the MOTA, strict MOTA, target-correct frames, the
+//! anonymous tracker's MOTA and id switches, and the closed-loop outcome, then the mean over the
+//! seeds: for checking that a change helps on every seed, not on one. Measured face model.
 
-fn main() -> anyhow::Result<()> {
-    let a: Vec<String> = std::env::args().collect();
-    let exps: Vec<String> = a
-        .get(1)
-        .map_or("exp1,exp2,exp3,exp4,exp5", |s| s.as_str())
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let methods: Vec<Method> = a
-        .get(2)
-        .map(|s| s.split(',').filter_map(Method::from_key).collect())
-        .unwrap_or_else(|| Method::ALL.to_vec());
-    let seeds: Vec<u64> = a
-        .get(3)
-        .map_or("1,2,3", |s| s.as_str())
-        .split(',')
-        .filter_map(|s| s.parse().ok())
-        .collect();
-    let duration_s = a.get(4).and_then(|s| s.parse().ok());
-    let jobs = std::env::var("JOBS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(2);
+use crate::face_model::FaceModelParams;
+use crate::runner::{model_faces, run_plan_parallel, Plan, RunSettings};
+use crate::Method;
+use std::io::Write;
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct SeedsOptions {
+    pub exps: Vec<String>,
+    pub methods: Vec<Method>,
+    pub seeds: Vec<u64>,
+    /// Cut each scenario to this many seconds.
+    pub duration_s: Option<f64>,
+    /// Simulations at once (results do not depend on it).
+    pub jobs: usize,
+}
+
+/// Runs the plan and writes the table to `out`: one line per experiment, method and seed, and a
+/// `mean` line per experiment and method.
+pub fn seeds(o: &SeedsOptions, out: &mut dyn Write) -> anyhow::Result<()> {
     let plan = Plan {
-        exps,
-        seeds,
+        exps: o.exps.clone(),
+        seeds: o.seeds.clone(),
         settings: RunSettings {
-            duration_s,
+            duration_s: o.duration_s,
             camera_rate_hz: None,
-            methods,
+            methods: o.methods.clone(),
         },
     };
     let t = std::time::Instant::now();
     let faces = model_faces(FaceModelParams::default_params());
-    let r = run_plan_parallel(&plan, jobs, &faces, &|_| {})?;
-    println!(
+    let r = run_plan_parallel(&plan, o.jobs, &faces, &|_| {})?;
+    writeln!(
+        out,
         "{:5} {:24} {:>4} | {:>6} {:>6} {:>6} | {:>6} {:>4} | {:>5} {:>6} | {:>5} {:>5} {:>5} {:>5}",
         "exp", "method", "seed", "MOTA", "strict", "target", "trMOTA", "trSw", "follow", "dist",
         "miss", "fp", "trFP", "clear"
-    );
+    )?;
     for (exp, methods) in &r.runs {
         for (m, seeds) in methods {
             let mut sum = [0.0f64; 6];
@@ -64,7 +58,8 @@ fn main() -> anyhow::Result<()> {
                 for (a, b) in sum.iter_mut().zip(v) {
                     *a += b;
                 }
-                println!(
+                writeln!(
+                    out,
                     "{exp:5} {m:24} {:>4} | {:6.1} {:6.1} {:6.1} | {:6.1} {:4.0} | {:>5} {:6.2} | {:5.0} {:5.0} {:5.0} {:5.2}",
                     s.seed,
                     v[0],
@@ -78,10 +73,11 @@ fn main() -> anyhow::Result<()> {
                     g("num_false_positives"),
                     g("tracker_num_false_positives"),
                     g("min_clearance_m"),
-                );
+                )?;
             }
             let n = seeds.len().max(1) as f64;
-            println!(
+            writeln!(
+                out,
                 "{exp:5} {m:24} mean | {:6.1} {:6.1} {:6.1} | {:6.1}      | {:5.2} {:6.2}",
                 sum[0] / n,
                 sum[1] / n,
@@ -89,7 +85,7 @@ fn main() -> anyhow::Result<()> {
                 sum[3] / n,
                 sum[4] / n,
                 sum[5] / n
-            );
+            )?;
         }
     }
     eprintln!("{:.0} s wall", t.elapsed().as_secs_f64());

@@ -1,37 +1,35 @@
-//! What the follower does while the target's name is in doubt, in closed loop with the improved
-//! fusion: every scan is put down to the follower's state (driving, stopped because the identity
-//! is uncertain, stopped because the target is lost) and to where the target's name is (on a
-//! track within 0.75 m of the true target, on a track elsewhere, on no track). A stop on a name
-//! that sits elsewhere is the robot looking at the wrong person (the search's hold on the
-//! target's doubtful track, `search_hold_last_track_s`); the longest such stretch is printed.
-//! `cargo run --release -p idtrack-experiments --example doubt_holds -- exp5 1,2,3,4,5,6 [seconds]`
-//! `IMPROVED_OFF=pending,apart` switches those improved-fusion changes off for an A/B in one
-//! build (see `common::improved_config_from_env`). (Owned by the fusion engineer; a diagnostic.)
-mod common;
-use common::{improved_config_from_env, seed_list, start_run, truth_and_scan};
-use idtrack_experiments::pipeline::improved_pipeline;
-use idtrack_experiments::Method;
+//! `idtrack diagnose doubt-holds`: what the follower does while the target's name is in doubt, in
+//! closed loop with the improved fusion. Every scan is put down to the follower's state (driving,
+//! stopped because the identity is uncertain, stopped because the target is lost) and to where the
+//! target's name is (on a track within 0.75 m of the true target, on a track elsewhere, on no
+//! track). A stop on a name that sits elsewhere is the robot looking at the wrong person (the
+//! search's hold on the target's doubtful track, `search_hold_last_track_s`); the longest such
+//! stretch is printed.
+
+use super::{start_run, truth_and_scan, Runs};
+use crate::pipeline::improved_pipeline;
+use crate::Method;
+use idtrack_fusion::ImprovedConfig;
 use idtrack_sim::FaceSet;
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::sync::Arc;
 
+/// Within this distance of the true target (metres) its name is on the target.
 const GATE: f64 = 0.75;
 
-fn main() -> anyhow::Result<()> {
-    let a: Vec<String> = std::env::args().collect();
-    let exp = a.get(1).cloned().unwrap_or("exp5".into());
-    let seeds = seed_list(a.get(2));
-    let dur: Option<f64> = a.get(3).and_then(|s| s.parse().ok());
-    let cfg = improved_config_from_env();
+/// Runs every seed with the improved fusion configured as `cfg` and writes, per seed and for all
+/// seeds, the share of scans in each (follower state, place of the name) pair.
+pub fn doubt_holds(runs: &Runs, cfg: &ImprovedConfig, out: &mut dyn Write) -> anyhow::Result<()> {
     let face_set = Arc::new(FaceSet::embedded()?);
     let mut all: BTreeMap<String, u64> = BTreeMap::new();
     let mut total = 0u64;
-    for seed in seeds {
+    for &seed in &runs.seeds {
         let fallback = |t: &str| idtrack_fusion::FollowMode::FollowTarget(t.to_string());
         let (sc, mut sim, mut rig) = start_run(
-            &exp,
+            &runs.exp,
             seed,
-            dur,
+            runs.duration_s,
             Method::Improved,
             &face_set,
             fallback,
@@ -83,19 +81,20 @@ fn main() -> anyhow::Result<()> {
                 longest = (s0, end - s0);
             }
         }
-        println!(
+        writeln!(
+            out,
             "seed {seed}: {scans} scans; longest stop with the name elsewhere {:.1} s from {:.1} s",
             longest.1, longest.0
-        );
+        )?;
         for (k, n) in &tally {
-            println!("    {k:60} {:5.1} %", 100.0 * *n as f64 / scans as f64);
+            writeln!(out, "    {k:60} {:5.1} %", 100.0 * *n as f64 / scans as f64)?;
             *all.entry(k.clone()).or_default() += n;
         }
         total += scans;
     }
-    println!("all seeds ({total} scans):");
+    writeln!(out, "all seeds ({total} scans):")?;
     for (k, n) in &all {
-        println!("    {k:60} {:5.1} %", 100.0 * *n as f64 / total as f64);
+        writeln!(out, "    {k:60} {:5.1} %", 100.0 * *n as f64 / total as f64)?;
     }
     Ok(())
 }
