@@ -23,6 +23,13 @@ pub enum DiagnoseCommand {
     Ablation(AblationArgs),
     /// The appearance descriptor's distances, same person against different people.
     AppearanceDistances(DistancesArgs),
+    /// Real networks against the statistical face model on the same images, in closed loop
+    /// (needs the `face` feature and the installed models).
+    FaceFidelity(FaceFidelityArgs),
+    /// Why the laser misses people: each person-scan put down to the first stage that lost them.
+    MissCauses(MissCausesArgs),
+    /// Who leaves the robot's view and for how long (ground-truth controller).
+    Visibility(VisibilityArgs),
 }
 
 #[derive(Args)]
@@ -200,6 +207,69 @@ pub struct DistancesArgs {
     pub duration: Option<f64>,
 }
 
+#[derive(Args)]
+pub struct FaceFidelityArgs {
+    /// A built-in scenario (exp1..exp5, exp5_crossing, exp5_target_leaves).
+    #[arg(long, default_value = "exp5_target_leaves")]
+    pub exp: String,
+    /// The method that drives the robot: snnts, improved, facenet_depth, tracker_first_frame_ids.
+    #[arg(long, default_value = "snnts")]
+    pub method: String,
+    /// Simulator seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Cut the scenario to this many seconds.
+    #[arg(long, value_parser = crate::args::positive)]
+    pub duration: Option<f64>,
+    /// Camera rate, Hz (the real networks take 0.05-0.2 s of CPU per image).
+    #[arg(long, default_value_t = 10.0, value_parser = crate::args::positive)]
+    pub camera_rate: f64,
+    /// Also write every pasted face's row to this CSV file.
+    #[arg(long)]
+    pub csv: Option<std::path::PathBuf>,
+    /// The face model's parameter file (default: the measured file shipped with idtrack).
+    #[arg(long)]
+    pub face_params: Option<std::path::PathBuf>,
+    /// Hand the method the real names at the projected head centres instead of the boxes'.
+    #[arg(long)]
+    pub head_columns: bool,
+}
+
+#[derive(Args)]
+pub struct MissCausesArgs {
+    /// A built-in scenario or a scenario file.
+    #[arg(long, default_value = "exp5")]
+    pub scenario: String,
+    /// Simulator seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Count scans from this time on, seconds (the tracker runs from the start).
+    #[arg(long, default_value_t = 5.0, value_parser = crate::args::non_negative)]
+    pub from: f64,
+    /// Stop at this time, seconds.
+    #[arg(long, default_value_t = 120.0, value_parser = crate::args::positive)]
+    pub to: f64,
+    /// Leg classifier file (default: the committed forest).
+    #[arg(long)]
+    pub model: Option<std::path::PathBuf>,
+    /// Tracker configuration, JSON (default: the default configuration).
+    #[arg(long)]
+    pub tracker_config: Option<std::path::PathBuf>,
+}
+
+#[derive(Args)]
+pub struct VisibilityArgs {
+    /// A built-in scenario or a scenario file.
+    #[arg(long, default_value = "exp3")]
+    pub scenario: String,
+    /// Simulator seeds, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    pub seeds: Vec<u64>,
+    /// Cut the scenario to this many seconds.
+    #[arg(long, value_parser = crate::args::positive)]
+    pub duration: Option<f64>,
+}
+
 /// A method by its `results.json` key; the error lists the keys.
 fn method(key: &str) -> anyhow::Result<Method> {
     Method::from_key(key).with_context(|| {
@@ -290,5 +360,43 @@ pub fn run(c: DiagnoseCommand) -> anyhow::Result<()> {
         DiagnoseCommand::AppearanceDistances(a) => {
             diagnose::distances::distances(&a.exp, &a.seeds, a.duration, out)
         }
+        DiagnoseCommand::FaceFidelity(a) => face_fidelity(a, out),
+        DiagnoseCommand::MissCauses(a) => {
+            if a.from > a.to {
+                anyhow::bail!("--from {} is after --to {}", a.from, a.to);
+            }
+            let o = diagnose::miss_causes::MissCausesOptions {
+                scenario: a.scenario,
+                seed: a.seed,
+                from_s: a.from,
+                to_s: a.to,
+                model: a.model,
+                config: a.tracker_config,
+            };
+            diagnose::miss_causes::miss_causes(&o, out)
+        }
+        DiagnoseCommand::Visibility(a) => {
+            diagnose::visibility::visibility(&a.scenario, &a.seeds, a.duration, out)
+        }
     }
+}
+
+#[cfg(feature = "face")]
+fn face_fidelity(a: FaceFidelityArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
+    let o = diagnose::face_fidelity::FaceFidelityOptions {
+        exp: a.exp,
+        method: method(&a.method)?,
+        seed: a.seed,
+        duration_s: a.duration,
+        camera_rate_hz: a.camera_rate,
+        csv: a.csv,
+        face_params: a.face_params,
+        head_columns: a.head_columns,
+    };
+    diagnose::face_fidelity::face_fidelity(&o, out)
+}
+
+#[cfg(not(feature = "face"))]
+fn face_fidelity(_a: FaceFidelityArgs, _out: &mut dyn std::io::Write) -> anyhow::Result<()> {
+    anyhow::bail!("diagnose face-fidelity needs idtrack built with the `face` feature")
 }

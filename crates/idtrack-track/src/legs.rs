@@ -25,7 +25,7 @@ pub struct LegDetectorConfig {
     /// to keep updating a confirmed, moving person's track (hysteresis, as trackers do with two
     /// detection thresholds). On the simulator's scanner, people at 2-5 m show no leg at
     /// p >= 0.4 in half to three quarters of the scans, and a third of their legs lie at p 0.2-0.4
-    /// (`examples/miss_causes.rs`). `min_confidence` or more: off.
+    /// (`idtrack diagnose miss-causes`). `min_confidence` or more: off.
     pub track_min_confidence: f64,
     /// Segments further than this from the sensor are ignored, metres (few beams hit a leg there).
     pub max_range: f64,

@@ -1,15 +1,21 @@
-//! Closed-loop diagnostics (`idtrack diagnose ...`), one per file: one method's runtime pipeline
-//! driving the simulated robot ([`Rig`], [`start_run`]), with faces from the measured face model,
-//! and per-step views of what it believes beside the simulator's ground truth. Tools for finding
-//! out why a run went as it did; nothing here is part of the experiments' figures.
+//! Diagnostics (`idtrack diagnose ...`), one per file. Most are closed loop: one method's runtime
+//! pipeline driving the simulated robot ([`Rig`], [`start_run`]), with faces from the measured face
+//! model, and per-step views of what it believes beside the simulator's ground truth.
+//! [`miss_causes`] and [`visibility`] drive the robot with the simulator's ground-truth controller
+//! and look at the sensors alone. Tools for finding out why a run went as it did; nothing here is
+//! part of the experiments' figures.
 
 pub mod ablation;
 pub mod distances;
 pub mod doubt_holds;
+#[cfg(feature = "real-faces")]
+pub mod face_fidelity;
 pub mod misnames;
+pub mod miss_causes;
 pub mod seeds;
 pub mod trace;
 pub mod unnamed;
+pub mod visibility;
 
 use crate::face_model::FaceModelParams;
 use crate::runner::{gallery_names, ModelFaces, SimFaceSource};

@@ -1,9 +1,6 @@
-//! Why the laser misses people: every scan of a simulated scenario, every person, classified by
-//! the first stage that lost them, binned by range. A diagnostic, not part of the tracker.
-//!
-//! `cargo run --release -p idtrack-track --example miss_causes -- [scenario] [seed] [t0] [t1] [model.json] [config.json]`
-//! (defaults `exp5 1 5 120`, the committed model and default config). Prints, per role (the
-//! followed target / everyone else) and 1 m range bin:
+//! `idtrack diagnose miss-causes`: why the laser misses people. Every scan of a simulated
+//! scenario (ground-truth controller), every person, classified by the first stage that lost them,
+//! binned by range. Prints, per role (the followed target / everyone else) and 1 m range bin:
 //! - `hidden`: no beam hits a leg (`GroundTruthPerson::visible_to_laser` false), split by what the
 //!   beams at the legs' bearings hit first: the target, another person, or the room/furniture;
 //! - visible but no laser person within 0.5 m, by the first stage that lost them:
@@ -17,12 +14,15 @@
 //!
 //! Then the leg probability of the clean leg segments by range (how far the simulated legs are from
 //! what the forest learned), and the same for the target.
+
+use anyhow::Context;
 use idtrack_core::{LegDetection, RunMessage, SensorMessage};
 use idtrack_track::{
     compute_features, pair_legs, segment_scan, LegClassifier, PersonTracker, SegmentConfig,
     TrackerConfig,
 };
 use nalgebra::Point2;
+use std::io::Write;
 use std::sync::Arc;
 
 /// Leg radius of the simulator's people (`idtrack_sim::world::LEG_RADIUS`) plus range noise.
@@ -47,21 +47,38 @@ struct Row {
     vis_trk: u32,
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let a: Vec<String> = std::env::args().collect();
-    let name = a.get(1).cloned().unwrap_or("exp5".into());
-    let seed: u64 = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let t0: f64 = a.get(3).and_then(|s| s.parse().ok()).unwrap_or(5.0);
-    let t1: f64 = a.get(4).and_then(|s| s.parse().ok()).unwrap_or(120.0);
-    let model: Arc<dyn LegClassifier> = match a.get(5).filter(|s| !s.is_empty() && *s != "-") {
-        Some(p) => idtrack_track::load_classifier(std::path::Path::new(p))?,
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct MissCausesOptions {
+    /// A built-in scenario name or a scenario file.
+    pub scenario: String,
+    pub seed: u64,
+    /// Count scans from this time on, seconds (the tracker runs from the start).
+    pub from_s: f64,
+    /// Stop at this time, seconds.
+    pub to_s: f64,
+    /// A leg classifier file (default: the committed forest).
+    pub model: Option<std::path::PathBuf>,
+    /// A tracker configuration file, JSON (default: the default configuration).
+    pub config: Option<std::path::PathBuf>,
+}
+
+/// Runs the scenario with the ground-truth controller and writes the two tables per role.
+pub fn miss_causes(o: &MissCausesOptions, out: &mut dyn Write) -> anyhow::Result<()> {
+    let (name, seed, t0, t1) = (&o.scenario, o.seed, o.from_s, o.to_s);
+    let model: Arc<dyn LegClassifier> = match &o.model {
+        Some(p) => idtrack_track::load_classifier(p)?,
         None => Arc::new(idtrack_track::RandomForest::default_model()),
     };
-    let cfg: TrackerConfig = match a.get(6) {
-        Some(p) => serde_json::from_str(&std::fs::read_to_string(p)?)?,
+    let cfg: TrackerConfig = match &o.config {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", p.display()))?
+        }
         None => TrackerConfig::default(),
     };
-    let mut sc = idtrack_sim::Scenario::load(&name)?;
+    let mut sc = idtrack_sim::Scenario::load(name)?;
     sc.camera.images = false;
     let target = sc.target.clone();
     let mut sim = idtrack_sim::Simulator::new(&sc, seed)?;
@@ -270,23 +287,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     for (role, label) in ["target", "others"].iter().enumerate() {
-        println!(
+        writeln!(
+            out,
             "\n## {name} seed {seed}, {t0}-{t1} s, {label}: person-scans by range (laser frame)"
-        );
-        println!("| range m | scans | hidden: by target | by person | by room | visible | few pts | merged w/ person | merged w/ room | clf p<thr | pairing | other | laser person | one leg only | confirmed track (all) | track (visible) |");
-        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        )?;
+        writeln!(out, "| range m | scans | hidden: by target | by person | by room | visible | few pts | merged w/ person | merged w/ room | clf p<thr | pairing | other | laser person | one leg only | confirmed track (all) | track (visible) |")?;
+        writeln!(
+            out,
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        )?;
         let mut tot = Row::default();
         for (b, r) in rows[role].iter().enumerate() {
             if r.n == 0 {
                 continue;
             }
             add(&mut tot, r);
-            print_row(&format!("{b}-{}", b + 1), r);
+            print_row(out, &format!("{b}-{}", b + 1), r)?;
         }
-        print_row("all", &tot);
+        print_row(out, "all", &tot)?;
     }
     for (role, label) in ["target", "others"].iter().enumerate() {
-        println!("\n{label}: leg probability of clean leg segments (% per decile 0-0.1 .. 0.9-1), mean points per segment");
+        writeln!(out, "\n{label}: leg probability of clean leg segments (% per decile 0-0.1 .. 0.9-1), mean points per segment")?;
         for b in 0..BINS {
             let h = &phist[role][b];
             let n: u32 = h.iter().sum();
@@ -298,14 +319,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .map(|c| format!("{:3.0}", 100.0 * *c as f64 / n as f64))
                 .collect();
             let below = h[..(lc.min_confidence * 10.0) as usize].iter().sum::<u32>();
-            println!(
+            writeln!(
+                out,
                 "{b}-{} m: n {n:5} | {} | below {:.2}: {:4.1} % | {:.1} pts",
                 b + 1,
                 pct.join(" "),
                 lc.min_confidence,
                 100.0 * below as f64 / n as f64,
                 npts[role][b].0 as f64 / npts[role][b].1.max(1) as f64
-            );
+            )?;
         }
     }
     Ok(())
@@ -328,10 +350,11 @@ fn add(t: &mut Row, r: &Row) {
     t.vis_trk += r.vis_trk;
 }
 
-fn print_row(label: &str, r: &Row) {
+fn print_row(out: &mut dyn Write, label: &str, r: &Row) -> std::io::Result<()> {
     let vis = r.n - r.hid_target - r.hid_person - r.hid_static;
     let pc = |v: u32, of: u32| format!("{v} ({:.0}%)", 100.0 * v as f64 / of.max(1) as f64);
-    println!(
+    writeln!(
+        out,
         "| {label} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
         r.n,
         pc(r.hid_target, r.n),
@@ -348,5 +371,5 @@ fn print_row(label: &str, r: &Row) {
         pc(r.one_leg, vis),
         pc(r.trk, r.n),
         pc(r.vis_trk, vis),
-    );
+    )
 }

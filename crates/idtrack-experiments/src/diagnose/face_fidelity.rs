@@ -1,21 +1,21 @@
-//! Is the statistical face model faithful in closed loop? One closed-loop run driven by the REAL
-//! networks (`--faces real`); on every image the real faces and the model's faces (drawn on the
-//! same ground truth, not fed to the method) are matched to the people whose face the simulator
-//! pasted, exactly as `calibrate-faces` matches them, and compared: detection / correct / wrong /
-//! unknown per bin, detections matched to nobody, the box centre's column offset from the
-//! projected head (bias, spread, the part explained by the face turning, the split between a
-//! face's episodes and within one, its autocorrelation over time) and how often a correctly named
-//! face's heading is nearer another person than its own (what SNNTS's gate sees).
+//! `idtrack diagnose face-fidelity`: is the statistical face model faithful in closed loop? One
+//! closed-loop run driven by the REAL networks (as `--faces real`); on every image the real faces
+//! and the model's faces (drawn on the same ground truth, not fed to the method) are matched to the
+//! people whose face the simulator pasted, exactly as `calibrate-faces` matches them, and compared:
+//! detection / correct / wrong / unknown per bin, detections matched to nobody, the box centre's
+//! column offset from the projected head (bias, spread, the part explained by the face turning,
+//! the split between a face's episodes and within one, its autocorrelation over time) and how
+//! often a correctly named face's heading is nearer another person than its own (what SNNTS's
+//! gate sees).
 //!
-//! `cargo run --release -p idtrack-experiments --features real-faces --example face_fidelity --
-//!  exp5_target_leaves snnts 1 [seconds] [camera_hz] [rows.csv]`
-//! (a diagnostic of the face-model engineer; ~0.05-0.2 s of CPU per image; `FACE_PARAMS=file`
-//! compares another parameter file).
+//! Needs the real networks (the `real-faces` feature); about 0.05-0.2 s of CPU per image.
+
+use crate::calibrate::match_faces;
+use crate::face_model::{FaceModel, FaceModelParams, FaceOutcome};
+use crate::runner::{gallery_names, run_seed, RunSettings, SimFaceSource};
+use crate::Method;
+use anyhow::Context;
 use idtrack_core::{FaceObservation, GroundTruthFrame, RgbImage};
-use idtrack_experiments::calibrate::match_faces;
-use idtrack_experiments::face_model::{FaceModel, FaceModelParams, FaceOutcome};
-use idtrack_experiments::runner::{gallery_names, run_seed, RunSettings, SimFaceSource};
-use idtrack_experiments::Method;
 use idtrack_face::FaceRecogniser;
 use idtrack_fusion::CameraGeometry;
 use idtrack_sim::FaceSet;
@@ -70,7 +70,7 @@ struct Logger {
     model: FaceModel,
     gallery: Vec<String>,
     log: Rc<RefCell<Log>>,
-    /// HEAD_COLUMNS=1: hand the method the real names at the projected head centres (is it the
+    /// `head_columns`: hand the method the real names at the projected head centres (is it the
     /// box columns or the names that make the methods differ?).
     head_columns: bool,
 }
@@ -210,14 +210,15 @@ fn mean_std(x: &[f64]) -> (f64, f64) {
     )
 }
 
-fn summarise(log: &Log, rate_hz: f64) {
-    println!(
+fn summarise(log: &Log, rate_hz: f64, out: &mut dyn Write) -> std::io::Result<()> {
+    writeln!(
+        out,
         "{} images ({} failed in the real networks)",
         log.images, log.failed
-    );
+    )?;
     for src in ["real", "model"] {
         let rows: Vec<&Row> = log.rows.iter().filter(|r| r.src == src).collect();
-        println!("\n=== {src}: {} pasted-face trials", rows.len());
+        writeln!(out, "\n=== {src}: {} pasted-face trials", rows.len())?;
         // Rates per bin.
         let mut bins: BTreeMap<(usize, usize), [u64; 4]> = BTreeMap::new();
         for r in &rows {
@@ -229,26 +230,28 @@ fn summarise(log: &Log, rate_hz: f64) {
                 FaceOutcome::Unknown => 3,
             }] += 1;
         }
-        println!("bin (dist,yaw): n  det  ok|det  wrong|det");
+        writeln!(out, "bin (dist,yaw): n  det  ok|det  wrong|det")?;
         for (b, c) in &bins {
             let n = c.iter().sum::<u64>();
             let det = n - c[0];
-            println!(
+            writeln!(
+                out,
                 "  {:?}: {:>5} {:.2} {:.2} {:.3}",
                 b,
                 n,
                 det as f64 / n.max(1) as f64,
                 c[1] as f64 / det.max(1) as f64,
                 c[2] as f64 / det.max(1) as f64
-            );
+            )?;
         }
         let tot: [u64; 4] = bins.values().fold([0; 4], |a, c| {
             [a[0] + c[0], a[1] + c[1], a[2] + c[2], a[3] + c[3]]
         });
-        println!(
+        writeln!(
+            out,
             "  all: not det {} correct {} wrong {} unknown {}",
             tot[0], tot[1], tot[2], tot[3]
-        );
+        )?;
         // Unmatched detections.
         let um: Vec<&Unmatched> = log.unmatched.iter().filter(|u| u.src == src).collect();
         let known = um
@@ -263,17 +266,20 @@ fn summarise(log: &Log, rate_hz: f64) {
             .iter()
             .filter(|u| u.nearest.as_ref().is_some_and(|n| !n.0 && n.2.abs() < 40.0))
             .count();
-        println!(
+        writeln!(out,
             "unmatched detections: {} ({:.3}/image), {known} with a name ({named_as_nearest} the nearest person's), {near_hidden} within 40 px of a head whose face is not pasted",
             um.len(),
             um.len() as f64 / log.images.max(1) as f64
-        );
+        )?;
         for u in um.iter().take(12) {
-            println!("    {} nearest {:?}", u.name, u.nearest);
+            writeln!(out, "    {} nearest {:?}", u.name, u.nearest)?;
         }
         // Offsets.
         let det: Vec<&&Row> = rows.iter().filter(|r| r.u_err.is_finite()).collect();
-        println!("column offset (box centre - projected head), px, per distance bin:");
+        writeln!(
+            out,
+            "column offset (box centre - projected head), px, per distance bin:"
+        )?;
         for d in 0..6 {
             let e: Vec<f64> = det
                 .iter()
@@ -296,10 +302,10 @@ fn summarise(log: &Log, rate_hz: f64) {
                 .map(|r| (r.u_err - r.surface_shift_px) / r.face_px)
                 .collect();
             let (m3, s3) = mean_std(&rel);
-            println!(
+            writeln!(out,
                 "  dist bin {d}: n {:>4} mean {m:+.1} std {s:.1}; minus face-surface shift: mean {m2:+.1} std {s2:.1}; in face heights mean {m3:+.3} std {s3:.3}",
                 e.len()
-            );
+            )?;
         }
         // Regression of u_err on the face-surface shift (through the origin).
         let (sxy, sxx) =
@@ -311,10 +317,11 @@ fn summarise(log: &Log, rate_hz: f64) {
                         a.1 + r.surface_shift_px.powi(2),
                     )
                 });
-        println!(
+        writeln!(
+            out,
             "  slope of offset on face-surface shift: {:.2}",
             sxy / sxx.max(1e-9)
-        );
+        )?;
         // Offsets relative to face size (px / face_px ~ metres at the face).
         // Episodes: contiguous runs of a person's pasted face.
         let gap = 1.6 / rate_hz;
@@ -365,10 +372,10 @@ fn summarise(log: &Log, rate_hz: f64) {
         let (_, s_between) = mean_std(&ep_means);
         let (_, s_within) = mean_std(&within);
         let (m_all, s_all) = mean_std(&all_res);
-        println!(
+        writeln!(out,
             "residual (offset - face-surface shift): mean {m_all:+.1} std {s_all:.1}; {episodes} episodes, {} with >= 5 detections: std of episode means {s_between:.1}, within episodes {s_within:.1}",
             ep_means.len()
-        );
+        )?;
         // Autocorrelation of the residual about its overall mean.
         let mut line = String::from("  autocorrelation of residual at lag (images):");
         for (li, &lag) in lags.iter().enumerate() {
@@ -378,7 +385,7 @@ fn summarise(log: &Log, rate_hz: f64) {
                     * (syy - n as f64 * m_all * m_all).max(1e-9).sqrt());
             line += &format!(" {lag}:{c:.2}(n{n})");
         }
-        println!("{line}");
+        writeln!(out, "{line}")?;
         // What SNNTS's gate sees: correctly named faces nearer another head than their own.
         let named: Vec<&&&Row> = det
             .iter()
@@ -386,47 +393,61 @@ fn summarise(log: &Log, rate_hz: f64) {
             .collect();
         let wrong_side = named.iter().filter(|r| r.margin_deg < 0.0).count();
         let close = named.iter().filter(|r| r.margin_deg < 3.0).count();
-        println!(
+        writeln!(out,
             "correct names with another head in front: {}; nearer the other head: {wrong_side} ({:.1} %), margin < 3 deg: {close} ({:.1} %)",
             named.len(),
             100.0 * wrong_side as f64 / named.len().max(1) as f64,
             100.0 * close as f64 / named.len().max(1) as f64
-        );
+        )?;
         let heading_err: Vec<f64> = det
             .iter()
             .map(|r| (r.u_err / r.fx).atan().to_degrees())
             .collect();
         let (mh, sh) = mean_std(&heading_err);
-        println!("heading error of detected faces: mean {mh:+.2} deg, std {sh:.2} deg");
+        writeln!(
+            out,
+            "heading error of detected faces: mean {mh:+.2} deg, std {sh:.2} deg"
+        )?;
     }
+    Ok(())
 }
 
-fn main() -> anyhow::Result<()> {
-    let a: Vec<String> = std::env::args().collect();
-    let exp = a.get(1).cloned().unwrap_or("exp5_target_leaves".into());
-    let method = a
-        .get(2)
-        .and_then(|s| Method::from_key(s))
-        .unwrap_or(Method::Snnts);
-    let seed: u64 = a.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let seconds: Option<f64> = a.get(4).and_then(|s| s.parse().ok());
-    let rate: f64 = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(10.0);
-    let csv = a.get(6).cloned();
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct FaceFidelityOptions {
+    pub exp: String,
+    pub method: Method,
+    pub seed: u64,
+    /// Cut the scenario to this many seconds.
+    pub duration_s: Option<f64>,
+    pub camera_rate_hz: f64,
+    /// Also write every pasted face's row here (CSV).
+    pub csv: Option<std::path::PathBuf>,
+    /// The model's parameter file (default: the shipped measured file).
+    pub face_params: Option<std::path::PathBuf>,
+    /// Hand the method the real names at the projected head centres (is it the box columns or
+    /// the names that make the methods differ?).
+    pub head_columns: bool,
+}
+
+/// Runs one seed driven by the real networks and writes the comparison of real and model faces.
+pub fn face_fidelity(o: &FaceFidelityOptions, out: &mut dyn Write) -> anyhow::Result<()> {
+    let (exp, method, seed, seconds, rate) =
+        (&o.exp, o.method, o.seed, o.duration_s, o.camera_rate_hz);
     let settings = RunSettings {
         duration_s: seconds,
         camera_rate_hz: Some(rate),
         methods: vec![method],
     };
-    idtrack_experiments::runner::scenario(&exp, &settings)?; // checks the experiment name
+    crate::runner::scenario(exp, &settings)?; // checks the experiment name
     let log = Rc::new(RefCell::new(Log::default()));
     let face_set = Arc::new(FaceSet::embedded()?);
-    let real = idtrack_experiments::real_faces::recogniser(None, None)?;
+    let real = crate::real_faces::recogniser(None, None)?;
     let real = RefCell::new(Some(real));
     let gallery = gallery_names();
-    // FACE_PARAMS=file: the model's parameters (default: the shipped measured file).
-    let params = match std::env::var("FACE_PARAMS") {
-        Ok(f) => FaceModelParams::load(std::path::Path::new(&f))?,
-        Err(_) => FaceModelParams::default_params(),
+    let params = match &o.face_params {
+        Some(f) => FaceModelParams::load(f)?,
+        None => FaceModelParams::default_params(),
     };
     let t0 = std::time::Instant::now();
     let mut make = |s: u64| -> anyhow::Result<Box<dyn SimFaceSource>> {
@@ -438,10 +459,10 @@ fn main() -> anyhow::Result<()> {
             model: FaceModel::new(params.clone(), s),
             gallery: gallery.clone(),
             log: log.clone(),
-            head_columns: std::env::var("HEAD_COLUMNS").is_ok_and(|v| v == "1"),
+            head_columns: o.head_columns,
         }))
     };
-    let res = run_seed(&exp, seed, &settings, &mut make, &face_set, &mut |m| {
+    let res = run_seed(exp, seed, &settings, &mut make, &face_set, &mut |m| {
         eprintln!("{m}")
     })?;
     for (m, r) in &res {
@@ -455,8 +476,10 @@ fn main() -> anyhow::Result<()> {
         );
     }
     let log = log.borrow();
-    if let Some(path) = csv {
-        let mut f = std::io::BufWriter::new(std::fs::File::create(&path)?);
+    if let Some(path) = &o.csv {
+        let mut f = std::io::BufWriter::new(
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
+        );
         writeln!(f, "src,t,person,dbin,ybin,distance_m,yaw_deg,u_head,surface_shift_px,outcome,u_err,margin_deg,face_px")?;
         for r in &log.rows {
             writeln!(
@@ -478,6 +501,6 @@ fn main() -> anyhow::Result<()> {
             )?;
         }
     }
-    summarise(&log, rate);
+    summarise(&log, rate, out)?;
     Ok(())
 }

@@ -1,11 +1,12 @@
-//! Who leaves the robot's view, and for how long: a scenario run with the ground-truth controller,
-//! per person, the share of frames the laser hits their legs, the hidden stretches (no leg hit)
-//! longer than 2 s, the share of frames their face is in the image, and the longest stretch standing
-//! still (to spot people jammed in a doorway rather than waiting as planned).
-//!
-//! `cargo run --release -p idtrack-sim --example visibility -- exp3 [seeds]` (default seeds 1..=3).
+//! `idtrack diagnose visibility`: who leaves the robot's view, and for how long. A scenario run
+//! with the ground-truth controller; per person, the share of frames the laser hits their legs,
+//! the hidden stretches (no leg hit) longer than 2 s, the share of frames their face is in the
+//! image, and the longest stretch standing still (to spot people jammed in a doorway rather than
+//! waiting as planned).
+
 use idtrack_core::RunMessage;
 use idtrack_sim::{GroundTruthController, Scenario, Simulator};
+use std::io::Write;
 
 /// Hidden stretches shorter than this are occlusions by passers-by, not leaving the view.
 const LONG_HIDDEN_S: f64 = 2.0;
@@ -24,19 +25,24 @@ struct PersonStats {
     last: Option<(f64, f64)>,
 }
 
-fn main() {
-    let a: Vec<String> = std::env::args().collect();
-    let name = a.get(1).map(String::as_str).unwrap_or("exp3");
-    let seeds: u64 = a
-        .get(2)
-        .map(|s| s.parse().expect("seeds: a number"))
-        .unwrap_or(3);
-    let sc = Scenario::load(name).unwrap_or_else(|e| panic!("scenario {name}: {e}"));
-    println!(
+/// Runs `scenario` (a built-in name or a file; cut to `duration_s`) for each of `seeds` and
+/// writes one line per person and seed.
+pub fn visibility(
+    scenario: &str,
+    seeds: &[u64],
+    duration_s: Option<f64>,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let name = scenario;
+    let mut sc = Scenario::load(name)?;
+    if let Some(d) = duration_s {
+        sc.duration_s = d.min(sc.duration_s);
+    }
+    writeln!(out,
         "{name}: person, seed, laser-visible %, face-visible %, hidden > {LONG_HIDDEN_S} s (start-end), longest still (s, from when, where)"
-    );
-    for seed in 1..=seeds {
-        let mut sim = Simulator::new(&sc, seed).expect("simulator");
+    )?;
+    for &seed in seeds {
+        let mut sim = Simulator::new(&sc, seed)?;
         let mut ctrl = GroundTruthController::for_scenario(&sc);
         let mut st: Vec<PersonStats> = sc.people.iter().map(|_| Default::default()).collect();
         let mut t_end = 0.0;
@@ -87,7 +93,8 @@ fn main() {
                 .iter()
                 .map(|(a, b)| format!("{a:.0}-{b:.0}"))
                 .collect();
-            println!(
+            writeln!(
+                out,
                 "  {:<15} {seed}  {:5.1}  {:5.1}  [{}]  {:.1} (from {:.0} s at {:.1}, {:.1})",
                 p.name,
                 pct(s.laser),
@@ -97,7 +104,8 @@ fn main() {
                 s.still_at.0,
                 s.still_at.1,
                 s.still_at.2
-            );
+            )?;
         }
     }
+    Ok(())
 }
