@@ -8,8 +8,8 @@
 # onnxruntime (and tflite2onnx / ai-edge-litert for the TFLite MobileFaceNet) are installed into a
 # virtualenv here, for the benchmark only. Needs the models: `idtrack models install`.
 # Which ops of one network take the time (per-node profile, one core):
-#   taskset -c 0 cargo run --release -p idtrack-face --example profile_net -- \
-#     ~/.cache/idtrack/models/MobileFaceNet.tflite 1,112,112,3
+#   taskset -c 0 cargo run --release -p idtrack-cli -- diagnose profile-net \
+#     ~/.cache/idtrack/models/MobileFaceNet.tflite --shape 1,112,112,3
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ITERS="${ITERS:-30}"
@@ -19,7 +19,7 @@ cargo run --release -q -p idtrack-cli -- models install
 PIN=""
 if command -v taskset >/dev/null; then PIN="taskset -c 0"; fi
 uptime
-$PIN cargo run --release -q -p idtrack-face --example bench_face -- --iters "$ITERS" --out "$OUT" "$@"
+$PIN cargo run --release -q -p idtrack-cli -- bench face --iters "$ITERS" --out "$OUT" "$@"
 VENV="${BENCH_VENV:-$HOME/.cache/idtrack/bench-venv}"
 if [ ! -x "$VENV/bin/python" ]; then
   python3 -m venv "$VENV"

@@ -30,6 +30,11 @@ pub enum DiagnoseCommand {
     MissCauses(MissCausesArgs),
     /// Who leaves the robot's view and for how long (ground-truth controller).
     Visibility(VisibilityArgs),
+    /// One hash per sensor stream of a simulated run, to compare two builds byte for byte.
+    SimDigest(SimDigestArgs),
+    /// Per-node time of one face network in tract: which ops dominate (needs the `face`
+    /// feature).
+    ProfileNet(ProfileNetArgs),
 }
 
 #[derive(Args)]
@@ -270,6 +275,34 @@ pub struct VisibilityArgs {
     pub duration: Option<f64>,
 }
 
+#[derive(Args)]
+pub struct SimDigestArgs {
+    /// A built-in scenario.
+    #[arg(long, default_value = "exp2")]
+    pub scenario: String,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 5.0, value_parser = crate::args::positive)]
+    pub duration: f64,
+    /// Also write every 15th colour and depth image, raw, to this file.
+    #[arg(long)]
+    pub dump: Option<std::path::PathBuf>,
+}
+
+#[derive(Args)]
+pub struct ProfileNetArgs {
+    /// The network file, e.g. ~/.cache/idtrack/models/MobileFaceNet.tflite.
+    pub model: std::path::PathBuf,
+    /// Input shape, comma-separated, e.g. 1,112,112,3.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub shape: Vec<usize>,
+    /// Timed runs (after three warm-up runs).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..))]
+    pub iters: u64,
+    /// Slowest nodes to list.
+    #[arg(long, default_value_t = 30)]
+    pub top: usize,
+}
+
 /// A method by its `results.json` key; the error lists the keys.
 fn method(key: &str) -> anyhow::Result<Method> {
     Method::from_key(key).with_context(|| {
@@ -378,7 +411,21 @@ pub fn run(c: DiagnoseCommand) -> anyhow::Result<()> {
         DiagnoseCommand::Visibility(a) => {
             diagnose::visibility::visibility(&a.scenario, &a.seeds, a.duration, out)
         }
+        DiagnoseCommand::SimDigest(a) => {
+            diagnose::digest::sim_digest(&a.scenario, a.duration, a.dump.as_deref(), out)
+        }
+        DiagnoseCommand::ProfileNet(a) => profile_net(a, out),
     }
+}
+
+#[cfg(feature = "face")]
+fn profile_net(a: ProfileNetArgs, out: &mut dyn std::io::Write) -> anyhow::Result<()> {
+    idtrack_face::bench::profile_net(&a.model, &a.shape, a.iters as usize, a.top, out)
+}
+
+#[cfg(not(feature = "face"))]
+fn profile_net(_a: ProfileNetArgs, _out: &mut dyn std::io::Write) -> anyhow::Result<()> {
+    anyhow::bail!("diagnose profile-net needs idtrack built with the `face` feature")
 }
 
 #[cfg(feature = "face")]

@@ -3,6 +3,7 @@
 //! Each subcommand lives in its own module; this file only wires them up.
 
 mod args;
+mod bench;
 mod config;
 mod diagnose;
 mod eval;
@@ -33,8 +34,9 @@ struct Cli {
 enum Command {
     /// Run a simulated scenario and record its sensor data and ground truth.
     Sim(sim::SimArgs),
-    /// Benchmarks that print a table (`idtrack bench sim`).
-    Bench(sim::BenchArgs),
+    /// Benchmarks that print a table (`idtrack bench sim|face|render`).
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
     /// Leg classifier: train and inspect.
     #[command(subcommand)]
     Legs(track::LegsCommand),
@@ -52,7 +54,7 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Reproduce the paper's five experiments with every method.
     Experiments(experiments::ExperimentsArgs),
-    /// Why a closed-loop run went as it did (`idtrack diagnose trace`).
+    /// Why a run went as it did (`idtrack diagnose trace`, `misnames`, `miss-causes`, ...).
     #[command(subcommand)]
     Diagnose(diagnose::DiagnoseCommand),
     /// The pipeline's configuration file: print the defaults, or check a file.
@@ -69,7 +71,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Sim(a) => sim::run(a),
-        Command::Bench(a) => sim::bench(a),
+        Command::Bench(c) => bench::run(c),
         Command::Legs(c) => track::legs(c),
         Command::TrackBag(a) => track::track_bag(a),
         Command::TrackSim(a) => track::track_sim(a),

@@ -1,5 +1,5 @@
 //! `idtrack sim` (run a scenario, record it, take snapshots) and `idtrack bench sim`.
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::Args;
 use idtrack_core::{RunMessage, SensorMessage};
 use idtrack_sim::{FaceSet, GroundTruthController, Scenario, Simulator};
@@ -121,8 +121,6 @@ pub struct SimArgs {
 
 #[derive(Args)]
 pub struct BenchArgs {
-    /// What to benchmark: `sim`.
-    pub what: String,
     /// Scenarios (comma separated; default all built-in ones).
     #[arg(long, value_delimiter = ',')]
     pub scenario: Vec<String>,
@@ -278,9 +276,6 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
-    if a.what != "sim" {
-        bail!("unknown benchmark `{}` (have: sim)", a.what);
-    }
     let names: Vec<String> = if a.scenario.is_empty() {
         Scenario::builtin_names()
             .into_iter()

@@ -189,7 +189,7 @@ pub struct NodeTime {
 
 impl TractNet {
     /// Runs the plan for `shape` `iters` times on `input` and returns every node's total time in
-    /// plan order: to find which ops dominate a network (`examples/profile_net.rs`).
+    /// plan order: to find which ops dominate a network (`idtrack diagnose profile-net`).
     pub fn profile(
         &mut self,
         input: &[f32],

@@ -10,6 +10,7 @@
 
 pub mod align;
 pub mod backend;
+pub mod bench;
 pub mod depthwise;
 pub mod draw;
 pub mod embed;

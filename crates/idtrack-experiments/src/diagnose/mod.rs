@@ -6,6 +6,7 @@
 //! part of the experiments' figures.
 
 pub mod ablation;
+pub mod digest;
 pub mod distances;
 pub mod doubt_holds;
 #[cfg(feature = "real-faces")]

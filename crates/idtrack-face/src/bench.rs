@@ -1,9 +1,6 @@
-//! Face pipeline benchmark: median time per stage (detection, alignment, embedding) for a 640x480
+//! `idtrack bench face`: median time per stage (detection, alignment, embedding) for a 640x480
 //! frame with one face and with three faces, on one core (tract runs single-threaded), for each
 //! detector (MTCNN, RetinaFace).
-//!
-//! `cargo run --release -p idtrack-face --example bench_face -- [--iters N] [--out DIR]
-//!  [--embedder E] [--detector mtcnn|retinaface|both] [--min-face PX]`
 //!
 //! Two clocks per stage: wall time, and the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), which
 //! leaves out the time the thread waits for a core on a loaded machine. The load average is
@@ -12,15 +9,17 @@
 //! With `--out DIR` it also writes the two frames as PNG and `workload.json`: every network call
 //! of one frame (model file, input shape) with tract's median time per model, so that
 //! `scripts/bench_face_ort.py` can run the same calls with onnxruntime and print the ratio.
+//!
+//! [`profile_net`] (`idtrack diagnose profile-net`): the time of each node of one network, to see
+//! which ops dominate.
 
+use crate::backend::{InferenceBackend, NetOutput, Network, TractBackend};
+use crate::imgproc::load_rgb;
+use crate::{DetectorConfig, DetectorKind, EmbedderKind, FaceModels, FacePipeline, ModelStore};
 use anyhow::{Context, Result};
 use idtrack_core::{RgbImage, Stamp};
-use idtrack_face::backend::{InferenceBackend, NetOutput, Network, TractBackend};
-use idtrack_face::imgproc::load_rgb;
-use idtrack_face::{
-    DetectorConfig, DetectorKind, EmbedderKind, FaceModels, FacePipeline, ModelStore,
-};
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -102,7 +101,7 @@ fn to_core(i: image::RgbImage) -> RgbImage {
     }
 }
 
-/// The two benchmark frames, composed from the shared photos.
+/// The two benchmark frames, composed from the repository's photos (`data/faces`).
 fn frames(faces: &Path) -> Result<Vec<(&'static str, RgbImage)>> {
     let one = load_rgb(&faces.join("extra/obama-480p.jpg"), Stamp::ZERO)?;
     let pair = load_rgb(
@@ -156,33 +155,35 @@ impl Samples {
     }
 }
 
-fn main() -> Result<()> {
-    let mut iters = 30usize;
-    let mut out: Option<PathBuf> = None;
-    let mut kind = EmbedderKind::MobileFaceNet;
-    let mut detectors = vec![DetectorKind::Mtcnn, DetectorKind::RetinaFace];
-    let mut min_face: Option<f64> = None;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--iters" => iters = args.next().context("--iters N")?.parse()?,
-            "--out" => out = Some(args.next().context("--out DIR")?.into()),
-            "--embedder" => kind = EmbedderKind::parse(&args.next().context("--embedder E")?)?,
-            "--detector" => {
-                let d = args.next().context("--detector D")?;
-                detectors = if d == "both" {
-                    vec![DetectorKind::Mtcnn, DetectorKind::RetinaFace]
-                } else {
-                    vec![DetectorKind::parse(&d)?]
-                };
-            }
-            "--min-face" => min_face = Some(args.next().context("--min-face PX")?.parse()?),
-            _ => anyhow::bail!("unknown argument {a}"),
-        }
-    }
-    let faces = idtrack_testdata::data_dir().join("faces");
-    let frames = frames(&faces)?;
-    if let Some(d) = &out {
+/// What to measure.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    /// Timed runs per frame, after two warm-up runs.
+    pub iters: usize,
+    /// Also write the two frames (PNG) and `workload.json` here.
+    pub out: Option<PathBuf>,
+    pub embedder: EmbedderKind,
+    pub detectors: Vec<DetectorKind>,
+    /// The detectors' smallest face, pixels (default: each detector's default).
+    pub min_face: Option<f64>,
+    /// The repository's face photos (`data/faces`).
+    pub photos: PathBuf,
+    /// Where the models are installed (default: the model store's folder).
+    pub models_dir: Option<PathBuf>,
+}
+
+/// Runs the benchmark and writes one table per detector to `out`.
+pub fn bench(o: &BenchOptions, out: &mut dyn Write) -> Result<()> {
+    let (iters, kind, min_face) = (o.iters, o.embedder, o.min_face);
+    let faces = &o.photos;
+    let store = ModelStore::new(o.models_dir.as_deref());
+    let frames = frames(faces).with_context(|| {
+        format!(
+            "the benchmark frames are composed from the photos in {} (the repository's data/faces)",
+            faces.display()
+        )
+    })?;
+    if let Some(d) = &o.out {
         std::fs::create_dir_all(d)?;
         for (name, img) in &frames {
             image::RgbImage::from_raw(img.width, img.height, img.data.clone())
@@ -191,8 +192,8 @@ fn main() -> Result<()> {
         }
     }
     let mut workload = BTreeMap::new();
-    for det in detectors {
-        let models = FaceModels::from_store_for(&ModelStore::new(None), kind, det)?;
+    for &det in &o.detectors {
+        let models = FaceModels::from_store_for(&store, kind, det)?;
         let mut cfg = DetectorConfig {
             kind: det,
             ..Default::default()
@@ -209,15 +210,16 @@ fn main() -> Result<()> {
         let t_load = Instant::now();
         let mut pipe = FacePipeline::load_with(&models, &cfg, &RecordingBackend(log.clone()))?;
         let load_ms = t_load.elapsed().as_secs_f64() * 1e3;
-        println!(
+        writeln!(out,
             "\n{} (min face {min_face_used} px) + {}, tract single-threaded; median of {iters} runs after warm-up; wall / thread-CPU ms (model load {load_ms:.0} ms)",
             det.name(),
             kind.name()
-        );
-        println!(
+        )?;
+        writeln!(
+            out,
             "{:<12} {:>5} {:>16} {:>16} {:>16} {:>16}",
             "frame", "faces", "detect", "align", "embed", "total"
-        );
+        )?;
         for (name, img) in &frames {
             // Warm-up: builds the plans for this frame's shapes.
             let n_faces = pipe.analyse(img)?.len();
@@ -274,7 +276,8 @@ fn main() -> Result<()> {
                     per_model_cpu.entry(m).or_default().push(c);
                 }
             }
-            println!(
+            writeln!(
+                out,
                 "{:<12} {:>5} {:>16} {:>16} {:>16} {:>16}",
                 name,
                 n_faces,
@@ -282,7 +285,7 @@ fn main() -> Result<()> {
                 a.cell(),
                 e.cell(),
                 t.cell()
-            );
+            )?;
             let pm: BTreeMap<String, f64> =
                 per_model.into_iter().map(|(k, v)| (k, median(v))).collect();
             let pmc: BTreeMap<String, f64> = per_model_cpu
@@ -290,10 +293,11 @@ fn main() -> Result<()> {
                 .map(|(k, v)| (k, median(v)))
                 .collect();
             for (m, v) in &pm {
-                println!(
+                writeln!(
+                    out,
                     "{:<12}   network {m}: {v:.2} / {:.2} ms per frame",
                     "", pmc[m]
-                );
+                )?;
             }
             workload.insert(
                 format!("{}/{name}", det.name()),
@@ -302,12 +306,60 @@ fn main() -> Result<()> {
                     "tract_total_ms": median(t.wall.clone()), "tract_total_cpu_ms": median(t.cpu.clone())}),
             );
         }
-        println!("load average (1/5/15 min): {}", load_average());
+        writeln!(out, "load average (1/5/15 min): {}", load_average())?;
     }
-    if let Some(dir) = &out {
-        let w = serde_json::json!({"models_dir": ModelStore::new(None).dir, "frames": workload});
+    if let Some(dir) = &o.out {
+        let w = serde_json::json!({"models_dir": store.dir, "frames": workload});
         std::fs::write(dir.join("workload.json"), serde_json::to_string_pretty(&w)?)?;
         eprintln!("wrote {}", dir.join("workload.json").display());
+    }
+    Ok(())
+}
+
+/// Per-node time of the network in `path` on a fixed pseudo-random input of `shape` in [-1, 1]:
+/// the total, the time per op kind, and the `top` slowest nodes, means of `iters` runs after
+/// three warm-up runs.
+pub fn profile_net(
+    path: &Path,
+    shape: &[usize],
+    iters: usize,
+    top: usize,
+    out: &mut dyn Write,
+) -> Result<()> {
+    let n: usize = shape.iter().product();
+    let input: Vec<f32> = (0..n)
+        .map(|i| ((i.wrapping_mul(2654435761) % 2001) as f32 / 1000.0) - 1.0)
+        .collect();
+    let mut net = crate::backend::TractNet::load(path)?;
+    net.profile(&input, shape, 3)?; // warm-up
+    let nodes = net.profile(&input, shape, iters)?;
+    let ms = |d: Duration| d.as_secs_f64() * 1e3 / iters as f64;
+    let total: f64 = nodes.iter().map(|t| ms(t.time)).sum();
+    writeln!(
+        out,
+        "{}: {} nodes, {total:.2} ms per run (mean of {iters})",
+        path.display(),
+        nodes.len()
+    )?;
+    let mut by_op: BTreeMap<String, (f64, usize)> = BTreeMap::new();
+    for t in &nodes {
+        let kind = t.op.split_whitespace().next().unwrap_or("").to_string();
+        let e = by_op.entry(kind).or_default();
+        e.0 += ms(t.time);
+        e.1 += 1;
+    }
+    let mut by_op: Vec<_> = by_op.into_iter().collect();
+    by_op.sort_by(|a, b| b.1 .0.total_cmp(&a.1 .0));
+    writeln!(out, "\nby op kind:")?;
+    for (k, (t, c)) in &by_op {
+        writeln!(out, "{t:>8.3} ms {:>5.1} % {c:>4}x {k}", 100.0 * t / total)?;
+    }
+    let mut sorted: Vec<_> = nodes.iter().collect();
+    sorted.sort_by_key(|t| std::cmp::Reverse(t.time));
+    writeln!(out, "\ntop {top} nodes:")?;
+    for t in sorted.iter().take(top) {
+        let op: String = t.op.chars().take(110).collect();
+        writeln!(out, "{:>8.3} ms  {:<40} {op}", ms(t.time), t.name)?;
     }
     Ok(())
 }
