@@ -3,19 +3,12 @@
 //! 3, 10 and 100 people walking. `cargo bench -p idtrack-track --bench tracker`.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use idtrack_core::{SensorMount, Stamp};
-use idtrack_track::synth::{person_legs, render_scan, ScanGeometry, Wall};
+use idtrack_track::synth::{person_legs, render_scan, square_room, ScanGeometry};
 use idtrack_track::{PersonTracker, TrackerConfig};
-use nalgebra::Point2;
 
 fn scenes(people: usize, frames: usize) -> Vec<idtrack_core::LaserScan> {
     let g = ScanGeometry::full(1600);
-    let c = [(-8.0, -8.0), (8.0, -8.0), (8.0, 8.0), (-8.0, 8.0)];
-    let walls: Vec<Wall> = (0..4)
-        .map(|i| Wall {
-            a: Point2::new(c[i].0, c[i].1),
-            b: Point2::new(c[(i + 1) % 4].0, c[(i + 1) % 4].1),
-        })
-        .collect();
+    let walls = square_room(8.0);
     (0..frames)
         .map(|k| {
             let t = k as f64 * 0.1;

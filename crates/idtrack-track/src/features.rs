@@ -6,10 +6,12 @@
 //! segments are left out on purpose, as leg_tracker does: they describe the background, not the leg.
 //! All lengths are metres, angles radians; every feature is finite for any segment of >= 1 point.
 
+use crate::nearest::ReturnGrid;
 use crate::segment::Segment;
 use idtrack_core::LaserScan;
 use nalgebra::{Matrix2, Point2, Vector2};
 use serde::{Deserialize, Serialize};
+use std::cell::{Cell, OnceCell};
 
 /// Number of features in [`LegFeatures`].
 pub const NUM_FEATURES: usize = 24;
@@ -110,8 +112,51 @@ pub fn fit_circle(points: &[Point2<f64>]) -> Option<(Point2<f64>, f64)> {
     Some((Point2::new(cx + m.x, cy + m.y), r2.sqrt()))
 }
 
-/// Computes the features of `seg`, a segment of `scan`.
+/// A scan prepared for the features of many of its segments. The nearest-return search visits
+/// the beams of each segment's window until that has cost about four passes over the scan's beams;
+/// then it builds a grid of the returns, once per scan, and searches that (so the cost stays
+/// linear in the beams, and a usual scan never pays for the grid).
+pub struct FeatureScan<'a> {
+    scan: &'a LaserScan,
+    grid: OnceCell<ReturnGrid>,
+    /// Beams the windowed search may still visit.
+    budget: Cell<usize>,
+}
+
+impl<'a> FeatureScan<'a> {
+    pub fn new(scan: &'a LaserScan) -> Self {
+        FeatureScan {
+            scan,
+            grid: OnceCell::new(),
+            budget: Cell::new(4 * scan.ranges.len()),
+        }
+    }
+    /// Whether a search of `beams` beams should visit them (else: the grid).
+    fn visit(&self, beams: usize) -> bool {
+        let b = self.budget.get();
+        if beams <= DIRECT_MAX_BEAMS as usize || (self.grid.get().is_none() && beams <= b) {
+            self.budget.set(b.saturating_sub(beams));
+            true
+        } else {
+            false
+        }
+    }
+    fn grid(&self) -> &ReturnGrid {
+        self.grid
+            .get_or_init(|| ReturnGrid::new(self.scan, NEIGHBOUR_CAP))
+    }
+}
+
+/// Computes the features of `seg`, a segment of `scan`. For several segments of one scan use
+/// [`compute_scan_features`], which prepares the scan once.
 pub fn compute_features(seg: &Segment, scan: &LaserScan) -> LegFeatures {
+    compute_scan_features(seg, &FeatureScan::new(scan))
+}
+
+/// Computes the features of `seg`, a segment of `scan.scan`.
+pub fn compute_scan_features(seg: &Segment, scan: &FeatureScan) -> LegFeatures {
+    let fs = scan;
+    let scan = fs.scan;
     let p = &seg.points;
     let n = p.len();
     let mut f = [0.0; NUM_FEATURES];
@@ -245,7 +290,7 @@ pub fn compute_features(seg: &Segment, scan: &LaserScan) -> LegFeatures {
     f[17] = (linearity / nf).sqrt();
     f[18] = (circularity / nf).sqrt();
     f[19] = distance / nf;
-    let (jp, jn, near_prev, near_next) = neighbourhood(seg, scan, mean);
+    let (jp, jn, near_prev, near_next) = neighbourhood(seg, fs, mean);
     f[20] = jp;
     f[21] = jn;
     f[22] = near_prev.min(near_next);
@@ -293,16 +338,21 @@ fn occlusion_flags(seg: &Segment, scan: &LaserScan) -> (f64, f64) {
     )
 }
 
+/// Beam ranges of up to this many beams are always searched beam by beam: cheaper than the grid.
+const DIRECT_MAX_BEAMS: isize = 32;
+
 /// Jump distances to the returns of the beams just outside the segment, and the distances from
 /// `centre` to the nearest return before and after the segment's beam span (searched over the
 /// beams that can lie within [`NEIGHBOUR_CAP`]). All capped at [`NEIGHBOUR_CAP`].
-fn neighbourhood(seg: &Segment, scan: &LaserScan, centre: Vector2<f64>) -> (f64, f64, f64, f64) {
+fn neighbourhood(seg: &Segment, fs: &FeatureScan, centre: Vector2<f64>) -> (f64, f64, f64, f64) {
+    let scan = fs.scan;
     let nb = scan.ranges.len();
     let n = seg.len();
     if n == 0 || nb == 0 {
         return (NEIGHBOUR_CAP, NEIGHBOUR_CAP, NEIGHBOUR_CAP, NEIGHBOUR_CAP);
     }
     let inc = (scan.angle_increment as f64).abs();
+    let full = nb as f64 * inc >= std::f64::consts::TAU - 1.5 * inc;
     let point = |j: isize| -> Option<Vector2<f64>> {
         let (j, r) = beam_return(scan, j)?;
         let a = scan.angle(j);
@@ -324,16 +374,48 @@ fn neighbourhood(seg: &Segment, scan: &LaserScan, centre: Vector2<f64>) -> (f64,
     let window = if d <= NEIGHBOUR_CAP {
         nb
     } else {
-        ((NEIGHBOUR_CAP / d).asin() / inc).ceil() as usize + 1
+        (((NEIGHBOUR_CAP / d).asin() / inc).ceil() as usize).saturating_add(1)
     };
     // Never so far round a 360 degree scan that the search comes back into the segment.
     let span = (last - first + 1) as usize;
     let window = window.min(nb.saturating_sub(span) / 2) as isize;
     let near = |dir: isize, from: isize| {
-        (1..=window)
-            .filter_map(|k| point(from + dir * k))
-            .map(|q| (q - centre).norm())
-            .fold(NEIGHBOUR_CAP, f64::min)
+        if !fs.visit(window as usize) && fs.grid().covers(centre) {
+            let (lo, hi) = if dir < 0 {
+                (from - window, from - 1)
+            } else {
+                (from + 1, from + window)
+            };
+            fs.grid()
+                .nearest(centre, &beam_ranges(lo, hi, nb, full), NEIGHBOUR_CAP)
+        } else {
+            (1..=window)
+                .filter_map(|k| point(from + dir * k))
+                .map(|q| (q - centre).norm())
+                .fold(NEIGHBOUR_CAP, f64::min)
+        }
     };
     (jp, jn, near(-1, first), near(1, last))
+}
+
+/// The beams `lo..=hi` (`hi - lo < nb`) as inclusive ranges of beam indices: wrapped round a 360
+/// degree scan (at most two ranges), cut at the ends of a narrower one (as [`beam_return`]).
+fn beam_ranges(lo: isize, hi: isize, nb: usize, full: bool) -> Vec<(usize, usize)> {
+    let nbi = nb as isize;
+    if full {
+        let start = lo.rem_euclid(nbi);
+        let end = start + (hi - lo);
+        if end < nbi {
+            vec![(start as usize, end as usize)]
+        } else {
+            vec![(start as usize, nb - 1), (0, (end - nbi) as usize)]
+        }
+    } else {
+        let (lo, hi) = (lo.max(0), hi.min(nbi - 1));
+        if lo <= hi {
+            vec![(lo as usize, hi as usize)]
+        } else {
+            Vec::new()
+        }
+    }
 }

@@ -1,6 +1,7 @@
 //! Laser leg detection (segment, describe, classify) and pairing of legs into people.
 
-use crate::features::{compute_features, LegFeatures};
+use crate::connect::MAX_CELL;
+use crate::features::{compute_scan_features, FeatureScan, LegFeatures};
 use crate::forest::{LegClassifier, RandomForest};
 use crate::segment::{segment_scan, SegmentConfig, Segmentation};
 use idtrack_core::{
@@ -94,10 +95,11 @@ impl LegDetector {
         source: &str,
     ) -> Result<(Segmentation, Vec<LegFeatures>), InputError> {
         let seg = segment_scan(scan, &self.config.segment, source)?;
+        let fs = FeatureScan::new(scan);
         let f = seg
             .segments
             .iter()
-            .map(|s| compute_features(s, scan))
+            .map(|s| compute_scan_features(s, &fs))
             .collect();
         Ok((seg, f))
     }
@@ -108,6 +110,7 @@ impl LegDetector {
         let mut widths = Vec::new();
         let mut weak_legs = Vec::new();
         let mut weak_widths = Vec::new();
+        let fs = FeatureScan::new(scan);
         for s in &seg.segments {
             let n = s.len();
             if n == 0 || (s.points[0] - s.points[n - 1]).norm() > self.config.max_segment_width {
@@ -117,7 +120,7 @@ impl LegDetector {
             if c.coords.norm() > self.config.max_range {
                 continue;
             }
-            let f = compute_features(s, scan);
+            let f = compute_scan_features(s, &fs);
             let p = self.classifier.probability(&f);
             let leg = LegDetection {
                 x: c.x,
@@ -205,16 +208,8 @@ pub fn pair_legs(
             .is_some_and(|w| *w >= cfg.merged_pair_min_width)
     };
     let merged = |i: usize| wide(i) && legs[i].confidence >= cfg.merged_pair_min_confidence;
-    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-    for i in (0..legs.len()).filter(|&i| !wide(i)) {
-        for j in (i + 1..legs.len()).filter(|&j| !wide(j)) {
-            let d = (legs[i].x - legs[j].x).hypot(legs[i].y - legs[j].y);
-            if d <= cfg.max_leg_distance {
-                pairs.push((d, i, j));
-            }
-        }
-    }
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let narrow: Vec<usize> = (0..legs.len()).filter(|&i| !wide(i)).collect();
+    let pairs = close_pairs(legs, &narrow, cfg.max_leg_distance);
     let mut used = vec![false; legs.len()];
     let mut out = Vec::new();
     let modality = Modality {
@@ -250,6 +245,59 @@ pub fn pair_legs(
         }
     }
     out
+}
+
+/// Every pair `(d, i, j)`, `i < j` both in `narrow` (ascending), of legs at most `max` apart, in
+/// the order of `(d, i, j)`: closest first, ties as a stable sort of the pairs in index order
+/// would leave them. Legs are found in a grid of cells of side `max`, so this costs the legs and
+/// their close pairs, not all pairs; legs off the grid (non-finite or absurd positions) and a
+/// `max` that is not a positive finite distance are tested against every leg.
+fn close_pairs(legs: &[LegDetection], narrow: &[usize], max: f64) -> Vec<(f64, usize, usize)> {
+    let mut pairs = Vec::new();
+    let mut test = |a: usize, b: usize| {
+        let (i, j) = (a.min(b), a.max(b));
+        let d = (legs[i].x - legs[j].x).hypot(legs[i].y - legs[j].y);
+        if d <= max {
+            pairs.push((d, i, j));
+        }
+    };
+    // Slightly over `max`, so that rounding never puts two legs `max` apart two cells apart.
+    let side = max * (1.0 + 1e-6);
+    let mut cells: Vec<((i64, i64), usize)> = Vec::with_capacity(narrow.len());
+    let mut off: Vec<bool> = vec![false; legs.len()];
+    for &i in narrow {
+        let (cx, cy) = ((legs[i].x / side).floor(), (legs[i].y / side).floor());
+        if max > 0.0 && side.is_finite() && cx.abs() < MAX_CELL && cy.abs() < MAX_CELL {
+            cells.push(((cx as i64, cy as i64), i));
+        } else {
+            off[i] = true;
+        }
+    }
+    for &i in narrow.iter().filter(|&&i| off[i]) {
+        for &j in narrow.iter().filter(|&&j| j != i && (!off[j] || j > i)) {
+            test(i, j);
+        }
+    }
+    cells.sort_unstable();
+    let keys: Vec<(i64, i64)> = cells.iter().map(|c| c.0).collect();
+    for (k, &((kx, ky), i)) in cells.iter().enumerate() {
+        // The rest of this cell, then the cells after it in key order (each pair of cells once).
+        for &(key, j) in &cells[k + 1..] {
+            if key != (kx, ky) {
+                break;
+            }
+            test(i, j);
+        }
+        for (dx, dy) in [(0, 1), (1, -1), (1, 0), (1, 1)] {
+            let key = (kx + dx, ky + dy);
+            let start = keys.partition_point(|c| *c < key);
+            for &(_, j) in cells[start..].iter().take_while(|c| c.0 == key) {
+                test(i, j);
+            }
+        }
+    }
+    pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    pairs
 }
 
 /// Map a point of the laser frame into the base frame with the mount's planar part.
@@ -304,5 +352,63 @@ mod tests {
         let p = pair_legs(&legs[2..], &[0.3], Stamp::ZERO, &low);
         assert_eq!(p.len(), 1);
         assert_eq!(p[0].legs, 1);
+    }
+
+    /// The pairing as it was before the grid: every pair of narrow legs, stably sorted by distance.
+    fn all_pairs(legs: &[LegDetection], narrow: &[usize], max: f64) -> Vec<(f64, usize, usize)> {
+        let mut pairs = Vec::new();
+        for (k, &i) in narrow.iter().enumerate() {
+            for &j in &narrow[k + 1..] {
+                let d = (legs[i].x - legs[j].x).hypot(legs[i].y - legs[j].y);
+                if d <= max {
+                    pairs.push((d, i, j));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        pairs
+    }
+
+    #[test]
+    fn close_pairs_are_all_pairs_within_reach_in_the_same_order() {
+        let mut rng = crate::forest::SplitMix(3);
+        let mut unit = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let mut total = 0;
+        for case in 0..300 {
+            let n = 1 + case % 60;
+            let spread = [0.5, 3.0, 20.0][case % 3];
+            let mut legs: Vec<LegDetection> = (0..n)
+                .map(|_| {
+                    // Positions on a 5 cm lattice now and then, so that equal distances tie.
+                    let (x, y) = (unit() * spread, unit() * spread);
+                    if case % 4 == 0 {
+                        leg((x * 20.0).round() / 20.0, (y * 20.0).round() / 20.0, 0.5)
+                    } else {
+                        leg(x, y, 0.5)
+                    }
+                })
+                .collect();
+            if case % 7 == 0 {
+                legs[0].x = f64::NAN;
+                legs[n - 1].y = f64::INFINITY;
+                legs[n / 2].x = 1e30;
+            }
+            let narrow: Vec<usize> = (0..n).filter(|i| i % 5 != 3).collect();
+            for max in [0.7, 0.05, 0.0, f64::INFINITY, -1.0] {
+                let want = all_pairs(&legs, &narrow, max);
+                let got = close_pairs(&legs, &narrow, max);
+                assert_eq!(
+                    got.iter()
+                        .map(|p| (p.0.to_bits(), p.1, p.2))
+                        .collect::<Vec<_>>(),
+                    want.iter()
+                        .map(|p| (p.0.to_bits(), p.1, p.2))
+                        .collect::<Vec<_>>(),
+                    "case {case}, max {max}"
+                );
+                total += got.len();
+            }
+        }
+        assert!(total > 10_000, "{total} pairs");
     }
 }

@@ -18,11 +18,13 @@
 
 pub mod augment;
 pub mod boost;
+mod connect;
 pub mod depth;
 pub mod features;
 pub mod forest;
 pub mod fusion;
 pub mod legs;
+mod nearest;
 pub mod odom;
 pub mod segment;
 pub mod synth;
@@ -31,14 +33,16 @@ pub mod training;
 
 pub use boost::{BoostParams, BoostedStumps};
 pub use depth::{UpperBodyConfig, UpperBodyDetector};
-pub use features::{compute_features, LegFeatures, FEATURE_NAMES, NUM_FEATURES};
+pub use features::{
+    compute_features, compute_scan_features, FeatureScan, LegFeatures, FEATURE_NAMES, NUM_FEATURES,
+};
 pub use forest::{
     load_classifier, BinaryScores, ForestParams, LegClassifier, ModelError, RandomForest,
 };
 pub use fusion::{fuse_detections, FusedDetection, FusionConfig};
 pub use legs::{pair_legs, LaserPerson, LegDetector, LegDetectorConfig, LegScan, PairingConfig};
 pub use odom::OdomBuffer;
-pub use segment::{segment_scan, Segment, SegmentConfig, Segmentation};
+pub use segment::{segment_scan, segment_scan_with, Search, Segment, SegmentConfig, Segmentation};
 pub use tracker::{
     AssociationConfig, AssociationMethod, EuclideanDistance, KalmanConfig, LifecycleConfig,
     MahalanobisDistance, PersonTracker, TrackDistance, TrackView, TrackerConfig, TrackerStats,

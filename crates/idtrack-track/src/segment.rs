@@ -5,8 +5,12 @@
 //! every later return within the beam window that could possibly be that close
 //! (`asin(jump / range) / angle_increment` beams). This keeps a leg in one piece when a single beam
 //! in its middle is dropped or hits something else, which a plain consecutive-jump split would cut
-//! in two. Scans that cover the full circle are joined across the seam.
+//! in two. Scans that cover the full circle are joined across the seam. The segments are found
+//! without visiting every such pair (`connect`), so the cost stays linear in the beams however
+//! dense the scan.
 
+pub use crate::connect::Search;
+use crate::connect::{connect, Links};
 use idtrack_core::{DroppedBeams, InputError, LaserScan};
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
@@ -93,31 +97,22 @@ pub struct Segmentation {
     pub rejected_segments: usize,
 }
 
-struct Dsu(Vec<u32>);
-impl Dsu {
-    fn find(&mut self, mut i: usize) -> usize {
-        while self.0[i] as usize != i {
-            let p = self.0[i] as usize;
-            self.0[i] = self.0[p];
-            i = p;
-        }
-        i
-    }
-    fn union(&mut self, a: usize, b: usize) {
-        let (a, b) = (self.find(a), self.find(b));
-        if a != b {
-            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-            self.0[hi] = lo as u32;
-        }
-    }
-}
-
 /// Splits `scan` into segments. Bad beams (inf, NaN, 0, outside `[range_min, range_max]`) are
 /// dropped and counted, never an error; a scan whose header is unusable is an error naming `source`.
 pub fn segment_scan(
     scan: &LaserScan,
     cfg: &SegmentConfig,
     source: &str,
+) -> Result<Segmentation, InputError> {
+    segment_scan_with(scan, cfg, source, Search::Auto)
+}
+
+/// [`segment_scan`] with a chosen search for the links (the same segments with any).
+pub fn segment_scan_with(
+    scan: &LaserScan,
+    cfg: &SegmentConfig,
+    source: &str,
+    search: Search,
 ) -> Result<Segmentation, InputError> {
     scan.validate(source)?;
     cfg.validate(source)?;
@@ -132,49 +127,10 @@ pub fn segment_scan(
         return Ok(out);
     }
     let inc = (scan.angle_increment as f64).abs();
-    let thr = cfg.jump_distance;
-    let thr2 = thr * thr;
-    let window = |r: f64| -> usize {
-        // Beams further apart than this cannot be within `thr` (distance >= r sin(dtheta)).
-        if r <= thr {
-            n_beams
-        } else {
-            ((thr / r).asin() / inc).ceil() as usize + 1
-        }
-    };
     let ranges: Vec<f64> = pts.iter().map(|(i, _)| scan.ranges[*i] as f64).collect();
-    let mut dsu = Dsu((0..m as u32).collect());
-    for a in 0..m {
-        let (ia, pa) = pts[a];
-        let w = window(ranges[a]);
-        for (b, (ib, pb)) in pts.iter().enumerate().skip(a + 1) {
-            if *ib >= ia + w {
-                break;
-            }
-            if (pa - pb).norm_squared() < thr2 {
-                dsu.union(a, b);
-            }
-        }
-    }
-    // A 360 degree scan: join the end of the scan with its beginning.
     let full_circle = (n_beams as f64) * inc >= std::f64::consts::TAU - 1.5 * inc;
-    if full_circle && m > 1 {
-        for a in (0..m).rev() {
-            let (ia, pa) = pts[a];
-            let w = window(ranges[a]);
-            if ia + w < n_beams {
-                break;
-            }
-            for (b, (ib, pb)) in pts.iter().enumerate() {
-                if b >= a || ib + n_beams >= ia + w {
-                    break;
-                }
-                if (pa - pb).norm_squared() < thr2 {
-                    dsu.union(a, b);
-                }
-            }
-        }
-    }
+    let links = Links::new(&pts, &ranges, n_beams, inc, cfg.jump_distance, full_circle);
+    let mut dsu = connect(&links, search);
     // Collect clusters in order of their first member.
     let mut label = vec![usize::MAX; m];
     let mut groups: Vec<Vec<usize>> = Vec::new();

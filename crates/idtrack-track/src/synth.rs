@@ -45,6 +45,41 @@ impl ScanGeometry {
     }
 }
 
+/// The four walls of a square room of side `2 * half` centred on the sensor.
+pub fn square_room(half: f64) -> Vec<Wall> {
+    let c = [(-half, -half), (half, -half), (half, half), (-half, half)];
+    (0..4)
+        .map(|i| Wall {
+            a: Point2::new(c[i].0, c[i].1),
+            b: Point2::new(c[(i + 1) % 4].0, c[(i + 1) % 4].1),
+        })
+        .collect()
+}
+
+/// The beam-count benchmark's scene: one 360 degree scan with `beams` beams of an 8 x 8 m room
+/// with 4 people and 6 chair legs.
+pub fn room_scan(beams: usize) -> LaserScan {
+    let walls = square_room(4.0);
+    let mut circles = Vec::new();
+    for (k, (x, y)) in [(1.2, 0.3), (-2.0, 1.5), (0.5, -2.5), (2.8, 2.2)]
+        .into_iter()
+        .enumerate()
+    {
+        circles.extend(person_legs(x, y, k as f64, (k as f64).sin()));
+    }
+    for (x, y) in [
+        (-1.0, -1.0),
+        (-1.4, -1.0),
+        (-1.0, -1.4),
+        (-1.4, -1.4),
+        (3.0, -3.0),
+        (-3.0, 3.0),
+    ] {
+        circles.push(Circle { x, y, r: 0.02 });
+    }
+    render_scan(Stamp::ZERO, &ScanGeometry::full(beams), &circles, &walls, 7)
+}
+
 /// Two legs of a person standing (or walking, `stride` in [-1, 1]) at (x, y) facing `heading`.
 pub fn person_legs(x: f64, y: f64, heading: f64, stride: f64) -> [Circle; 2] {
     let (s, c) = heading.sin_cos();
