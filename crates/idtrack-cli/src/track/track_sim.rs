@@ -42,6 +42,9 @@ pub struct TrackSimArgs {
     /// Give the tracker the last odometry message as is instead of interpolating to the stamp.
     #[arg(long)]
     pub odom_latest: bool,
+    /// Laser scan rate, Hz (scenario default 12), to check the tracker at other scanners' rates.
+    #[arg(long, value_parser = crate::args::positive)]
+    pub laser_rate: Option<f64>,
 }
 
 /// One tracker variant being scored: its tracker and CLEAR-MOT accumulator.
@@ -159,7 +162,11 @@ pub fn track_sim(a: TrackSimArgs) -> Result<()> {
         None => None,
     };
     for name in &a.scenarios {
-        let sc = idtrack_sim::Scenario::load(name)?;
+        let mut sc = idtrack_sim::Scenario::load(name)?;
+        if let Some(r) = a.laser_rate {
+            sc.laser.rate_hz = r;
+            sc.check()?;
+        }
         let mut sim = idtrack_sim::Simulator::new(&sc, a.seed)?;
         let mut ctrl = idtrack_sim::GroundTruthController::for_scenario(&sc);
         let laser_mount = sim.laser_mount();
