@@ -35,6 +35,12 @@ pub enum ConfigError {
     Parse { file: String, message: String },
     #[error("{file}: unknown field `{field}`")]
     UnknownField { file: String, field: String },
+    #[error("{file}: `{field}` counted frames and is now `{new}`, in seconds (`idtrack config default` shows every field)")]
+    RenamedField {
+        file: String,
+        field: String,
+        new: String,
+    },
     #[error("{file}: [{section}]: {error}")]
     Invalid {
         file: String,
@@ -171,6 +177,15 @@ pub struct Mounts {
     pub camera: SensorMount,
 }
 
+/// The field that replaced `path`, when it is a tracker field that counted frames.
+fn renamed_field(path: &str) -> Option<String> {
+    let old = path.strip_prefix("tracker.lifecycle.")?;
+    idtrack_track::RENAMED_FIELDS
+        .iter()
+        .find(|(o, _)| *o == old)
+        .map(|(_, new)| format!("tracker.lifecycle.{new}"))
+}
+
 /// A [`SensorMount`] whose missing fields are 0 (metres, radians).
 fn mount_zero_default<'de, D: serde::Deserializer<'de>>(d: D) -> Result<SensorMount, D::Error> {
     #[derive(Deserialize)]
@@ -295,9 +310,10 @@ impl PipelineConfig {
             serde_ignored::deserialize(de, |path| unknown.push(path.to_string()))
                 .map_err(|e| parse(e.to_string()))?;
         if let Some(field) = unknown.into_iter().next() {
-            return Err(ConfigError::UnknownField {
-                file: file.to_string(),
-                field,
+            let file = file.to_string();
+            return Err(match renamed_field(&field) {
+                Some(new) => ConfigError::RenamedField { file, field, new },
+                None => ConfigError::UnknownField { file, field },
             });
         }
         cfg.validate_as(file)?;
@@ -476,6 +492,22 @@ mod tests {
                     && (e.contains(&format!("unknown field `{field}`"))
                         || e.contains(&format!("unknown field `{last}`"))),
                 "{field}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn frame_counts_of_the_tracker_name_the_field_in_seconds() {
+        for (old, new) in idtrack_track::RENAMED_FIELDS {
+            let text = format!("[tracker.lifecycle]\n{old} = 20\n");
+            let e = PipelineConfig::from_toml_str(&text, "robot.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with("robot.toml: ")
+                    && e.contains(&format!("`tracker.lifecycle.{old}`"))
+                    && e.contains(&format!("`tracker.lifecycle.{new}`")),
+                "{old}: {e}"
             );
         }
     }

@@ -46,4 +46,5 @@ pub use segment::{segment_scan, segment_scan_with, Search, Segment, SegmentConfi
 pub use tracker::{
     AssociationConfig, AssociationMethod, EuclideanDistance, KalmanConfig, LifecycleConfig,
     MahalanobisDistance, PersonTracker, TrackDistance, TrackView, TrackerConfig, TrackerStats,
+    RENAMED_FIELDS, STATIONARY_MIN_SPAN_S,
 };

@@ -110,10 +110,10 @@ fn one_second_occlusion_keeps_the_id() {
             }
         }
     }
-    // Gone for good: deleted after max_occluded_frames.
+    // Gone for good: deleted once max_occluded_s has passed since the last detection.
     let mut s = Stamp::from_secs_f64(6.0);
-    let max = TrackerConfig::new().lifecycle.max_occluded_frames;
-    for _ in 0..=max {
+    let max = TrackerConfig::new().lifecycle.max_occluded_s;
+    while s.secs_since(Stamp::from_secs_f64(6.0)) <= max + DT {
         s = s + DT;
         tr.process_detections(s, &[], None);
     }
@@ -171,13 +171,19 @@ fn seen(pattern: u32, k: usize) -> bool {
 #[test]
 fn flickering_static_clutter_is_not_reported_but_a_standing_person_is() {
     // What a turning robot sees of a bin or a pillar: a "merged leg pair" in some scans only
-    // (here 5 of every 20, in bursts that pass the 3-of-5 confirmation), at a fixed place in the
-    // world. A person standing still is seen in 10 of 20 scans (as far-away people on the
-    // simulator). The robot turns, with odometry.
+    // (here 5 of every 20, in bursts that pass a 3-of-5 confirmation: 3 hits in 0.45 s at this
+    // test's 10 Hz), at a fixed place in the world. A person standing still is seen in 10 of 20
+    // scans (as far-away people on the simulator). The robot turns, with odometry.
     let clutter: u32 = 0b0000_0001_0100_0001_0101; // 5 of 20
+                                                   // The default frame counts (tuned at 12 Hz) at this test's 10 Hz.
+    let mut three_of_five = TrackerConfig::new();
+    three_of_five.lifecycle.confirm_window_s = 0.45;
+    three_of_five.lifecycle.stationary_window_s = 2.95;
+    three_of_five.lifecycle.stationary_max_coast_s = 0.65;
+    three_of_five.lifecycle.max_occluded_s = 2.05;
     let person: u32 = 0b1011_0110_1001_1010_1101; // 12 of 20
     let (cw, pw) = (Point2::new(4.0, -1.0), Point2::new(2.0, 1.5));
-    let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
+    let mut tr = PersonTracker::new(three_of_five).unwrap();
     let (mut clutter_frames, mut person_frames, mut ids) =
         (0, 0, std::collections::BTreeSet::new());
     let n = 200;
@@ -211,7 +217,7 @@ fn flickering_static_clutter_is_not_reported_but_a_standing_person_is() {
         clutter_frames <= n / 10,
         "clutter reported in {clutter_frames}/{n}"
     );
-    let mut cfg = TrackerConfig::new();
+    let mut cfg = three_of_five;
     cfg.lifecycle.stationary_min_hit_rate = 0.0;
     cfg.lifecycle.coast_limit_by_hits = false;
     let mut tr = PersonTracker::new(cfg).unwrap();
@@ -255,7 +261,7 @@ fn a_standing_person_keeps_the_id_through_an_occlusion() {
 #[test]
 fn a_briefly_seen_track_is_not_coasted_for_long() {
     // Confirmed after 4 detections of something moving (a segment sliding along a wall), then
-    // gone: deleted after 4 frames, not flown on for max_occluded_frames (20).
+    // gone: deleted after 4 frames, not flown on for max_occluded_s (1.7 s).
     let mut tr = PersonTracker::new(TrackerConfig::new()).unwrap();
     for k in 0..4 {
         let s = Stamp::from_secs_f64(k as f64 * DT);
@@ -275,9 +281,26 @@ type BadConfig = (fn(&mut TrackerConfig), &'static str);
 
 #[test]
 fn bad_config_is_an_error_naming_the_field() {
-    let cases: [BadConfig; 7] = [
+    let cases: [BadConfig; 12] = [
         (|c| c.kalman.accel_std = -1.0, "kalman.accel_std"),
-        (|c| c.lifecycle.confirm_hits = 9, "confirm_window"),
+        (|c| c.lifecycle.confirm_hits = 0, "lifecycle.confirm_hits"),
+        (
+            |c| c.lifecycle.confirm_window_s = 0.0,
+            "lifecycle.confirm_window_s",
+        ),
+        (
+            |c| c.lifecycle.max_occluded_s = f64::NAN,
+            "lifecycle.max_occluded_s",
+        ),
+        (
+            |c| c.lifecycle.stationary_window_s = f64::INFINITY,
+            "lifecycle.stationary_window_s",
+        ),
+        (
+            |c| c.lifecycle.stationary_max_coast_s = -1.0,
+            "lifecycle.stationary_max_coast_s",
+        ),
+        (|c| c.lifecycle.max_weak_s = 1e9, "lifecycle.max_weak_s"),
         (
             |c| c.legs.track_min_confidence = f64::NAN,
             "legs.track_min_confidence",
@@ -511,9 +534,9 @@ fn weak_legs_keep_a_walking_persons_track_but_never_start_one() {
     let (on, _, tr) = walker_through_weak_legs(cfg, false);
     assert!(on < 15, "coasting followed the turn for {on} frames");
     assert!(tr.tracks().is_empty(), "{:?}", tr.tracks());
-    // Weak legs only update for `max_weak_frames` in a row, then the track coasts.
+    // Weak legs only update for `max_weak_s` since the last detection, then the track coasts.
     let mut short = cfg;
-    short.lifecycle.max_weak_frames = 10;
+    short.lifecycle.max_weak_s = 10.0 * DT - 0.05;
     let (on, _, _) = walker_through_weak_legs(short, true);
     assert!((10..25).contains(&on), "{on}");
     // Weak legs alone never start or confirm a track, however long they last.

@@ -309,7 +309,7 @@ fn track_bag_config_is_the_pipeline_file() {
     let slow = dir.join("slow.toml");
     std::fs::write(
         &slow,
-        "[tracker.lifecycle]\nconfirm_hits = 5\nconfirm_window = 5\n",
+        "[tracker.lifecycle]\nconfirm_hits = 5\nconfirm_window_s = 0.375\n",
     )
     .unwrap();
     let (o, slow_csv) = run("slow.csv", &["--config", slow.to_str().unwrap()]);
@@ -332,6 +332,11 @@ fn track_bag_config_is_the_pipeline_file() {
             "bad.toml",
             "[tracker.lifecycle]\nconfirm_hits = 0\n",
             "confirm_hits",
+        ),
+        (
+            "frames.toml",
+            "[tracker.lifecycle]\nmax_occluded_frames = 20\n",
+            "tracker.lifecycle.max_occluded_s",
         ),
     ] {
         let f = dir.join(name);

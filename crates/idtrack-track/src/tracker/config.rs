@@ -91,22 +91,46 @@ impl TrackerConfig {
                 format!("must be in [0, 1], got {}", l.stationary_min_hit_rate),
             ));
         }
-        if l.stationary_window == 0 || l.stationary_window > 32 {
+        if l.confirm_hits == 0 || l.confirm_hits > 1000 {
             return Err(InputError::bad_field(
                 source,
-                "lifecycle.stationary_window",
-                format!("need 1..=32 frames, got {}", l.stationary_window),
+                "lifecycle.confirm_hits",
+                format!("need 1..=1000 detections, got {}", l.confirm_hits),
             ));
         }
-        if l.confirm_hits == 0 || l.confirm_window < l.confirm_hits || l.confirm_window > 32 {
-            return Err(InputError::bad_field(
-                source,
-                "lifecycle.confirm_hits/confirm_window",
-                format!(
-                    "need 1 <= confirm_hits <= confirm_window <= 32, got {} of {}",
-                    l.confirm_hits, l.confirm_window
-                ),
-            ));
+        // Durations in seconds: finite, and within what any tracking of people needs. Where 0
+        // is allowed it switches the rule off.
+        for (name, v, min_zero, max) in [
+            (
+                "lifecycle.confirm_window_s",
+                l.confirm_window_s,
+                false,
+                60.0,
+            ),
+            ("lifecycle.max_occluded_s", l.max_occluded_s, false, 600.0),
+            (
+                "lifecycle.stationary_window_s",
+                l.stationary_window_s,
+                false,
+                600.0,
+            ),
+            (
+                "lifecycle.stationary_max_coast_s",
+                l.stationary_max_coast_s,
+                true,
+                600.0,
+            ),
+            ("lifecycle.max_weak_s", l.max_weak_s, true, 3600.0),
+        ] {
+            let low_ok = if min_zero { v >= 0.0 } else { v > 0.0 };
+            if !(v.is_finite() && low_ok && v <= max) {
+                let low = if min_zero { ">= 0 (0: off)" } else { "> 0" };
+                return Err(InputError::bad_field(
+                    source,
+                    name,
+                    format!("seconds: must be finite, {low} and <= {max}, got {v}"),
+                ));
+            }
         }
         if !(self.depth_max_age.is_finite() && self.depth_max_age >= 0.0) {
             return Err(InputError::bad_field(

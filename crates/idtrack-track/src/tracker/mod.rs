@@ -1,7 +1,7 @@
 //! Multi-person tracker: a constant-velocity Kalman filter per person, nearest-neighbour data
 //! association with a Mahalanobis gate (the paper's; global nearest neighbour as an option), n-of-m
-//! initiation, and coasting through occlusions with the motion model for a configured number of
-//! frames, as the paper describes SPENCER's tracker.
+//! initiation, and coasting through occlusions with the motion model for a configured time, as
+//! the paper describes SPENCER's tracker (which counts frames; here every duration is in seconds).
 //!
 //! Tracks live in the odometry frame when odometry is given (so a turning robot does not smear
 //! them) and are reported in the base frame.
@@ -17,7 +17,7 @@ pub use association::{
 };
 pub use config::TrackerConfig;
 pub use kalman::KalmanConfig;
-pub use lifecycle::LifecycleConfig;
+pub use lifecycle::{LifecycleConfig, RENAMED_FIELDS, STATIONARY_MIN_SPAN_S};
 
 use crate::depth::UpperBodyDetector;
 use crate::forest::LegClassifier;
@@ -29,7 +29,7 @@ use idtrack_core::{
     Track,
 };
 use kalman::Prediction;
-use lifecycle::{starts_track, TrackState};
+use lifecycle::{starts_track, Clock, ScanPeriod, TrackState};
 use nalgebra::{Matrix2, Point2, Vector2};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -60,6 +60,7 @@ pub struct PersonTracker {
     tracks: Vec<TrackState>,
     next_id: u64,
     last_stamp: Option<Stamp>,
+    period: ScanPeriod,
     last_odom: Pose2D,
     /// Buffered depth detections, odometry frame.
     depth_buffer: Vec<PersonDetection>,
@@ -104,6 +105,7 @@ impl PersonTracker {
             tracks: Vec::new(),
             next_id: 1,
             last_stamp: None,
+            period: ScanPeriod::default(),
             last_odom: Pose2D::default(),
             depth_buffer: Vec::new(),
             output: Vec::new(),
@@ -347,6 +349,11 @@ impl PersonTracker {
             .unwrap_or(0.0)
             .max(0.0);
         self.last_stamp = Some(stamp);
+        let clock = Clock {
+            now: stamp,
+            dt,
+            period: self.period.push(dt),
+        };
 
         // Detections into the odometry frame, with their measurement variance.
         let kc = self.config.kalman;
@@ -402,26 +409,27 @@ impl PersonTracker {
 
         for (k, (t, a)) in self.tracks.iter_mut().zip(&assignment).enumerate() {
             match (a, weak_assignment[k]) {
-                (Some(j), _) => t.detected(&dets[*j]),
-                (None, Some(j)) => t.detected_weak(&weak[j]),
+                (Some(j), _) => t.detected(&dets[*j], &lc, &clock),
+                (None, Some(j)) => t.detected_weak(&weak[j], &lc, &clock),
                 (None, None) => t.missed(),
             }
         }
         let mut newly_confirmed = 0;
         for t in self.tracks.iter_mut() {
-            if t.try_confirm(&lc) {
+            if t.try_confirm(&lc, &clock) {
                 newly_confirmed += 1;
             }
         }
         self.stats.tracks_confirmed += newly_confirmed;
-        self.tracks.retain(|t| t.keep(&lc));
+        self.tracks.retain(|t| t.keep(&lc, &clock));
 
         // Start tracks from unused detections.
         for (j, m) in dets.iter().enumerate() {
             if det_used[j] || !starts_track(m, &self.tracks, &lc) {
                 continue;
             }
-            self.tracks.push(TrackState::start(self.next_id, m, &kc));
+            self.tracks
+                .push(TrackState::start(self.next_id, m, &kc, stamp));
             self.next_id += 1;
             self.stats.tracks_created += 1;
         }
@@ -434,7 +442,7 @@ impl PersonTracker {
         self.output = self
             .tracks
             .iter()
-            .filter(|t| t.confirmed && t.reportable(&lc))
+            .filter(|t| t.confirmed && t.reportable(&lc, &clock))
             .map(|t| self.to_base(t, stamp))
             .collect();
         self.output.clone()
