@@ -15,6 +15,17 @@ pub enum BenchCommand {
     /// The simulator's renderers: minimum wall time of one camera frame (per phase) and one scan
     /// on Exp 2's first state, over 100 runs.
     Render,
+    /// The tracker's cost against the beam count: CPU time per scan and per beam of segmentation
+    /// and of leg detection, on a room scan of 16k to 1M beams (linear: the ns per beam stay flat).
+    Beams(BeamsArgs),
+}
+
+#[derive(Args)]
+pub struct BeamsArgs {
+    /// Beam counts, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "16000,64000,256000,1000000",
+          value_parser = clap::value_parser!(usize))]
+    pub beams: Vec<usize>,
 }
 
 #[derive(Args)]
@@ -48,6 +59,22 @@ pub fn run(c: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Sim(a) => crate::sim::bench(a),
         BenchCommand::Face(a) => face(a),
         BenchCommand::Render => render(),
+        BenchCommand::Beams(a) => {
+            println!("| beams | segment (ms) | ns per beam | detect (ms) | ns per beam |");
+            println!("|---|---|---|---|---|");
+            for c in idtrack_track::bench::beam_costs(&a.beams) {
+                let n = c.beams as f64;
+                println!(
+                    "| {} | {:.2} | {:.0} | {:.2} | {:.0} |",
+                    c.beams,
+                    c.segment_s * 1e3,
+                    c.segment_s * 1e9 / n,
+                    c.detect_s * 1e3,
+                    c.detect_s * 1e9 / n
+                );
+            }
+            Ok(())
+        }
     }
 }
 
