@@ -129,6 +129,22 @@ impl Clock {
     fn since(&self, s: Stamp) -> f64 {
         self.now.secs_since(s)
     }
+
+    /// The confirmation rule at this scan rate: `confirm_hits` of `confirm_hits + 2` scans, as
+    /// the defaults are at 12 Hz (3 of 5), whatever the rate. The window is `confirm_window_s`,
+    /// or longer at a slow laser so that it holds `confirm_hits + 2` scans (at 7.5 Hz 0.375 s
+    /// holds only 3: 3 of 3 would miss anyone not seen in every scan); the hits needed are the
+    /// same share of the scans the window holds, so a fast laser (10 scans in 0.375 s at 25 Hz)
+    /// needs 6 of them, not 3.
+    pub(crate) fn confirm_rule(&self, lc: &LifecycleConfig) -> (f64, u32) {
+        let n = lc.confirm_hits.max(1) as f64;
+        let p = self.period.max(1e-6);
+        let window = lc.confirm_window_s.max((n + 1.5) * p);
+        let scans = (window / p + 1e-9).floor() + 1.0;
+        let share = n / (n + 2.0);
+        let hits = ((share * scans) - 1e-9).ceil().max(n);
+        (window, hits as u32)
+    }
     /// Scans in `secs` seconds, rounded up.
     fn scans_in(&self, secs: f64) -> f64 {
         (secs / self.period).ceil().max(0.0)
@@ -318,8 +334,9 @@ impl TrackState {
         if self.confirmed {
             return false;
         }
-        let recent = self.hits_within(clock, lc.confirm_window_s);
-        if recent >= lc.confirm_hits
+        let (window, hits) = clock.confirm_rule(lc);
+        let recent = self.hits_within(clock, window);
+        if recent >= hits
             && self.confidence >= lc.min_track_confidence
             && self.has_evidence(lc, true)
         {
@@ -367,10 +384,10 @@ impl TrackState {
             // Tentative: keep while it can still collect hits in the scans left of its first
             // confirmation window; once it has collected them but lacks person evidence, keep
             // while it is seen (within half a window: it may start walking).
-            let recent = self.hits_within(clock, lc.confirm_window_s) as f64;
-            let remaining = clock.scans_in(lc.confirm_window_s - clock.since(self.born));
-            recent + remaining >= lc.confirm_hits as f64
-                || (unseen <= lc.confirm_window_s / 2.0 && self.hits >= lc.confirm_hits)
+            let (window, hits) = clock.confirm_rule(lc);
+            let recent = self.hits_within(clock, window) as f64;
+            let remaining = clock.scans_in(window - clock.since(self.born));
+            recent + remaining >= hits as f64 || (unseen <= window / 2.0 && self.hits >= hits)
         }
     }
 
@@ -406,4 +423,31 @@ pub(crate) fn starts_track(m: &Measurement, tracks: &[TrackState], lc: &Lifecycl
     !tracks
         .iter()
         .any(|t| (t.x[0] - d.x).hypot(t.x[1] - d.y) < lc.min_new_track_separation)
+}
+
+#[cfg(test)]
+mod confirm_rule_tests {
+    use super::*;
+
+    /// 3 of 5 scans' share at any rate: the window holds at least 5 scans, the hits scale.
+    #[test]
+    fn the_confirmation_rule_keeps_its_share_of_scans_at_any_rate() {
+        let lc = LifecycleConfig::default();
+        let rule = |hz: f64| {
+            Clock {
+                now: Stamp::ZERO,
+                dt: 1.0 / hz,
+                period: 1.0 / hz,
+            }
+            .confirm_rule(&lc)
+        };
+        let (w, h) = rule(12.0);
+        assert!((w - 0.375).abs() < 1e-12 && h == 3, "12 Hz: {w} {h}");
+        let (w, h) = rule(7.5);
+        assert!((w - 0.6).abs() < 1e-9 && h == 3, "7.5 Hz: {w} {h}");
+        let (w, h) = rule(25.0);
+        assert!((w - 0.375).abs() < 1e-12 && h == 6, "25 Hz: {w} {h}");
+        let (_, h) = rule(40.0);
+        assert_eq!(h, 10, "40 Hz: 16 scans in 0.375 s");
+    }
 }
