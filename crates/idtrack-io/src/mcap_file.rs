@@ -92,7 +92,108 @@ fn check_summary_records(map: &[u8]) -> Result<(), String> {
                 end - at - 9
             ));
         }
+        // The summary holds only these (MCAP specification); a chunk here would be decompressed
+        // to whatever size it declares.
+        const SUMMARY_OPCODES: [u8; 7] = [0x03, 0x04, 0x08, 0x0A, 0x0B, 0x0D, 0x0E];
+        if !SUMMARY_OPCODES.contains(&map[i]) {
+            return Err(format!(
+                "corrupt MCAP summary: record at byte {at} has opcode {:#04x}, which has no place in a summary",
+                map[i]
+            ));
+        }
+        let body = &map[i + 9..i + 9 + rec_len as usize];
+        check_record_fields(map[i], body).map_err(|f| {
+            format!("corrupt MCAP summary: record at byte {at}: field `{f}` runs past its record")
+        })?;
         at += 9 + rec_len;
+    }
+    Ok(())
+}
+
+/// Walks the length-prefixed fields of a summary record (MCAP specification: Schema, Channel,
+/// Chunk Index, Attachment Index, Statistics, Metadata Index) and checks that each lies inside
+/// the record: the `mcap` crate reserves a field's declared length before reading it (a 3 KB
+/// file made it reserve 3.3 GB; found by `idtrack-fuzz`). Returns the first field that does not
+/// fit. Other records have no length prefix or are not in a summary.
+fn check_record_fields(opcode: u8, body: &[u8]) -> Result<(), &'static str> {
+    struct Fields<'a> {
+        b: &'a [u8],
+        at: usize,
+    }
+    impl Fields<'_> {
+        fn skip(&mut self, n: usize, name: &'static str) -> Result<(), &'static str> {
+            if self.b.len() - self.at < n {
+                return Err(name);
+            }
+            self.at += n;
+            Ok(())
+        }
+        fn prefixed(&mut self, name: &'static str) -> Result<(usize, usize), &'static str> {
+            if self.b.len() - self.at < 4 {
+                return Err(name);
+            }
+            let n = u32::from_le_bytes(self.b[self.at..self.at + 4].try_into().unwrap()) as usize;
+            self.at += 4;
+            let start = self.at;
+            self.skip(n, name)?;
+            Ok((start, start + n))
+        }
+        /// A map of strings to strings, every key and value checked.
+        fn string_map(&mut self, name: &'static str) -> Result<(), &'static str> {
+            let (start, end) = self.prefixed(name)?;
+            let mut m = Fields {
+                b: &self.b[start..end],
+                at: 0,
+            };
+            while m.at < m.b.len() {
+                m.prefixed(name)?;
+                m.prefixed(name)?;
+            }
+            Ok(())
+        }
+    }
+    let mut f = Fields { b: body, at: 0 };
+    match opcode {
+        // Schema: id, name, encoding, data.
+        0x03 => {
+            f.skip(2, "schema.id")?;
+            f.prefixed("schema.name")?;
+            f.prefixed("schema.encoding")?;
+            f.prefixed("schema.data")?;
+        }
+        // Channel: id, schema id, topic, message encoding, metadata.
+        0x04 => {
+            f.skip(4, "channel.id")?;
+            f.prefixed("channel.topic")?;
+            f.prefixed("channel.message_encoding")?;
+            f.string_map("channel.metadata")?;
+        }
+        // Chunk Index: times, offset, length, message index offsets, index length,
+        // compression, sizes.
+        0x08 => {
+            f.skip(32, "chunk_index.offsets")?;
+            f.prefixed("chunk_index.message_index_offsets")?;
+            f.skip(8, "chunk_index.message_index_length")?;
+            f.prefixed("chunk_index.compression")?;
+            f.skip(16, "chunk_index.sizes")?;
+        }
+        // Attachment Index: offset, length, times, data size, name, media type.
+        0x0A => {
+            f.skip(40, "attachment_index.offsets")?;
+            f.prefixed("attachment_index.name")?;
+            f.prefixed("attachment_index.media_type")?;
+        }
+        // Statistics: counts and times, then the per-channel message counts.
+        0x0B => {
+            f.skip(8 + 2 + 4 * 4 + 16, "statistics.counts")?;
+            f.prefixed("statistics.channel_message_counts")?;
+        }
+        // Metadata Index: offset, length, name.
+        0x0D => {
+            f.skip(16, "metadata_index.offset")?;
+            f.prefixed("metadata_index.name")?;
+        }
+        _ => {}
     }
     Ok(())
 }

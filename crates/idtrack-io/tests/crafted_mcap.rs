@@ -280,3 +280,46 @@ fn a_summary_record_longer_than_the_file_is_refused() {
     std::fs::write(&path, &b).unwrap();
     refused_by_every_reader(&path, "corrupt MCAP summary: record at byte");
 }
+
+/// Records of a byte range as (offset, opcode, body length).
+fn records(b: &[u8], mut at: usize, end: usize) -> Vec<(usize, u8, usize)> {
+    let mut out = vec![];
+    while at + 9 <= end {
+        let len = u64_at(b, at + 1) as usize;
+        out.push((at, b[at], len));
+        at += 9 + len;
+    }
+    out
+}
+
+/// Found by `idtrack-fuzz`: a footer pointing the summary at a chunk (a 3 KB file made the
+/// `mcap` crate decompress it to its declared 3 GB), and a summary field longer than its record;
+/// both are refused before the summary is parsed.
+#[test]
+fn a_chunk_in_the_summary_or_a_field_past_its_record_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("chunk_in_summary.mcap");
+    let good = recording(&path, ChunkCompression::Lz4);
+    let footer = good.len() - FOOTER_LEN;
+    let (chunk, _, _) = records(&good, 8, footer)
+        .into_iter()
+        .find(|r| r.1 == 0x06)
+        .expect("a chunk");
+    let mut b = good.clone();
+    b[footer + 9..footer + 17].copy_from_slice(&(chunk as u64).to_le_bytes());
+    b[footer + 25..footer + 29].fill(0); // summary CRC 0: not computed
+    std::fs::write(&path, &b).unwrap();
+    refused_by_every_reader(&path, "opcode 0x06, which has no place in a summary");
+
+    let path = dir.path().join("long_field.mcap");
+    let mut b = good.clone();
+    let summary = u64_at(&b, footer + 9) as usize;
+    let (schema, _, _) = records(&b, summary, footer)
+        .into_iter()
+        .find(|r| r.1 == 0x03)
+        .expect("a schema in the summary");
+    // Schema: opcode, length, id (u16), then the name's u32 length.
+    b[schema + 11..schema + 15].copy_from_slice(&0xffff_0000u32.to_le_bytes());
+    std::fs::write(&path, &b).unwrap();
+    refused_by_every_reader(&path, "field `schema.name` runs past its record");
+}
