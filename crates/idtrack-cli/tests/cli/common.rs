@@ -21,6 +21,22 @@ pub fn succeeded(out: Output, what: &str) -> Output {
     out
 }
 
+/// `idtrack export RUN --bag BAG --ros2-mcap MCAP`, asserted to succeed.
+pub fn export(run: &std::path::Path, bag: &std::path::Path, mcap: &std::path::Path) -> Output {
+    succeeded(
+        idtrack()
+            .arg("export")
+            .arg(run)
+            .arg("--bag")
+            .arg(bag)
+            .arg("--ros2-mcap")
+            .arg(mcap)
+            .output()
+            .unwrap(),
+        "idtrack export",
+    )
+}
+
 /// Asserts the command failed and returns its stderr, which the test then checks for the file or
 /// field the error must name.
 pub fn failed(out: Output) -> String {

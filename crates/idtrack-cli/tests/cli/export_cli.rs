@@ -72,18 +72,7 @@ fn exported_run_reads_the_same_in_idtrack_and_in_rosbags() {
     let run = dir.path().join("run.mcap");
     let (bag, mcap) = (dir.path().join("run.bag"), dir.path().join("run2.mcap"));
     sim(&run, "3", "--no-images");
-    let out = succeeded(
-        idtrack()
-            .arg("export")
-            .arg(&run)
-            .arg("--bag")
-            .arg(&bag)
-            .arg("--ros2-mcap")
-            .arg(&mcap)
-            .output()
-            .unwrap(),
-        "idtrack export",
-    );
+    let out = crate::common::export(&run, &bag, &mcap);
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     let (scans, odom, _) = read(&run);
     assert!(

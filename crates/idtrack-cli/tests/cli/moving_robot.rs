@@ -77,18 +77,7 @@ fn exported_bags_track_like_the_run_from_odometry_and_from_tf() {
         "sim",
     );
     let (bag, mcap) = (d.join("run.bag"), d.join("run_ros2.mcap"));
-    succeeded(
-        idtrack()
-            .arg("export")
-            .arg(&run)
-            .arg("--bag")
-            .arg(&bag)
-            .arg("--ros2-mcap")
-            .arg(&mcap)
-            .output()
-            .unwrap(),
-        "export",
-    );
+    crate::common::export(&run, &bag, &mcap);
     // The run itself, its odometry and the simulator's mount given by hand.
     let (want, _) = track_bag(
         &run,
