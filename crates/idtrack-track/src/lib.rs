@@ -14,6 +14,7 @@
 //! - [`tracker`]: [`PersonTracker`], everything above plus tracking.
 //! - [`augment`]: training-time scan augmentation (coarser beams, noisier ranges).
 //! - [`static_map`]: [`StaticMap`], static structure in the odometry frame, whose legs are dropped.
+//! - [`visibility`]: what a scan shows where a track coasts (seen through, behind structure).
 //! - [`odom`]: [`OdomBuffer`], the base pose at a scan's stamp from odometry at its own rate.
 //! - [`training`]: labelling segments and fitting the leg classifier (`idtrack legs train|eval`).
 
@@ -33,6 +34,7 @@ pub mod static_map;
 pub mod synth;
 pub mod tracker;
 pub mod training;
+pub mod visibility;
 
 pub use boost::{BoostParams, BoostedStumps};
 pub use depth::{UpperBodyConfig, UpperBodyDetector};
@@ -52,3 +54,4 @@ pub use tracker::{
     MahalanobisDistance, PersonTracker, TrackDistance, TrackView, TrackerConfig, TrackerStats,
     RENAMED_FIELDS, STATIONARY_MIN_SPAN_S,
 };
+pub use visibility::{ScanView, Visibility, VisibilityConfig};

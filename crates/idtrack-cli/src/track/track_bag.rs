@@ -363,6 +363,13 @@ pub fn track_bag(a: TrackBagArgs) -> Result<()> {
              --fixed-frame for a moving one)"
         );
     }
+    if st.withheld_unseen > 0 {
+        eprintln!(
+            "{} coasting track-scans withheld: the scan showed nobody there (seen through, on or \
+             behind static structure, or out of the laser's view; [tracker.visibility])",
+            st.withheld_unseen
+        );
+    }
     println!("wrote {}", a.out.display());
     if let Some(png) = &a.png {
         let pick = match a.png_scan {

@@ -337,13 +337,15 @@ pub fn track_sim(a: TrackSimArgs) -> Result<()> {
         for s in [&laser, &depth, &fused] {
             let st = s.tracker.stats();
             eprintln!(
-                "  {}: {} legs, {} laser people, {} depth people, {} tracks created, {} confirmed",
+                "  {}: {} legs, {} laser people, {} depth people, {} tracks created, {} confirmed, \
+                 {} coasting track-scans withheld",
                 s.name,
                 st.legs,
                 st.laser_people,
                 st.depth_people,
                 st.tracks_created,
-                st.tracks_confirmed
+                st.tracks_confirmed,
+                st.withheld_unseen
             );
             let row = s.row(name, a.static_dist);
             // A variant whose sensor is off (`--no-camera`) has nothing to score.

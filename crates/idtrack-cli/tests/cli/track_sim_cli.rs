@@ -95,3 +95,42 @@ fn a_laser_override_out_of_range_names_the_field() {
         "{err}"
     );
 }
+
+/// `track-sim --json -` on the whole of `office_patrol`, laser only, with a config file.
+fn office_laser_row(config: Option<&std::path::Path>) -> serde_json::Value {
+    let mut cmd = idtrack();
+    cmd.args([
+        "track-sim",
+        "--scenario",
+        "office_patrol",
+        "--no-camera",
+        "--json",
+        "-",
+    ]);
+    if let Some(c) = config {
+        cmd.arg("--config").arg(c);
+    }
+    let out = succeeded(cmd.output().unwrap(), "track-sim");
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    doc["rows"][0].clone()
+}
+
+#[test]
+fn withholding_coasting_tracks_the_scan_shows_empty_removes_false_tracks_not_people() {
+    let dir = tempfile::tempdir().unwrap();
+    let off = dir.path().join("visibility_off.toml");
+    std::fs::write(&off, "[tracker.visibility]\nenabled = false\n").unwrap();
+    let (with, without) = (office_laser_row(None), office_laser_row(Some(&off)));
+    assert_eq!(with["sensors"], "laser");
+    let n = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap();
+    // Measured: 66 against 183 false positives, recall 0.391 both (docs/tracker.md).
+    assert!(
+        n(&with, "false_positives") < 0.6 * n(&without, "false_positives"),
+        "{with}\n{without}"
+    );
+    assert!(
+        n(&with, "recall") >= n(&without, "recall") - 0.005,
+        "{with}\n{without}"
+    );
+    assert!(n(&with, "mota") > n(&without, "mota"), "{with}\n{without}");
+}

@@ -5,6 +5,7 @@ use crate::depth::UpperBodyConfig;
 use crate::fusion::FusionConfig;
 use crate::legs::{LegDetectorConfig, PairingConfig};
 use crate::static_map::StaticMapConfig;
+use crate::visibility::VisibilityConfig;
 use idtrack_core::InputError;
 use serde::{Deserialize, Serialize};
 
@@ -21,6 +22,8 @@ pub struct TrackerConfig {
     pub lifecycle: LifecycleConfig,
     /// The map of static structure whose legs are dropped.
     pub static_map: StaticMapConfig,
+    /// When a coasting track the scan shows empty is withheld.
+    pub visibility: VisibilityConfig,
     /// Depth detections are fused with the scan whose stamp is within this many seconds of theirs.
     pub depth_max_age: f64,
 }
@@ -44,6 +47,7 @@ impl TrackerConfig {
             association: AssociationConfig::default(),
             lifecycle: LifecycleConfig::default(),
             static_map: StaticMapConfig::default(),
+            visibility: VisibilityConfig::default(),
             depth_max_age: 0.2,
         }
     }
@@ -51,6 +55,7 @@ impl TrackerConfig {
         self.legs.segment.validate(source)?;
         self.upper_body.validate(source)?;
         self.static_map.validate(source)?;
+        self.visibility.validate(source)?;
         let pos = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())

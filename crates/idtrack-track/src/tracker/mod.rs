@@ -24,6 +24,7 @@ use crate::forest::LegClassifier;
 use crate::fusion::{fuse_detections, FusedDetection};
 use crate::legs::{laser_to_base, pair_legs, LegDetector, LegScan, PairingConfig};
 use crate::static_map::StaticMap;
+use crate::visibility::ScanView;
 use association::{associate, associate_weak, Measurement};
 use idtrack_core::{
     CameraInfo, DepthImage, InputError, LaserScan, PersonDetection, Pose2D, SensorMount, Stamp,
@@ -52,6 +53,9 @@ pub struct TrackerStats {
     pub tracks_confirmed: u64,
     /// Legs dropped for lying on static structure ([`crate::static_map`]).
     pub static_legs: u64,
+    /// Track-scans not reported because the track coasted where the scan showed nobody
+    /// ([`crate::visibility`]).
+    pub withheld_unseen: u64,
 }
 
 /// Legs of the laser frame in the base frame.
@@ -69,6 +73,11 @@ fn legs_in_base(
             }
         })
         .collect()
+}
+
+/// The laser's pose in the odometry frame, from the base's and the mount.
+fn laser_pose(base: Pose2D, mount: &SensorMount) -> Pose2D {
+    Pose2D::from_iso(&(base.iso() * Pose2D::new(mount.x, mount.y, mount.yaw).iso()))
 }
 
 /// The person tracker: laser legs + depth upper bodies -> fused detections -> tracks.
@@ -246,7 +255,8 @@ impl PersonTracker {
         let unused = before - self.depth_buffer.len() - depth_now.len();
         self.stats.depth_expired += unused as u64;
         let fused = fuse_detections(&people, &depth_now, &self.config.fusion);
-        Ok(self.process_detections_with_weak(scan.stamp, &fused, &weak, odom))
+        let laser = laser_pose(odom_now, laser_mount);
+        Ok(self.update(scan.stamp, &fused, &weak, odom, Some((scan, laser))))
     }
 
     /// Drops the legs (strong and weak) that lie on static structure, then adds this scan to the
@@ -281,9 +291,7 @@ impl PersonTracker {
         keep(&mut ls.weak_legs, &mut ls.weak_widths);
 
         self.stats.static_legs += (before - ls.legs.len() - ls.weak_legs.len()) as u64;
-        let laser = Pose2D::from_iso(
-            &(odom.iso() * Pose2D::new(laser_mount.x, laser_mount.y, laser_mount.yaw).iso()),
-        );
+        let laser = laser_pose(odom, laser_mount);
         let dt = match self.last_scan {
             Some(l) => scan.stamp.secs_since(l),
             None if scan.scan_time > 0.0 => scan.scan_time as f64,
@@ -414,6 +422,19 @@ impl PersonTracker {
         weak: &[FusedDetection],
         odom: Option<Pose2D>,
     ) -> Vec<Track> {
+        self.update(stamp, detections, weak, odom, None)
+    }
+
+    /// The tracking step; `scan`, when the detections came from one, is the scan and the laser's
+    /// pose in the odometry frame, to withhold coasting tracks it shows empty.
+    fn update(
+        &mut self,
+        stamp: Stamp,
+        detections: &[FusedDetection],
+        weak: &[FusedDetection],
+        odom: Option<Pose2D>,
+        scan: Option<(&LaserScan, Pose2D)>,
+    ) -> Vec<Track> {
         if let Some(last) = self.last_stamp {
             if stamp < last {
                 // A bag that loops, or a clock reset: old tracks cannot be predicted backwards.
@@ -520,12 +541,32 @@ impl PersonTracker {
             }
         }
 
+        let view = scan
+            .filter(|_| self.config.visibility.enabled)
+            .map(|(scan, laser)| ScanView {
+                scan,
+                laser,
+                map: &self.static_map,
+                config: self.config.visibility,
+            });
+        let mut withheld = 0;
         self.output = self
             .tracks
             .iter()
             .filter(|t| t.confirmed && t.reportable(&lc, &clock))
+            .filter(|t| {
+                // A coasting track the scan shows empty: kept (a person may come back out of a
+                // door), not reported.
+                let unseen = t.misses > 0
+                    && view
+                        .as_ref()
+                        .is_some_and(|v| v.config.withholds(v.at(Point2::new(t.x[0], t.x[1]))));
+                withheld += unseen as u64;
+                !unseen
+            })
             .map(|t| self.to_base(t, stamp))
             .collect();
+        self.stats.withheld_unseen += withheld;
         self.output.clone()
     }
 
