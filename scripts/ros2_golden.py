@@ -14,9 +14,10 @@ from pathlib import Path
 
 from cyclonedds.idl._support import Endianness
 
-from ros2_msgs import (DiagnosticArray, DiagnosticStatus, Header, KeyValue, LaserScan, Odometry, People,
-                       Person, Point, Pose, PoseWithCovariance, Quaternion, TFMessage, Time, Transform,
-                       TransformStamped, Twist, TwistWithCovariance, Vector3)
+from ros2_msgs import (Bool, ColorRGBA, CompressedImage, DiagnosticArray, DiagnosticStatus, Duration, Float32,
+                       Header, IdsList, KeyValue, LaserScan, Marker, MarkerArray, MeshFile, Odometry, People,
+                       Person, Point, Pose, PoseWithCovariance, Quaternion, String, TFMessage, Time, Transform,
+                       TransformStamped, Twist, TwistWithCovariance, UVCoordinate, Vector3)
 
 
 def laser_scan():
@@ -98,6 +99,36 @@ def diagnostics():
     )
 
 
+def ids_list():
+    return IdsList(header=Header(stamp=Time(sec=21, nanosec=500000000), frame_id="odom"),
+                   ids=["alice", "track_12", ""])
+
+
+def marker_array():
+    # One marker with every field set (odd lengths and bools between doubles, so a missing or
+    # misplaced field shifts the alignment and shows), one DELETE with everything empty.
+    full = Marker(
+        header=Header(stamp=Time(sec=3, nanosec=7), frame_id="odom"), ns="idtrack", id=-5, type=3, action=0,
+        pose=Pose(position=Point(x=1.5, y=-2.0, z=0.875), orientation=Quaternion(x=0.0, y=0.0, z=0.6, w=0.8)),
+        scale=Vector3(x=0.5, y=0.5, z=1.75), color=ColorRGBA(r=0.25, g=0.5, b=0.75, a=1.0),
+        lifetime=Duration(sec=2, nanosec=250000000), frame_locked=True,
+        points=[Point(x=1.0, y=2.0, z=3.0)], colors=[ColorRGBA(r=1.0, g=0.0, b=0.0, a=0.5)],
+        texture_resource="embedded://t",
+        texture=CompressedImage(header=Header(stamp=Time(sec=1, nanosec=2), frame_id="cam"), format="png",
+                                data=[1, 2, 3]),
+        uv_coordinates=[UVCoordinate(u=0.25, v=0.75)], text="alice 0.90", mesh_resource="m",
+        mesh_file=MeshFile(filename="a.stl", data=[9]), mesh_use_embedded_materials=True)
+    empty = Marker(
+        header=Header(stamp=Time(sec=3, nanosec=7), frame_id="odom"), ns="idtrack_label", id=4, type=9, action=2,
+        pose=Pose(position=Point(x=0.0, y=0.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
+        scale=Vector3(x=0.0, y=0.0, z=0.0), color=ColorRGBA(r=0.0, g=0.0, b=0.0, a=0.0),
+        lifetime=Duration(sec=0, nanosec=0), frame_locked=False, points=[], colors=[], texture_resource="",
+        texture=CompressedImage(header=Header(stamp=Time(sec=0, nanosec=0), frame_id=""), format="", data=[]),
+        uv_coordinates=[], text="", mesh_resource="", mesh_file=MeshFile(filename="", data=[]),
+        mesh_use_embedded_materials=False)
+    return MarkerArray(markers=[full, empty])
+
+
 def main(out):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -106,7 +137,11 @@ def main(out):
                       ("people_empty.cdr", People(header=Header(Time(0, 0), ""), people=[])),
                       ("odometry.cdr", odometry()), ("tf_message.cdr", tf_message()),
                       ("tf_message_empty.cdr", TFMessage(transforms=[])),
-                      ("diagnostics.cdr", diagnostics())]:
+                      ("diagnostics.cdr", diagnostics()), ("ids_list.cdr", ids_list()),
+                      ("ids_list_empty.cdr", IdsList(header=Header(Time(0, 0), ""), ids=[])),
+                      ("bool.cdr", Bool(data=True)), ("string.cdr", String(data="alice")),
+                      ("float32.cdr", Float32(data=0.625)), ("marker_array.cdr", marker_array()),
+                      ("marker_array_empty.cdr", MarkerArray(markers=[]))]:
         data = msg.serialize(endianness=Endianness.Little, use_version_2=False)
         assert data[:2] == b"\x00\x01", data[:4]  # CDR_LE: XCDR1, as ROS 2 uses
         assert type(msg).deserialize(data) == msg

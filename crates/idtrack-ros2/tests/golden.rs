@@ -244,3 +244,111 @@ fn truncated_bytes_are_an_error_not_a_panic() {
         assert!(r.is_err(), "{n} bytes decoded");
     }
 }
+
+/// The REP 155 person topics and the RViz markers.
+mod person_outputs {
+    use super::{check, golden, header};
+    use idtrack_ros2::msg::{
+        BoolMsg, ColorRgba, CompressedImage, Duration, Float32Msg, IdsList, Marker, MarkerArray,
+        MeshFile, Point, Pose, Quaternion, StringMsg, UvCoordinate, Vector3,
+    };
+
+    #[test]
+    fn ids_list_and_std_msgs_bytes_equal_cyclone_dds() {
+        let ids = IdsList {
+            header: header(21, 500_000_000, "odom"),
+            ids: vec!["alice".into(), "track_12".into(), String::new()],
+        };
+        check("ids_list.cdr", &ids);
+        check("ids_list_empty.cdr", &IdsList::default());
+        check("bool.cdr", &BoolMsg { data: true });
+        check(
+            "string.cdr",
+            &StringMsg {
+                data: "alice".into(),
+            },
+        );
+        check("float32.cdr", &Float32Msg { data: 0.625 });
+    }
+
+    #[test]
+    fn marker_array_bytes_equal_cyclone_dds_in_the_ros2_layout() {
+        let full = Marker {
+            header: header(3, 7, "odom"),
+            ns: "idtrack".into(),
+            id: -5,
+            kind: Marker::CYLINDER,
+            action: Marker::ADD,
+            pose: Pose {
+                position: Point {
+                    x: 1.5,
+                    y: -2.0,
+                    z: 0.875,
+                },
+                orientation: Quaternion {
+                    x: 0.0,
+                    y: 0.0,
+                    z: 0.6,
+                    w: 0.8,
+                },
+            },
+            scale: Vector3 {
+                x: 0.5,
+                y: 0.5,
+                z: 1.75,
+            },
+            color: ColorRgba {
+                r: 0.25,
+                g: 0.5,
+                b: 0.75,
+                a: 1.0,
+            },
+            lifetime: Duration {
+                sec: 2,
+                nanosec: 250_000_000,
+            },
+            frame_locked: true,
+            points: vec![Point {
+                x: 1.0,
+                y: 2.0,
+                z: 3.0,
+            }],
+            colors: vec![ColorRgba {
+                r: 1.0,
+                g: 0.0,
+                b: 0.0,
+                a: 0.5,
+            }],
+            texture_resource: "embedded://t".into(),
+            texture: CompressedImage {
+                header: header(1, 2, "cam"),
+                format: "png".into(),
+                data: vec![1, 2, 3],
+            },
+            uv_coordinates: vec![UvCoordinate { u: 0.25, v: 0.75 }],
+            text: "alice 0.90".into(),
+            mesh_resource: "m".into(),
+            mesh_file: MeshFile {
+                filename: "a.stl".into(),
+                data: vec![9],
+            },
+            mesh_use_embedded_materials: true,
+        };
+        let empty = Marker {
+            header: header(3, 7, "odom"),
+            ns: "idtrack_label".into(),
+            id: 4,
+            kind: Marker::TEXT_VIEW_FACING,
+            action: Marker::DELETE,
+            ..Default::default()
+        };
+        check(
+            "marker_array.cdr",
+            &MarkerArray {
+                markers: vec![full, empty],
+            },
+        );
+        check("marker_array_empty.cdr", &MarkerArray::default());
+        assert_eq!(golden("marker_array_empty.cdr").len(), 8);
+    }
+}

@@ -8,7 +8,9 @@
 mod diagnostics;
 mod geometry;
 mod header;
+mod hri;
 mod laser_scan;
+mod marker;
 mod odometry;
 mod people;
 mod tf;
@@ -19,7 +21,11 @@ pub use geometry::{
     Twist, TwistWithCovariance, Vector3, QUATERNION_TOLERANCE,
 };
 pub use header::{Header, Time};
+pub use hri::{BoolMsg, Float32Msg, IdsList, StringMsg};
 pub use laser_scan::{LaserScan, ScanProblem};
+pub use marker::{
+    ColorRgba, CompressedImage, Duration, Marker, MarkerArray, MeshFile, UvCoordinate,
+};
 pub use odometry::Odometry;
 pub use people::{People, Person};
 pub use tf::{TfMessage, Transforms};
