@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # All tests: installs what they need (face models, py-motmetrics for the parity test, Foxglove's
-# MCAP reader for the interop test, Cyclone DDS for the ROS 2 node's, rosbags for the exporter's),
-# then runs them. Prints the wall time of each step.
+# MCAP reader for the interop test, Cyclone DDS and Fast DDS for the ROS 2 node's, rosbags for the
+# exporter's), then runs them. Prints the wall time of each step.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 step() {
@@ -21,6 +21,12 @@ cdds_venv="${CYCLONEDDS_VENV:-${CARGO_TARGET_DIR:-target}/cyclonedds-venv}"
 [[ "$cdds_venv" = /* ]] || cdds_venv="$PWD/$cdds_venv"
 step bash scripts/cyclonedds_venv.sh "$cdds_venv"
 export IDTRACK_CYCLONEDDS_PYTHON="$cdds_venv/bin/python"
+# `idtrack node` against Fast DDS (crates/idtrack-cli/tests/cli/node_fastdds_cli.rs): a small C++
+# peer built against Debian's libfastrtps-dev with g++; the test fails under CI=true without them.
+if [[ ! -e /usr/include/fastdds/dds/domain/DomainParticipantFactory.hpp ]] || ! command -v g++ >/dev/null; then
+    sudo_=""; [[ "$(id -u)" = 0 ]] || sudo_="sudo"
+    step $sudo_ apt-get install -y --no-install-recommends libfastrtps-dev g++
+fi
 # `idtrack export` interop (crates/idtrack-cli/tests/cli/export_cli.rs): PyPI rosbags in a venv reads
 # the exported bag and rosbag2 MCAP file; the test fails under CI=true when this Python is missing.
 rosbags_venv="${ROSBAGS_VENV:-${CARGO_TARGET_DIR:-target}/rosbags-venv}"

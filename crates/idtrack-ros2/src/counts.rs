@@ -37,6 +37,8 @@ pub struct Counts {
     pub bad_transforms: u64,
     /// `People` and `DiagnosticArray` messages DDS refused to send.
     pub publish_errors: u64,
+    /// New persons left off the REP 155 topics: `hri.max_persons` ids were all in view.
+    pub persons_refused: u64,
 }
 
 impl Counts {
@@ -52,7 +54,8 @@ impl std::fmt::Display for Counts {
             f,
             "{} scans received, {} People published, {} skipped ({} undecodable, {} empty, {} bad \
              stamp, {} bad fields, {} tracker errors), {} beams without return, {} odometry \
-             messages ({} skipped), {} transforms ({} skipped), {} publish errors",
+             messages ({} skipped), {} transforms ({} skipped), {} publish errors, {} persons \
+             refused",
             self.scans_received,
             self.people_published,
             self.skipped(),
@@ -66,7 +69,8 @@ impl std::fmt::Display for Counts {
             self.bad_odometry,
             self.transforms,
             self.bad_transforms,
-            self.publish_errors
+            self.publish_errors,
+            self.persons_refused
         )
     }
 }

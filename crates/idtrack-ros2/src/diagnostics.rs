@@ -81,6 +81,7 @@ pub fn status(last: &Snapshot, now: &Snapshot, people_frame: &str) -> Diagnostic
         n("legs on static structure", now.static_legs),
         n("people published", c.people_published),
         n("publish errors", c.publish_errors),
+        n("persons refused", c.persons_refused),
     ];
     values.push(KeyValue {
         key: "people frame".into(),

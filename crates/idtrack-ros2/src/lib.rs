@@ -13,15 +13,21 @@
 //! * [`handler`]: messages through the pipeline, each scan to its answer (no DDS);
 //! * [`people_out`]: the answer as `People`, placed in the output frame;
 //! * [`diagnostics`]: the `/diagnostics` report;
-//! * [`live`]: the DDS loop.
+//! * [`live`]: the DDS loop;
+//! * [`hri`], [`markers`], [`person_topics`]: the REP 155 identity topics and the RViz markers
+//!   (settings in [`output_settings`]).
 
 pub mod counts;
 pub mod diagnostics;
 pub mod handler;
+pub mod hri;
 pub mod live;
+pub mod markers;
 pub mod msg;
+pub mod output_settings;
 pub mod params;
 pub mod people_out;
+pub mod person_topics;
 
 pub use counts::Counts;
 pub use live::{domain_id_from_env, run, RunOptions, RunSummary};

@@ -62,7 +62,7 @@ fn sensor_qos(depth: usize) -> QosProfile {
 
 /// ROS 2's default QoS (reliable, volatile, keep last 10), which Nav2's and HuNavSim's
 /// subscribers and `diagnostic_aggregator` use.
-fn default_qos() -> QosProfile {
+pub(crate) fn default_qos() -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::DEFAULT)
         .durability(Durability::Volatile)
@@ -107,7 +107,7 @@ fn subscribe<M: DeserializeOwned + 'static>(
         .with_context(|| format!("subscribing {topic}"))
 }
 
-fn publisher<M: Serialize>(
+pub(crate) fn publisher<M: Serialize>(
     node: &mut Node,
     topic: &str,
     ty: MessageTypeName,
@@ -123,11 +123,22 @@ fn publisher<M: Serialize>(
 /// `f` says stop. Bounded: a reader error that did not consume its sample cannot spin forever.
 fn drain<M: DeserializeOwned + 'static>(
     sub: &Subscription<M>,
+    f: impl FnMut(Result<M, String>) -> bool,
+) {
+    drain_from_others(sub, None, f)
+}
+
+/// [`drain`], passing over the samples of the writer `skip` (the node's own, on a topic it
+/// both publishes and subscribes: the person frames on `/tf`).
+fn drain_from_others<M: DeserializeOwned + 'static>(
+    sub: &Subscription<M>,
+    skip: Option<ros2_client::Gid>,
     mut f: impl FnMut(Result<M, String>) -> bool,
 ) {
     for _ in 0..10_000 {
         let go_on = match sub.take() {
             Ok(None) => return,
+            Ok(Some((_, info))) if Some(info.publisher_gid()) == skip => true,
             Ok(Some((m, _info))) => f(Ok(m)),
             Err(e) => f(Err(format!("{e:?}"))),
         };
@@ -168,6 +179,8 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
         &s.diagnostics_topic,
         MessageTypeName::new("diagnostic_msgs", "DiagnosticArray"),
     )?;
+    let mut person_topics = crate::person_topics::start(&ctx, &mut node, s)?;
+    let own_tf = person_topics.tf_gid();
 
     let mut poll = Poll::new().context("poll")?;
     let reg = poll.registry();
@@ -215,7 +228,7 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
         }
         // Frames first, so a scan uses the odometry and mounts that came with it.
         for (sub, input) in [(&tf_static, Input::TfStatic), (&tf, Input::Tf)] {
-            drain(sub, |m| {
+            drain_from_others(sub, own_tf, |m| {
                 match m {
                     Ok(m) => handler.on_tf(&m, input),
                     Err(e) => handler.undecodable(input, &e),
@@ -234,9 +247,14 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
             match m {
                 Ok(scan) => {
                     if let Some(msg) = handler.on_scan(&scan) {
+                        let answer = msg.clone();
                         match people.publish(msg) {
                             Ok(()) => handler.counts.people_published += 1,
                             Err(_) => handler.counts.publish_errors += 1,
+                        }
+                        if let Err(e) = person_topics.on_people(&answer, &mut handler.counts) {
+                            handler.counts.publish_errors += 1;
+                            handler.first_problem.get_or_insert(format!("{e:#}"));
                         }
                     }
                 }

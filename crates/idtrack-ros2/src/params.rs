@@ -52,6 +52,8 @@ pub struct NodeSettings {
     /// `[frames] fixed_frame` and `base_frame` over the config's (`None`: the config's).
     pub fixed_frame: Option<String>,
     pub base_frame: Option<String>,
+    /// The REP 155 topics and the RViz markers (`hri.*`, `markers_*`).
+    pub outputs: crate::output_settings::OutputSettings,
 }
 
 impl Default for NodeSettings {
@@ -66,6 +68,7 @@ impl Default for NodeSettings {
             config: None,
             fixed_frame: None,
             base_frame: None,
+            outputs: Default::default(),
         }
     }
 }
@@ -213,12 +216,17 @@ impl NodeSettings {
             "use_sim_time" => {
                 v.as_bool().ok_or_else(|| err("expected true or false"))?;
             }
-            _ => {
-                return Err(err(&format!(
-                    "unknown parameter (known: {}, config, fixed_frame, base_frame, use_sim_time)",
-                    TOPICS.join(", ")
+            _ => match self.outputs.set(key, v, topic) {
+                Some(r) => r.map_err(|m| err(&m))?,
+                None => {
+                    return Err(err(&format!(
+                    "unknown parameter (known: {}, config, fixed_frame, base_frame, use_sim_time, \
+                     {})",
+                    TOPICS.join(", "),
+                    crate::output_settings::KEYS.join(", ")
                 )))
-            }
+                }
+            },
         }
         Ok(())
     }
@@ -243,6 +251,9 @@ impl NodeSettings {
                 .zip(defaults.topics())
                 .find(|((_, now), (_, default))| *now == from || *default == from)
                 .map(|((param, _), _)| *param);
+            if hit.is_none() && self.outputs.remap(&from, &to) {
+                continue;
+            }
             match hit.and_then(|param| self.topic_mut(param)) {
                 Some(field) => *field = to,
                 None => {

@@ -10,6 +10,8 @@ mod face_cli;
 mod identify_cli;
 mod moving_robot;
 mod node_cli;
+mod node_fastdds_cli;
+mod node_outputs_cli;
 mod numbers_cli;
 mod soak_cli;
 mod track_bag;

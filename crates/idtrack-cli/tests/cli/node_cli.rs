@@ -11,12 +11,12 @@ use idtrack_io::{StreamKind, StreamSpec};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// The Python with `cyclonedds` (`IDTRACK_CYCLONEDDS_PYTHON`, which scripts/test.sh sets), or
 /// None after a message, so the test skips; with `CI=true` a missing peer fails instead.
-fn cyclonedds_python() -> Option<PathBuf> {
+pub(crate) fn cyclonedds_python() -> Option<PathBuf> {
     crate::common::peer_python("IDTRACK_CYCLONEDDS_PYTHON", "cyclonedds", "Cyclone DDS")
 }
 
@@ -28,7 +28,7 @@ fn hex_f32(v: &[f32]) -> String {
 }
 
 /// The bag's scans as the peer's scans.jsonl; their stamps in nanoseconds.
-fn write_scans(bag: &Path, out: &Path) -> Vec<i64> {
+pub(crate) fn write_scans(bag: &Path, out: &Path) -> Vec<i64> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(out).unwrap());
     let mut stamps = Vec::new();
     let specs = [StreamSpec::required(StreamKind::Scan, "/scan")];
@@ -60,6 +60,46 @@ fn write_scans(bag: &Path, out: &Path) -> Vec<i64> {
     stamps
 }
 
+/// Runs `idtrack node` on `domain` (its own, so parallel runs and other DDS programs do not
+/// cross) until it has answered `max_scans` scans, with `peer` run beside it; the peer's output
+/// and the node's, once the node has stopped (killed if it has not 20 s after the peer).
+pub(crate) fn node_with_peer(domain: u32, max_scans: u64, peer: &mut Command) -> (Output, Output) {
+    let mut node = idtrack()
+        .args([
+            "node",
+            "--max-scans",
+            &max_scans.to_string(),
+            "--timeout-s",
+            "300",
+        ])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let peer = peer.output().unwrap();
+    let t0 = Instant::now();
+    while node.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    if node.try_wait().unwrap().is_none() {
+        node.kill().unwrap();
+    }
+    (peer, node.wait_with_output().unwrap())
+}
+
+/// The first `n` scans of `bag` as the peers' scans.jsonl in `dir`; their stamps.
+pub(crate) fn first_scans(bag: &Path, dir: &Path, n: usize) -> (PathBuf, Vec<i64>) {
+    let all = dir.join("all.jsonl");
+    let stamps = write_scans(bag, &all);
+    let text = std::fs::read_to_string(&all).unwrap();
+    let lines: Vec<&str> = text.lines().take(n).collect();
+    assert_eq!(lines.len(), n, "the bag has fewer than {n} scans");
+    let scans = dir.join("scans.jsonl");
+    std::fs::write(&scans, lines.join("\n") + "\n").unwrap();
+    (scans, stamps.into_iter().take(n).collect())
+}
+
 /// The laser's mount on `base_link` the peer latches on `/tf_static` (x, y, z, yaw): not the
 /// config's, so the answers show that the node took it.
 const MOUNT: [f64; 4] = [0.3, -0.05, 0.35, 0.1];
@@ -70,18 +110,24 @@ const ODOM: [f64; 3] = [2.0, -1.0, std::f64::consts::FRAC_PI_2];
 
 /// `track-bag`'s rows by stamp: `(track id, x, y)`, laser frame.
 fn reference(bag: &Path, dir: &Path) -> BTreeMap<i64, Vec<(u64, f64, f64)>> {
-    let csv = dir.join("reference.csv");
     // The mount the node gets from /tf_static, so both trackers see the same base frame.
-    let [x, y, z, yaw] = MOUNT;
-    let out = idtrack()
-        .arg("track-bag")
-        .arg(bag)
-        .arg("--laser-mount")
-        .arg(format!("{x},{y},{z},{yaw},0"))
-        .arg("--out")
-        .arg(&csv)
-        .output()
-        .unwrap();
+    track_bag_rows(bag, dir, Some(MOUNT))
+}
+
+/// `track-bag`'s rows by stamp, `(track id, x, y)` in the laser frame, with the laser at
+/// `mount` (x, y, z, yaw) or else the config's.
+pub(crate) fn track_bag_rows(
+    bag: &Path,
+    dir: &Path,
+    mount: Option<[f64; 4]>,
+) -> BTreeMap<i64, Vec<(u64, f64, f64)>> {
+    let csv = dir.join("reference.csv");
+    let mut cmd = idtrack();
+    cmd.arg("track-bag").arg(bag);
+    if let Some([x, y, z, yaw]) = mount {
+        cmd.arg("--laser-mount").arg(format!("{x},{y},{z},{yaw},0"));
+    }
+    let out = cmd.arg("--out").arg(&csv).output().unwrap();
     succeeded(out, "track-bag");
     let mut by_stamp: BTreeMap<i64, Vec<(u64, f64, f64)>> = BTreeMap::new();
     for line in std::fs::read_to_string(&csv).unwrap().lines().skip(1) {
@@ -137,43 +183,23 @@ fn node_answers_every_scan_of_a_cyclone_dds_peer_with_the_track_bag_tracks_in_th
     );
     let want = reference(&bag, &dir);
 
-    // A domain of its own, so parallel runs and other DDS programs do not cross.
     let domain = 10 + std::process::id() % 200;
     let n = stamps.len() as u64;
-    let mut node = idtrack()
-        .args([
-            "node",
-            "--max-scans",
-            &(n + 1).to_string(),
-            "--timeout-s",
-            "300",
-        ])
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
     let people = dir.join("people.jsonl");
-    let peer = Command::new(&python)
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/ros2_peer.py"))
-        .args(["--domain", &domain.to_string(), "--scans"])
-        .arg(&scans)
-        .arg("--mount")
-        .arg(MOUNT.map(|v| v.to_string()).join(","))
-        .arg("--odom")
-        .arg(ODOM.map(|v| v.to_string()).join(","))
-        .arg("--out")
-        .arg(&people)
-        .output()
-        .unwrap();
-    let t0 = Instant::now();
-    while node.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    if node.try_wait().unwrap().is_none() {
-        node.kill().unwrap();
-    }
-    let node_out = node.wait_with_output().unwrap();
+    let (peer, node_out) = node_with_peer(
+        domain,
+        n + 1,
+        Command::new(&python)
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/ros2_peer.py"))
+            .args(["--domain", &domain.to_string(), "--scans"])
+            .arg(&scans)
+            .arg("--mount")
+            .arg(MOUNT.map(|v| v.to_string()).join(","))
+            .arg("--odom")
+            .arg(ODOM.map(|v| v.to_string()).join(","))
+            .arg("--out")
+            .arg(&people),
+    );
     let node_err = String::from_utf8_lossy(&node_out.stderr).into_owned();
     let peer = succeeded(peer, "the Cyclone DDS peer");
     eprintln!("{}{node_err}", String::from_utf8_lossy(&peer.stdout));
