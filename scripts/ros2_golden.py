@@ -15,7 +15,7 @@ from pathlib import Path
 from cyclonedds.idl._support import Endianness
 
 from ros2_msgs import (DiagnosticArray, DiagnosticStatus, Header, KeyValue, LaserScan, Odometry, People,
-                       Person, Point, Pose, PoseWithCovariance, Quaternion, TFMessage, Time, Transform,
+                       Person, Point, Pose, PoseWithCovariance, Quaternion, String, TFMessage, Time, Transform,
                        TransformStamped, Twist, TwistWithCovariance, Vector3)
 
 
@@ -106,7 +106,11 @@ def main(out):
                       ("people_empty.cdr", People(header=Header(Time(0, 0), ""), people=[])),
                       ("odometry.cdr", odometry()), ("tf_message.cdr", tf_message()),
                       ("tf_message_empty.cdr", TFMessage(transforms=[])),
-                      ("diagnostics.cdr", diagnostics())]:
+                      ("diagnostics.cdr", diagnostics()),
+                      ("twist.cdr", Twist(linear=Vector3(x=0.75, y=0.0, z=0.0),
+                                          angular=Vector3(x=0.0, y=0.0, z=-0.5))),
+                      ("string.cdr", String(data='{"state":"following"}')),
+                      ("string_empty.cdr", String(data=""))]:
         data = msg.serialize(endianness=Endianness.Little, use_version_2=False)
         assert data[:2] == b"\x00\x01", data[:4]  # CDR_LE: XCDR1, as ROS 2 uses
         assert type(msg).deserialize(data) == msg

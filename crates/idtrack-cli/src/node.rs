@@ -13,7 +13,9 @@ use std::time::Duration;
 pub struct NodeArgs {
     /// A ROS 2 parameter file (`idtrack: ros__parameters: ...`): `scan_topic`, `odom_topic`,
     /// `tf_topic`, `tf_static_topic`, `people_topic`, `diagnostics_topic`, `config` (a pipeline
-    /// TOML, see `idtrack config default`), `fixed_frame`, `base_frame`.
+    /// TOML, see `idtrack config default`), `fixed_frame`, `base_frame`, `follow.mode` (`off`,
+    /// `closest`, `target`, `face`), `follow.target`, `follow.max_scan_age_s`, `cmd_vel_topic`,
+    /// `follow_target_topic`, `follow_state_topic`.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Rename a topic, ROS style: `/scan:=/front/scan` (repeatable; after the parameter file).
@@ -35,11 +37,19 @@ pub fn run(a: NodeArgs) -> Result<()> {
         None => PipelineConfig::default(),
     };
     settings.apply_frames(&mut pipeline);
+    settings.follow.apply(&mut pipeline);
     let timeout = a.timeout_s.map(Duration::from_secs_f64);
     let domain_id = idtrack_ros2::domain_id_from_env()?;
-    if pipeline.follow.mode != FollowKind::Off {
-        eprintln!("warning: follow.mode is set, but the node publishes no /cmd_vel yet");
-    }
+    let fl = &settings.follow;
+    let following = match pipeline.follow.mode {
+        FollowKind::Off => format!("following off (a name on {} turns it on)", fl.target_topic),
+        m => format!(
+            "following {m:?} {} -> {}, stop after {} s without a scan",
+            pipeline.follow.target.as_deref().unwrap_or("(closest)"),
+            fl.cmd_vel_topic,
+            pipeline.follow.max_scan_age_s
+        ),
+    };
     let f = &pipeline.frames;
     let people_frame = if f.fixed_frame.is_empty() {
         format!(
@@ -70,6 +80,7 @@ pub fn run(a: NodeArgs) -> Result<()> {
             .map_or("built-in".into(), |p| p.display().to_string()),
         pipeline.fusion.method.key(),
     );
+    eprintln!("idtrack node: {following}; state on {}", fl.state_topic);
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))

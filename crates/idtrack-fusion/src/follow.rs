@@ -419,6 +419,12 @@ impl FollowController {
         self.phase
     }
 
+    /// The person the last command attended to: track id and base-frame position at that
+    /// command (`None` before one was chosen; kept while it is lost, as the last one).
+    pub fn target(&self) -> Option<(Option<u64>, f64, f64)> {
+        self.current
+    }
+
     /// The robot's odometry pose at the next command (so that the last known position of a lost
     /// target stays put while the robot turns). Without it the controller integrates its own
     /// commands. Non-finite poses are ignored.

@@ -9,8 +9,8 @@ use idtrack_core::{
     SensorMessage, SensorMount, Stamp,
 };
 use idtrack_fusion::{
-    CameraGeometry, FaceDepthFusion, FirstFrameIds, FollowConfig, FollowController, IdentityFusion,
-    ImprovedFusion, Snnts,
+    CameraGeometry, FaceDepthFusion, FirstFrameIds, FollowConfig, FollowController, FollowMode,
+    IdentityFusion, ImprovedFusion, Snnts,
 };
 use idtrack_track::PersonTracker;
 use std::collections::BTreeMap;
@@ -249,6 +249,32 @@ impl Pipeline {
     /// with, so it maps that scan's base-frame people into the fixed frame exactly.
     pub fn base_pose(&self) -> Option<Pose2D> {
         self.odom
+    }
+
+    /// Follows in another mode from now on (`None`: stops following; the next commands are
+    /// none). The controller starts afresh (no search memory) with `controller`'s gains, the
+    /// mode replaced by `mode`; the follower's counts carry over.
+    pub fn set_follow_mode(
+        &mut self,
+        mode: Option<FollowMode>,
+        controller: &FollowConfig,
+    ) -> Result<(), idtrack_core::InputError> {
+        let Some(mode) = mode else {
+            self.follower = None;
+            return Ok(());
+        };
+        let mut c = FollowController::new(FollowConfig {
+            mode,
+            ..controller.clone()
+        })?;
+        if let Some(p) = self.odom {
+            c.set_odometry(p);
+        }
+        let stats = self.follower.as_ref().map(|f| f.stats).unwrap_or_default();
+        let mut f = Follower::new(c, self.laser_mount);
+        f.stats = stats;
+        self.follower = Some(f);
+        Ok(())
     }
 
     /// The laser mount in use: the configured one, or the transform tree's once found
@@ -527,6 +553,27 @@ mod tests {
         assert_eq!(p.on_message(&bad), None);
         assert_eq!(p.on_message(&scan(0.0, 4.0)), None);
         assert_eq!(p.errors.bad_odometry, 1);
+    }
+
+    #[test]
+    fn the_follow_mode_changes_at_run_time_and_off_gives_no_command() {
+        let mut p = Pipeline::new(&PipelineConfig::default()).unwrap();
+        let ctl = FollowConfig::default();
+        p.set_follow_mode(Some(FollowMode::FollowTarget("alice".into())), &ctl)
+            .unwrap();
+        let c = p
+            .on_message(&scan(0.0, 4.0))
+            .expect("a command once following");
+        assert_eq!(c.stop, Some(idtrack_core::StopReason::TargetLost));
+        assert_eq!(p.follower().unwrap().stats.commands, 1);
+        // Another mode keeps the counts.
+        p.set_follow_mode(Some(FollowMode::FollowClosest), &ctl)
+            .unwrap();
+        p.on_message(&scan(0.1, 4.0)).unwrap();
+        assert_eq!(p.follower().unwrap().stats.commands, 2);
+        p.set_follow_mode(None, &ctl).unwrap();
+        assert!(p.follower().is_none());
+        assert_eq!(p.on_message(&scan(0.2, 4.0)), None);
     }
 
     #[test]

@@ -37,6 +37,14 @@ pub struct Counts {
     pub bad_transforms: u64,
     /// `People` and `DiagnosticArray` messages DDS refused to send.
     pub publish_errors: u64,
+    /// `/cmd_vel` twists published (following on).
+    pub cmd_vel_published: u64,
+    /// Times the node stopped the robot because no usable scan came for
+    /// `follow.max_scan_age_s` of wall time (one per stale spell).
+    pub stale_stops: u64,
+    /// Messages taken from the follow-target topic, and those refused (undecodable).
+    pub follow_targets: u64,
+    pub bad_follow_targets: u64,
 }
 
 impl Counts {

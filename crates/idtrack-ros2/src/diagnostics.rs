@@ -26,7 +26,7 @@ pub struct Snapshot {
 impl Snapshot {
     /// What was dropped so far, by kind: a period in which any of these rose is WARN.
     /// (Odometry gaps and jumps are survived, not dropped: counted, not warned about.)
-    fn dropped(&self) -> [(&'static str, u64); 5] {
+    fn dropped(&self) -> [(&'static str, u64); 6] {
         let (c, f) = (&self.counts, &self.frames);
         [
             ("scans skipped", c.skipped()),
@@ -34,6 +34,7 @@ impl Snapshot {
             ("transforms skipped", c.bad_transforms + f.bad_transforms),
             ("tf lookups failed", f.tf_failures),
             ("publish errors", c.publish_errors),
+            ("stale stops", c.stale_stops),
         ]
     }
 }
@@ -81,6 +82,10 @@ pub fn status(last: &Snapshot, now: &Snapshot, people_frame: &str) -> Diagnostic
         n("legs on static structure", now.static_legs),
         n("people published", c.people_published),
         n("publish errors", c.publish_errors),
+        n("cmd_vel published", c.cmd_vel_published),
+        n("stale stops", c.stale_stops),
+        n("follow targets", c.follow_targets),
+        n("follow targets skipped", c.bad_follow_targets),
     ];
     values.push(KeyValue {
         key: "people frame".into(),

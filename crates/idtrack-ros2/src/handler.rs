@@ -3,6 +3,7 @@
 
 use crate::counts::Counts;
 use crate::diagnostics::Snapshot;
+use crate::follow_out::FollowStep;
 use crate::msg::{LaserScan, Odometry, People, ScanProblem, TfMessage};
 use crate::params::NodeSettings;
 use crate::people_out::{people_message, Placement};
@@ -33,6 +34,8 @@ pub struct Handler {
     pub counts: Counts,
     /// The first skipped input's reason, for the summary.
     pub first_problem: Option<String>,
+    /// The follower's steps since they were last taken ([`crate::follow_io`] drains them).
+    pub follow_steps: Vec<FollowStep>,
 }
 
 impl Handler {
@@ -49,6 +52,7 @@ impl Handler {
             people_frame: String::new(),
             counts: Counts::default(),
             first_problem: None,
+            follow_steps: Vec::new(),
         })
     }
 
@@ -88,7 +92,8 @@ impl Handler {
         self.counts.odometry_received += 1;
         match msg.to_odometry(self.topic(Input::Odometry)) {
             Ok(o) => {
-                self.pipeline.on_message(&SensorMessage::Odometry(o));
+                let cmd = self.pipeline.on_message(&SensorMessage::Odometry(o));
+                self.stale_step(cmd);
                 self.odom_frame = Some(msg.header.frame_id.clone());
             }
             Err(e) => {
@@ -109,11 +114,12 @@ impl Handler {
             self.note(format!("transform skipped: {p}"));
         }
         if !t.transforms.is_empty() {
-            self.pipeline.on_message(&SensorMessage::Transforms {
+            let cmd = self.pipeline.on_message(&SensorMessage::Transforms {
                 stamp: t.stamp,
                 transforms: t.transforms,
                 is_static: input == Input::TfStatic,
             });
+            self.stale_step(cmd);
         }
     }
 
@@ -157,7 +163,9 @@ impl Handler {
         let stamp = scan.stamp;
         self.last_scan_stamp = Some(self.last_scan_stamp.map_or(stamp, |s| s.max(stamp)));
         let errors_before = self.pipeline.errors.bad_scans;
-        self.pipeline.on_message(&SensorMessage::Scan(scan));
+        let cmd = self.pipeline.on_message(&SensorMessage::Scan(scan));
+        let step = FollowStep::new(&self.pipeline, stamp, cmd, true);
+        self.follow_steps.push(step);
         if self.pipeline.errors.bad_scans != errors_before {
             self.counts.tracker_errors += 1;
             let e = self.pipeline.errors.last_error.clone().unwrap_or_default();
@@ -182,7 +190,20 @@ impl Handler {
         }
     }
 
-    fn note(&mut self, why: String) {
+    /// The pipeline's stop at a message other than a scan (the last scan too old), if any.
+    fn stale_step(&mut self, cmd: Option<idtrack_core::FollowCommand>) {
+        if let Some(c) = cmd {
+            let step = FollowStep::new(&self.pipeline, c.stamp, cmd, false);
+            self.follow_steps.push(step);
+        }
+    }
+
+    /// The pipeline, to change what it follows.
+    pub fn pipeline_mut(&mut self) -> &mut Pipeline {
+        &mut self.pipeline
+    }
+
+    pub(crate) fn note(&mut self, why: String) {
         if self.first_problem.is_none() {
             self.first_problem = Some(why);
         }

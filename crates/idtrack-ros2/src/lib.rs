@@ -17,6 +17,9 @@
 
 pub mod counts;
 pub mod diagnostics;
+pub mod follow_io;
+pub mod follow_out;
+pub mod follow_params;
 pub mod handler;
 pub mod live;
 pub mod msg;

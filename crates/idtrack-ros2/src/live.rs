@@ -3,6 +3,7 @@
 
 use crate::counts::Counts;
 use crate::diagnostics::Reporter;
+use crate::follow_io::FollowIo;
 use crate::handler::{Handler, Input};
 use crate::msg::{DiagnosticArray, LaserScan, Odometry, People, TfMessage, Time};
 use crate::params::{NodeSettings, NODE_NAME};
@@ -56,13 +57,13 @@ pub const DIAGNOSTICS_PERIOD: Duration = Duration::from_secs(1);
 /// The sensor-data QoS of `rclcpp::SensorDataQoS` (best effort, volatile), with a deeper queue
 /// than its 5 so a burst between two polls is not lost. A best-effort reader also matches
 /// reliable writers (most odometry publishers).
-fn sensor_qos(depth: usize) -> QosProfile {
+pub fn sensor_qos(depth: usize) -> QosProfile {
     QosProfile::subscription_default().history(History::KeepLast { depth })
 }
 
 /// ROS 2's default QoS (reliable, volatile, keep last 10), which Nav2's and HuNavSim's
 /// subscribers and `diagnostic_aggregator` use.
-fn default_qos() -> QosProfile {
+pub fn default_qos() -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::DEFAULT)
         .durability(Durability::Volatile)
@@ -71,7 +72,7 @@ fn default_qos() -> QosProfile {
 
 /// tf2's static listener QoS: reliable, transient local, keep last 100, so mounts latched
 /// before the node started are delivered to it.
-fn tf_static_qos() -> QosProfile {
+pub fn tf_static_qos() -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::DEFAULT)
         .durability(Durability::TransientLocal)
@@ -94,7 +95,7 @@ fn topic_name(t: &str) -> Result<Name> {
     Name::parse(t).map_err(|e| anyhow::anyhow!("topic `{t}`: {e:?}"))
 }
 
-fn subscribe<M: DeserializeOwned + 'static>(
+pub fn subscribe<M: DeserializeOwned + 'static>(
     node: &mut Node,
     topic: &str,
     ty: MessageTypeName,
@@ -107,13 +108,23 @@ fn subscribe<M: DeserializeOwned + 'static>(
         .with_context(|| format!("subscribing {topic}"))
 }
 
-fn publisher<M: Serialize>(
+pub fn publisher<M: Serialize>(
     node: &mut Node,
     topic: &str,
     ty: MessageTypeName,
 ) -> Result<Publisher<M>> {
+    publisher_with(node, topic, ty, default_qos())
+}
+
+/// A publisher of `topic` with `qos`.
+pub fn publisher_with<M: Serialize>(
+    node: &mut Node,
+    topic: &str,
+    ty: MessageTypeName,
+    qos: QosProfile,
+) -> Result<Publisher<M>> {
     let t = node
-        .create_topic(&topic_name(topic)?, ty, &default_qos())
+        .create_topic(&topic_name(topic)?, ty, &qos)
         .with_context(|| format!("topic {topic}"))?;
     node.create_publisher::<M>(&t, None)
         .with_context(|| format!("publishing {topic}"))
@@ -121,7 +132,7 @@ fn publisher<M: Serialize>(
 
 /// Takes what `sub` holds, each through `f` (a decode error as `Err`), until it is empty or
 /// `f` says stop. Bounded: a reader error that did not consume its sample cannot spin forever.
-fn drain<M: DeserializeOwned + 'static>(
+pub fn drain<M: DeserializeOwned + 'static>(
     sub: &Subscription<M>,
     mut f: impl FnMut(Result<M, String>) -> bool,
 ) {
@@ -169,6 +180,7 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
         MessageTypeName::new("diagnostic_msgs", "DiagnosticArray"),
     )?;
 
+    let mut follow = FollowIo::new(&mut node, s, &opts.pipeline, Instant::now())?;
     let mut poll = Poll::new().context("poll")?;
     let reg = poll.registry();
     reg.register(&mut scans, Token(0), Interest::READABLE)
@@ -178,6 +190,8 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
     reg.register(&mut tf, Token(2), Interest::READABLE)
         .context("poll")?;
     reg.register(&mut tf_static, Token(3), Interest::READABLE)
+        .context("poll")?;
+    reg.register(&mut follow.target, Token(4), Interest::READABLE)
         .context("poll")?;
     let mut events = Events::with_capacity(8);
     let start = Instant::now();
@@ -244,7 +258,9 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
             }
             !done(&handler)
         });
+        follow.step(&mut handler, Instant::now());
     };
+    follow.halt(&mut handler);
     // A last report with the final totals, and a moment for DDS to deliver it (and the last
     // People) to reliable subscribers before the participant goes.
     report(&mut handler, &mut reporter);

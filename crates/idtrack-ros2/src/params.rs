@@ -15,6 +15,7 @@
 //! A parameter the node does not know, or of the wrong type, is an error naming the file and the
 //! key: a misspelt topic would otherwise leave the node silently deaf.
 
+use crate::follow_params::{FollowParams, FOLLOW_PARAMS};
 use std::path::{Path, PathBuf};
 
 /// The node's name, and the section of a parameter file it reads.
@@ -52,6 +53,8 @@ pub struct NodeSettings {
     /// `[frames] fixed_frame` and `base_frame` over the config's (`None`: the config's).
     pub fixed_frame: Option<String>,
     pub base_frame: Option<String>,
+    /// Following: `follow.*` and its topics ([`crate::follow_params`]).
+    pub follow: FollowParams,
 }
 
 impl Default for NodeSettings {
@@ -66,6 +69,7 @@ impl Default for NodeSettings {
             config: None,
             fixed_frame: None,
             base_frame: None,
+            follow: FollowParams::default(),
         }
     }
 }
@@ -191,6 +195,9 @@ impl NodeSettings {
             message: message.into(),
         };
         let string = || v.as_str().ok_or_else(|| err("expected a string"));
+        if let Some(r) = self.follow.set(key, v) {
+            return r.map_err(|m| err(&m));
+        }
         if TOPICS.contains(&key) {
             let t = topic(string()?).map_err(|m| err(&m))?;
             if let Some(field) = self.topic_mut(key) {
@@ -215,8 +222,10 @@ impl NodeSettings {
             }
             _ => {
                 return Err(err(&format!(
-                    "unknown parameter (known: {}, config, fixed_frame, base_frame, use_sim_time)",
-                    TOPICS.join(", ")
+                    "unknown parameter (known: {}, config, fixed_frame, base_frame, use_sim_time, \
+                     {})",
+                    TOPICS.join(", "),
+                    FOLLOW_PARAMS.join(", ")
                 )))
             }
         }
@@ -236,13 +245,10 @@ impl NodeSettings {
                 .ok_or_else(|| err("expected FROM:=TO".into()))?;
             let to = topic(to).map_err(err)?;
             let from = topic(from).map_err(err)?;
-            let defaults = NodeSettings::default();
-            let hit = self
-                .topics()
-                .iter()
-                .zip(defaults.topics())
-                .find(|((_, now), (_, default))| *now == from || *default == from)
-                .map(|((param, _), _)| *param);
+            let hit = remap_hit(&self.topics(), &NodeSettings::default().topics(), &from);
+            if hit.is_none() && self.follow.remap(&from, &to) {
+                continue;
+            }
             match hit.and_then(|param| self.topic_mut(param)) {
                 Some(field) => *field = to,
                 None => {
@@ -258,9 +264,22 @@ impl NodeSettings {
     }
 }
 
+/// The parameter of the topic now or by default (`defaults`, in the same order as `now`) named
+/// `from`, as `(parameter, name)` pairs.
+pub(crate) fn remap_hit(
+    now: &[(&'static str, &str)],
+    defaults: &[(&'static str, &str)],
+    from: &str,
+) -> Option<&'static str> {
+    now.iter()
+        .zip(defaults)
+        .find(|((_, n), (_, d))| *n == from || *d == from)
+        .map(|((param, _), _)| *param)
+}
+
 /// A topic name as the node uses it: absolute (a relative name is taken from the root
 /// namespace, the node's own), checked by ros2-client's name rules.
-fn topic(name: &str) -> Result<String, String> {
+pub(crate) fn topic(name: &str) -> Result<String, String> {
     let abs = if name.starts_with('/') {
         name.to_string()
     } else {
@@ -452,9 +471,9 @@ mod tests {
             ),
             ("/odom2", "/r/tf", "/r/tf_static", "/r/diagnostics")
         );
-        let e = s.remap(&["/cmd_vel:=/x".into()]).unwrap_err().to_string();
+        let e = s.remap(&["/cmd_vell:=/x".into()]).unwrap_err().to_string();
         assert!(
-            e.contains("/cmd_vel:=/x") && e.contains("no topic `/cmd_vel`"),
+            e.contains("/cmd_vell:=/x") && e.contains("no topic `/cmd_vell`"),
             "{e}"
         );
         let e = s.remap(&["/scan=/x".into()]).unwrap_err().to_string();

@@ -244,3 +244,19 @@ fn truncated_bytes_are_an_error_not_a_panic() {
         assert!(r.is_err(), "{n} bytes decoded");
     }
 }
+
+#[test]
+fn twist_and_string_bytes_equal_cyclone_dds() {
+    let twist = idtrack_ros2::follow_out::twist_message(idtrack_core::Twist {
+        linear: 0.75,
+        angular: -0.5,
+    });
+    check("twist.cdr", &twist);
+    check(
+        "string.cdr",
+        &idtrack_ros2::msg::StdString {
+            data: r#"{"state":"following"}"#.into(),
+        },
+    );
+    check("string_empty.cdr", &idtrack_ros2::msg::StdString::default());
+}

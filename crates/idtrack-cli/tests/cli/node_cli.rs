@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 /// The Python with `cyclonedds` (`IDTRACK_CYCLONEDDS_PYTHON`, which scripts/test.sh sets), or
 /// None after a message, so the test skips; with `CI=true` a missing peer fails instead.
-fn cyclonedds_python() -> Option<PathBuf> {
+pub(crate) fn cyclonedds_python() -> Option<PathBuf> {
     crate::common::peer_python("IDTRACK_CYCLONEDDS_PYTHON", "cyclonedds", "Cyclone DDS")
 }
 
@@ -28,7 +28,7 @@ fn hex_f32(v: &[f32]) -> String {
 }
 
 /// The bag's scans as the peer's scans.jsonl; their stamps in nanoseconds.
-fn write_scans(bag: &Path, out: &Path) -> Vec<i64> {
+pub(crate) fn write_scans(bag: &Path, out: &Path) -> Vec<i64> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(out).unwrap());
     let mut stamps = Vec::new();
     let specs = [StreamSpec::required(StreamKind::Scan, "/scan")];
@@ -367,12 +367,12 @@ fn node_refuses_unknown_parameters_and_remappings() {
     );
     let err = failed(
         idtrack()
-            .args(["node", "-r", "/cmd_vel:=/x"])
+            .args(["node", "-r", "/cmd_vell:=/x"])
             .output()
             .unwrap(),
     );
     assert!(
-        err.contains("/cmd_vel:=/x") && err.contains("no topic"),
+        err.contains("/cmd_vell:=/x") && err.contains("no topic"),
         "{err}"
     );
     let mut bad_domain = idtrack();

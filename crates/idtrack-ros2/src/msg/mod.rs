@@ -11,6 +11,7 @@ mod header;
 mod laser_scan;
 mod odometry;
 mod people;
+mod std_string;
 mod tf;
 
 pub use diagnostics::{DiagnosticArray, DiagnosticStatus, KeyValue};
@@ -22,4 +23,5 @@ pub use header::{Header, Time};
 pub use laser_scan::{LaserScan, ScanProblem};
 pub use odometry::Odometry;
 pub use people::{People, Person};
+pub use std_string::StdString;
 pub use tf::{TfMessage, Transforms};
