@@ -16,6 +16,7 @@ mod node;
 mod output;
 mod progress;
 mod sim;
+mod sim_ros2;
 mod track;
 
 use clap::{Parser, Subcommand};

@@ -130,6 +130,19 @@ pub struct SimArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Run as a ROS 2 peer (crate idtrack-sim-ros2): publish the sensor topics, /odom, /tf,
+    /// /tf_static and /clock at wall-clock pace and drive the robot from /cmd_vel.
+    #[arg(long)]
+    pub ros2: bool,
+    /// With --ros2: simulated seconds per wall second.
+    #[arg(long, default_value_t = 1.0, value_parser = crate::args::positive, requires = "ros2")]
+    pub speed: f64,
+    /// With --ros2: record the run (sensor messages, commands, ground truth) as DIR/run.mcap.
+    #[arg(long, value_name = "DIR", requires = "ros2")]
+    pub record: Option<PathBuf>,
+    /// With --ros2: wall seconds to wait before the first step, for peers to discover it.
+    #[arg(long, default_value_t = 2.0, value_parser = crate::args::non_negative, requires = "ros2")]
+    pub warmup_s: f64,
 }
 
 #[derive(Args)]
@@ -154,6 +167,9 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     a.sensors.apply(&mut sc)?;
     let faces = a.sensors.faces()?;
     let mut sim = Simulator::with_faces(&sc, a.seed, faces)?;
+    if a.ros2 {
+        return crate::sim_ros2::run(&a, sim);
+    }
     let mut ctrl = GroundTruthController::for_scenario(&sc);
     let mut writer = match &a.out {
         Some(p) => Some(
