@@ -142,6 +142,11 @@ def main(out):
                       ("bool.cdr", Bool(data=True)), ("string.cdr", String(data="alice")),
                       ("float32.cdr", Float32(data=0.625)), ("marker_array.cdr", marker_array()),
                       ("marker_array_empty.cdr", MarkerArray(markers=[]))]:
+                      ("diagnostics.cdr", diagnostics()),
+                      ("twist.cdr", Twist(linear=Vector3(x=0.75, y=0.0, z=0.0),
+                                          angular=Vector3(x=0.0, y=0.0, z=-0.5))),
+                      ("string_json.cdr", String(data='{"state":"following"}')),
+                      ("string_empty.cdr", String(data=""))]:
         data = msg.serialize(endianness=Endianness.Little, use_version_2=False)
         assert data[:2] == b"\x00\x01", data[:4]  # CDR_LE: XCDR1, as ROS 2 uses
         assert type(msg).deserialize(data) == msg

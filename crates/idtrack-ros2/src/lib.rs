@@ -19,6 +19,9 @@
 
 pub mod counts;
 pub mod diagnostics;
+pub mod follow_io;
+pub mod follow_out;
+pub mod follow_params;
 pub mod handler;
 pub mod hri;
 pub mod live;

@@ -351,4 +351,18 @@ mod person_outputs {
         check("marker_array_empty.cdr", &MarkerArray::default());
         assert_eq!(golden("marker_array_empty.cdr").len(), 8);
     }
+#[test]
+fn twist_and_string_bytes_equal_cyclone_dds() {
+    let twist = idtrack_ros2::follow_out::twist_message(idtrack_core::Twist {
+        linear: 0.75,
+        angular: -0.5,
+    });
+    check("twist.cdr", &twist);
+    check(
+        "string_json.cdr",
+        &idtrack_ros2::msg::StringMsg {
+            data: r#"{"state":"following"}"#.into(),
+        },
+    );
+    check("string_empty.cdr", &idtrack_ros2::msg::StringMsg::default());
 }

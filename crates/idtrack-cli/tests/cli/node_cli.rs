@@ -393,12 +393,12 @@ fn node_refuses_unknown_parameters_and_remappings() {
     );
     let err = failed(
         idtrack()
-            .args(["node", "-r", "/cmd_vel:=/x"])
+            .args(["node", "-r", "/cmd_vell:=/x"])
             .output()
             .unwrap(),
     );
     assert!(
-        err.contains("/cmd_vel:=/x") && err.contains("no topic"),
+        err.contains("/cmd_vell:=/x") && err.contains("no topic"),
         "{err}"
     );
     let mut bad_domain = idtrack();
