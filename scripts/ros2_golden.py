@@ -14,7 +14,7 @@ from pathlib import Path
 
 from cyclonedds.idl._support import Endianness
 
-from ros2_msgs import (DiagnosticArray, DiagnosticStatus, Header, KeyValue, LaserScan, Odometry, People,
+from ros2_msgs import (CameraInfo, DiagnosticArray, Image, RegionOfInterest, DiagnosticStatus, Header, KeyValue, LaserScan, Odometry, People,
                        Person, Point, Pose, PoseWithCovariance, Quaternion, TFMessage, Time, Transform,
                        TransformStamped, Twist, TwistWithCovariance, Vector3)
 
@@ -98,6 +98,29 @@ def diagnostics():
     )
 
 
+def image():
+    # 3 x 2 bgr8 with a row padded to 12 bytes: the bytes are 0..23, so an offset shows.
+    return Image(header=Header(stamp=Time(sec=5, nanosec=250000000), frame_id="camera_color_optical_frame"),
+                 height=2, width=3, encoding="bgr8", is_bigendian=0, step=12, data=list(range(24)))
+
+
+def depth_image():
+    # 16UC1 big endian, 2 x 1: 1000 mm and 0 (no return).
+    return Image(header=Header(stamp=Time(sec=5, nanosec=250000000), frame_id="camera_color_optical_frame"),
+                 height=1, width=2, encoding="16UC1", is_bigendian=1, step=4, data=[3, 232, 0, 0])
+
+
+def camera_info():
+    return CameraInfo(
+        header=Header(stamp=Time(sec=5, nanosec=0), frame_id="camera_color_optical_frame"),
+        height=480, width=640, distortion_model="plumb_bob", d=[0.125, -0.25, 0.0, 0.0, 0.5],
+        k=[615.5, 0.0, 319.5, 0.0, 616.25, 239.5, 0.0, 0.0, 1.0],
+        r=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        p=[615.5, 0.0, 319.5, 0.0, 0.0, 616.25, 239.5, 0.0, 0.0, 0.0, 1.0, 0.0],
+        binning_x=0, binning_y=0,
+        roi=RegionOfInterest(x_offset=1, y_offset=2, height=3, width=4, do_rectify=True))
+
+
 def main(out):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -106,7 +129,8 @@ def main(out):
                       ("people_empty.cdr", People(header=Header(Time(0, 0), ""), people=[])),
                       ("odometry.cdr", odometry()), ("tf_message.cdr", tf_message()),
                       ("tf_message_empty.cdr", TFMessage(transforms=[])),
-                      ("diagnostics.cdr", diagnostics())]:
+                      ("diagnostics.cdr", diagnostics()), ("image.cdr", image()),
+                      ("image_depth.cdr", depth_image()), ("camera_info.cdr", camera_info())]:
         data = msg.serialize(endianness=Endianness.Little, use_version_2=False)
         assert data[:2] == b"\x00\x01", data[:4]  # CDR_LE: XCDR1, as ROS 2 uses
         assert type(msg).deserialize(data) == msg

@@ -158,6 +158,20 @@ impl Pipeline {
         self.camera = Some(CameraGeometry::new(info, self.camera_mount));
     }
 
+    /// The camera's mount (a live robot's `/tf_static` one over the config's), for the camera
+    /// info in hand and the ones to come.
+    pub fn set_camera_mount(&mut self, m: SensorMount) {
+        self.camera_mount = m;
+        if let Some(c) = &mut self.camera {
+            c.mount = m;
+        }
+    }
+
+    /// The camera mount in use.
+    pub fn camera_mount(&self) -> SensorMount {
+        self.camera_mount
+    }
+
     /// The anonymous tracker (`None` for the face + depth baseline), for diagnostics.
     pub fn tracker(&self) -> Option<&PersonTracker> {
         self.tracker.as_ref()

@@ -20,12 +20,12 @@ pub enum Input {
 
 /// The pipeline, laser only, and the counts of what it was given.
 pub struct Handler {
-    pipeline: Pipeline,
+    pub(crate) pipeline: Pipeline,
     /// `[frames] fixed_frame` (empty: the odometry messages' frame).
     fixed_frame: String,
     /// The frame of the last usable odometry message.
     odom_frame: Option<String>,
-    settings: NodeSettings,
+    pub(crate) settings: NodeSettings,
     /// The newest scan stamp, the diagnostics' clock.
     pub last_scan_stamp: Option<Stamp>,
     /// The frame the last `People` went out in.
@@ -33,6 +33,10 @@ pub struct Handler {
     pub counts: Counts,
     /// The first skipped input's reason, for the summary.
     pub first_problem: Option<String>,
+    /// The camera topics and the faces ([`crate::camera`]).
+    pub camera: crate::camera::CameraState,
+    /// Each scan taken from DDS to its `People` published (wall clock).
+    pub scan_latency: crate::latency::Latency,
 }
 
 impl Handler {
@@ -49,6 +53,8 @@ impl Handler {
             people_frame: String::new(),
             counts: Counts::default(),
             first_problem: None,
+            camera: Default::default(),
+            scan_latency: Default::default(),
         })
     }
 
@@ -182,7 +188,7 @@ impl Handler {
         }
     }
 
-    fn note(&mut self, why: String) {
+    pub(crate) fn note(&mut self, why: String) {
         if self.first_problem.is_none() {
             self.first_problem = Some(why);
         }

@@ -15,9 +15,14 @@
 //! * [`diagnostics`]: the `/diagnostics` report;
 //! * [`live`]: the DDS loop.
 
+pub mod camera;
+pub mod camera_params;
 pub mod counts;
+pub mod cpu;
 pub mod diagnostics;
+pub mod face_worker;
 pub mod handler;
+pub mod latency;
 pub mod live;
 pub mod msg;
 pub mod params;

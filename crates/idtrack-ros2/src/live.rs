@@ -1,14 +1,19 @@
 //! The node over DDS: subscribe scans, odometry and transforms, answer each scan with `People`,
 //! report on `/diagnostics`, until stopped.
 
+use crate::camera::CameraCounts;
 use crate::counts::Counts;
 use crate::diagnostics::Reporter;
+use crate::face_worker::{FaceSourceFactory, FaceWorker, Outcome};
 use crate::handler::{Handler, Input};
-use crate::msg::{DiagnosticArray, LaserScan, Odometry, People, TfMessage, Time};
+use crate::latency::Quantiles;
+use crate::msg::{
+    CameraInfo, DiagnosticArray, Image, LaserScan, Odometry, People, TfMessage, Time,
+};
 use crate::params::{NodeSettings, NODE_NAME};
 use anyhow::{Context as _, Result};
 use idtrack_pipeline::PipelineConfig;
-use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
@@ -16,6 +21,7 @@ use ros2_client::{
 };
 use serde::{de::DeserializeOwned, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// One run of the node.
@@ -38,6 +44,17 @@ pub struct RunSummary {
     pub counts: Counts,
     pub stopped_by: &'static str,
     pub first_problem: Option<String>,
+    pub camera: CameraCounts,
+    /// Each scan taken from DDS to its `People` published.
+    pub scan_latency: Quantiles,
+    /// Each colour image taken from DDS to its faces in the fusion.
+    pub image_latency: Quantiles,
+    /// The face networks' time per image, and the depth path's on the main thread.
+    pub face_time: Quantiles,
+    pub depth_time: Quantiles,
+    /// The process's CPU seconds (all threads) and the wall seconds of the run.
+    pub cpu_s: Option<f64>,
+    pub wall_s: f64,
 }
 
 /// `sensor_msgs/msg/LaserScan`'s ROS 2 type (DDS `sensor_msgs::msg::dds_::LaserScan_`).
@@ -137,8 +154,20 @@ fn drain<M: DeserializeOwned + 'static>(
     }
 }
 
-/// Runs the node until `stop` is set, `max_scans` scans are answered or `timeout` passes.
+/// Runs the node until `stop` is set, `max_scans` scans are answered or `timeout` passes,
+/// without faces (laser and depth).
 pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
+    run_with_faces(opts, stop, None)
+}
+
+/// [`run`], with the face networks on the colour images when `faces` is given: made on the
+/// worker thread once the first colour image comes, so a node without a camera never loads
+/// them.
+pub fn run_with_faces(
+    opts: &RunOptions,
+    stop: &AtomicBool,
+    mut faces: Option<FaceSourceFactory>,
+) -> Result<RunSummary> {
     let s = &opts.settings;
     let mut handler = Handler::new(&opts.pipeline, s)?;
     let ctx = Context::with_options(ContextOptions::new().domain_id(opts.domain_id))
@@ -162,6 +191,19 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
         subscribe(&mut node, &s.tf_topic, tf_type(), sensor_qos(100))?;
     let mut tf_static: Subscription<TfMessage> =
         subscribe(&mut node, &s.tf_static_topic, tf_type(), tf_static_qos())?;
+    let cam = &s.camera;
+    let image_type = || MessageTypeName::new("sensor_msgs", "Image");
+    // Shallow queues: only the newest images matter, and each holds a frame.
+    let mut colour: Subscription<Image> =
+        subscribe(&mut node, &cam.image_topic, image_type(), sensor_qos(2))?;
+    let mut depth: Subscription<Image> =
+        subscribe(&mut node, &cam.depth_topic, image_type(), sensor_qos(2))?;
+    let mut camera_info: Subscription<CameraInfo> = subscribe(
+        &mut node,
+        &cam.camera_info_topic,
+        MessageTypeName::new("sensor_msgs", "CameraInfo"),
+        sensor_qos(4),
+    )?;
     let people: Publisher<People> = publisher(&mut node, &s.people_topic, people_type())?;
     let diagnostics: Publisher<DiagnosticArray> = publisher(
         &mut node,
@@ -179,12 +221,24 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
         .context("poll")?;
     reg.register(&mut tf_static, Token(3), Interest::READABLE)
         .context("poll")?;
-    let mut events = Events::with_capacity(8);
+    for (i, sub) in [&mut colour, &mut depth].into_iter().enumerate() {
+        reg.register(sub, Token(4 + i), Interest::READABLE)
+            .context("poll")?;
+    }
+    reg.register(&mut camera_info, Token(6), Interest::READABLE)
+        .context("poll")?;
+    let waker = Arc::new(Waker::new(reg, Token(7)).context("poll")?);
+    let mut worker: Option<FaceWorker> = None;
+    let mut events = Events::with_capacity(16);
     let start = Instant::now();
+    let cpu0 = crate::cpu::process_cpu_s();
     let mut reporter = Reporter::new(start, DIAGNOSTICS_PERIOD);
     let report = |h: &mut Handler, r: &mut Reporter| {
         let stamp = h.last_scan_stamp.map_or(Time::default(), Time::from_stamp);
-        let msg = r.report(Instant::now(), h.snapshot(), stamp, &h.people_frame);
+        let now = Instant::now();
+        let mut msg = r.report(now, h.snapshot(), stamp, &h.people_frame);
+        let q = h.scan_latency.quantiles();
+        msg.status.push(h.camera.status(now, q));
         if diagnostics.publish(msg).is_err() {
             h.counts.publish_errors += 1;
         }
@@ -230,12 +284,81 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
             }
             true
         });
+        drain(&camera_info, |m| {
+            match m {
+                Ok(m) => handler.on_camera_info(&m),
+                Err(e) => handler.undecodable_camera_info(&e),
+            }
+            true
+        });
+        drain(&depth, |m| {
+            match m {
+                Ok(m) => handler.on_depth(&m),
+                Err(e) => handler.undecodable_image(true, &e),
+            }
+            true
+        });
+        let mut colour_error = None;
+        drain(&colour, |m| {
+            let img = match m {
+                Ok(m) => m,
+                Err(e) => {
+                    handler.undecodable_image(false, &e);
+                    return true;
+                }
+            };
+            if worker.is_none() {
+                if let Some(make) = faces.take() {
+                    let w = waker.clone();
+                    match FaceWorker::start(
+                        make,
+                        cam.image_topic.clone(),
+                        cam.max_image_pixels,
+                        move || {
+                            let _ = w.wake();
+                        },
+                    ) {
+                        Ok(w) => worker = Some(w),
+                        Err(e) => {
+                            colour_error = Some(anyhow::anyhow!("starting the face worker: {e}"))
+                        }
+                    }
+                }
+            }
+            let Some(w) = &worker else {
+                // No faces: the images are counted, nothing else.
+                handler.camera.counts.images_received += 1;
+                handler.camera.last_image = Some(Instant::now());
+                return true;
+            };
+            if let Some(job) = handler.on_colour(img, Instant::now()) {
+                if w.offer(job) {
+                    handler.camera.counts.stale_images_dropped += 1;
+                }
+            }
+            true
+        });
+        if let Some(e) = colour_error {
+            return Err(e);
+        }
+        if let Some(w) = &worker {
+            for done in w.results() {
+                if let Outcome::Unavailable(e) = &done.outcome {
+                    anyhow::bail!("faces: {e} (or set the parameter faces.enabled: false)");
+                }
+                handler.on_face_result(done);
+            }
+        }
         drain(&scans, |m| {
             match m {
                 Ok(scan) => {
+                    let taken = Instant::now();
                     if let Some(msg) = handler.on_scan(&scan) {
                         match people.publish(msg) {
-                            Ok(()) => handler.counts.people_published += 1,
+                            Ok(()) => {
+                                handler.counts.people_published += 1;
+                                handler.scan_latency.record(taken.elapsed());
+                            }
                             Err(_) => handler.counts.publish_errors += 1,
                         }
                     }
@@ -247,11 +370,23 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
     };
     // A last report with the final totals, and a moment for DDS to deliver it (and the last
     // People) to reliable subscribers before the participant goes.
+    if let Some(w) = worker.take() {
+        w.stop();
+    }
     report(&mut handler, &mut reporter);
     std::thread::sleep(Duration::from_millis(300));
+    let c = &handler.camera;
+    let cpu_s = crate::cpu::process_cpu_s().zip(cpu0).map(|(b, a)| b - a);
     Ok(RunSummary {
+        cpu_s,
+        wall_s: start.elapsed().as_secs_f64(),
         counts: handler.counts,
         stopped_by,
-        first_problem: handler.first_problem,
+        first_problem: handler.first_problem.clone(),
+        camera: c.counts,
+        scan_latency: handler.scan_latency.quantiles(),
+        image_latency: c.image_latency.quantiles(),
+        face_time: c.face_time.quantiles(),
+        depth_time: c.depth_time.quantiles(),
     })
 }

@@ -52,6 +52,8 @@ pub struct NodeSettings {
     /// `[frames] fixed_frame` and `base_frame` over the config's (`None`: the config's).
     pub fixed_frame: Option<String>,
     pub base_frame: Option<String>,
+    /// The camera topics and the faces ([`crate::camera_params`]).
+    pub camera: crate::camera_params::CameraSettings,
 }
 
 impl Default for NodeSettings {
@@ -66,6 +68,7 @@ impl Default for NodeSettings {
             config: None,
             fixed_frame: None,
             base_frame: None,
+            camera: Default::default(),
         }
     }
 }
@@ -191,6 +194,9 @@ impl NodeSettings {
             message: message.into(),
         };
         let string = || v.as_str().ok_or_else(|| err("expected a string"));
+        if self.camera.set(key, v, file)? {
+            return Ok(());
+        }
         if TOPICS.contains(&key) {
             let t = topic(string()?).map_err(|m| err(&m))?;
             if let Some(field) = self.topic_mut(key) {
@@ -201,23 +207,16 @@ impl NodeSettings {
         match key {
             "fixed_frame" => self.fixed_frame = Some(frame(string()?, true).map_err(|m| err(&m))?),
             "base_frame" => self.base_frame = Some(frame(string()?, false).map_err(|m| err(&m))?),
-            "config" => {
-                let p = Path::new(string()?);
-                let dir = file.parent().unwrap_or(Path::new(""));
-                self.config = Some(if p.is_relative() {
-                    dir.join(p)
-                } else {
-                    p.into()
-                });
-            }
+            "config" => self.config = Some(beside(file, string()?)),
             "use_sim_time" => {
                 v.as_bool().ok_or_else(|| err("expected true or false"))?;
             }
             _ => {
                 return Err(err(&format!(
-                    "unknown parameter (known: {}, config, fixed_frame, base_frame, use_sim_time)",
-                    TOPICS.join(", ")
-                )))
+                "unknown parameter (known: {}, config, fixed_frame, base_frame, use_sim_time, {})",
+                TOPICS.join(", "),
+                crate::camera_params::CAMERA_PARAMETERS
+            )))
             }
         }
         Ok(())
@@ -236,13 +235,10 @@ impl NodeSettings {
                 .ok_or_else(|| err("expected FROM:=TO".into()))?;
             let to = topic(to).map_err(err)?;
             let from = topic(from).map_err(err)?;
-            let defaults = NodeSettings::default();
-            let hit = self
-                .topics()
-                .iter()
-                .zip(defaults.topics())
-                .find(|((_, now), (_, default))| *now == from || *default == from)
-                .map(|((param, _), _)| *param);
+            let hit = topic_param(&self.topics(), &NodeSettings::default().topics(), &from);
+            if hit.is_none() && self.camera.remap(&from, &to) {
+                continue;
+            }
             match hit.and_then(|param| self.topic_mut(param)) {
                 Some(field) => *field = to,
                 None => {
@@ -258,9 +254,32 @@ impl NodeSettings {
     }
 }
 
+/// A path given in the parameter file `file`: a relative one is taken from the file's folder.
+pub(crate) fn beside(file: &Path, p: &str) -> PathBuf {
+    let p = Path::new(p);
+    if p.is_relative() {
+        file.parent().unwrap_or(Path::new("")).join(p)
+    } else {
+        p.into()
+    }
+}
+
+/// The parameter of the topic now named `from`, or by default named `from` (`now` and
+/// `defaults` list the same parameters in the same order).
+pub(crate) fn topic_param(
+    now: &[(&'static str, &str)],
+    defaults: &[(&'static str, &str)],
+    from: &str,
+) -> Option<&'static str> {
+    now.iter()
+        .zip(defaults)
+        .find(|((_, n), (_, d))| *n == from || *d == from)
+        .map(|((param, _), _)| *param)
+}
+
 /// A topic name as the node uses it: absolute (a relative name is taken from the root
 /// namespace, the node's own), checked by ros2-client's name rules.
-fn topic(name: &str) -> Result<String, String> {
+pub(crate) fn topic(name: &str) -> Result<String, String> {
     let abs = if name.starts_with('/') {
         name.to_string()
     } else {
@@ -318,10 +337,10 @@ fn flatten<'a>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn load(text: &str) -> Result<NodeSettings, ParamsError> {
+    pub(crate) fn load(text: &str) -> Result<NodeSettings, ParamsError> {
         let mut s = NodeSettings::default();
         s.apply_yaml(text, Path::new("/robot/params.yaml"))?;
         Ok(s)

@@ -3,10 +3,11 @@
 //! messages these must equal). Encoding and decoding go through RustDDS's own CDR adapters, the
 //! ones the node's publisher and subscription use.
 
+use idtrack_core::DepthData;
 use idtrack_ros2::msg::{
-    DiagnosticArray, DiagnosticStatus, Header, KeyValue, LaserScan, Odometry, People, Person,
-    Point, Pose, PoseWithCovariance, Quaternion, TfMessage, Time, Transform, TransformStamped,
-    Twist, TwistWithCovariance, Vector3,
+    Bytes, CameraInfo, DiagnosticArray, DiagnosticStatus, Header, Image, KeyValue, LaserScan,
+    Odometry, People, Person, Point, Pose, PoseWithCovariance, Quaternion, RegionOfInterest,
+    TfMessage, Time, Transform, TransformStamped, Twist, TwistWithCovariance, Vector3,
 };
 use ros2_client::dds::rustdds::no_key::{DeserializerAdapter, SerializerAdapter};
 use ros2_client::dds::rustdds::{
@@ -243,4 +244,97 @@ fn truncated_bytes_are_an_error_not_a_panic() {
         );
         assert!(r.is_err(), "{n} bytes decoded");
     }
+}
+
+fn optical_header(sec: i32, nanosec: u32) -> Header {
+    Header {
+        stamp: Time { sec, nanosec },
+        frame_id: "camera_color_optical_frame".into(),
+    }
+}
+
+#[test]
+fn image_bytes_equal_cyclone_dds_and_convert_without_the_row_padding() {
+    let img = Image {
+        header: optical_header(5, 250_000_000),
+        height: 2,
+        width: 3,
+        encoding: "bgr8".into(),
+        is_bigendian: 0,
+        step: 12,
+        data: Bytes((0..24).collect()),
+    };
+    check("image.cdr", &img);
+    // bgr8 to RGB, the 3 padding bytes of each row dropped.
+    let rgb = img.to_rgb("/c", 100).unwrap();
+    assert_eq!(
+        (rgb.width, rgb.height, rgb.stamp.nanos()),
+        (3, 2, 5_250_000_000)
+    );
+    assert_eq!(
+        rgb.data,
+        [2, 1, 0, 5, 4, 3, 8, 7, 6, 14, 13, 12, 17, 16, 15, 20, 19, 18]
+    );
+
+    let depth = Image {
+        header: optical_header(5, 250_000_000),
+        height: 1,
+        width: 2,
+        encoding: "16UC1".into(),
+        is_bigendian: 1,
+        step: 4,
+        data: Bytes(vec![3, 232, 0, 0]),
+    };
+    check("image_depth.cdr", &depth);
+    let d = depth.to_depth("/d", 100).unwrap();
+    assert_eq!(d.data, DepthData::U16Mm(vec![1000, 0]));
+    assert_eq!(
+        (d.metres(0, 0), d.metres(1, 0)),
+        (Some(1.0), None),
+        "0 is no return"
+    );
+}
+
+#[test]
+fn camera_info_bytes_equal_cyclone_dds() {
+    let info = CameraInfo {
+        header: optical_header(5, 0),
+        height: 480,
+        width: 640,
+        distortion_model: "plumb_bob".into(),
+        d: vec![0.125, -0.25, 0.0, 0.0, 0.5],
+        k: [615.5, 0.0, 319.5, 0.0, 616.25, 239.5, 0.0, 0.0, 1.0],
+        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        p: [
+            615.5, 0.0, 319.5, 0.0, 0.0, 616.25, 239.5, 0.0, 0.0, 0.0, 1.0, 0.0,
+        ],
+        binning_x: 0,
+        binning_y: 0,
+        roi: RegionOfInterest {
+            x_offset: 1,
+            y_offset: 2,
+            height: 3,
+            width: 4,
+            do_rectify: true,
+        },
+    };
+    check("camera_info.cdr", &info);
+    let k = info.to_intrinsics("/i").unwrap();
+    assert_eq!(
+        (k.width, k.height, k.fx, k.fy, k.cx, k.cy),
+        (640, 480, 615.5, 616.25, 319.5, 239.5)
+    );
+}
+
+#[test]
+fn an_image_whose_length_prefix_lies_does_not_decode() {
+    // The golden image with its data length claiming 1 GB: an error, not an allocation.
+    let mut bytes = golden("image.cdr");
+    let at = bytes.len() - 24 - 4;
+    assert_eq!(&bytes[at..at + 4], &24u32.to_le_bytes());
+    bytes[at..at + 4].copy_from_slice(&(1u32 << 30).to_le_bytes());
+    let id = RepresentationIdentifier::from_bytes(&bytes[..2]).unwrap();
+    let r =
+        <CDRDeserializerAdapter<Image> as DeserializerAdapter<Image>>::from_bytes(&bytes[4..], id);
+    assert!(r.is_err());
 }

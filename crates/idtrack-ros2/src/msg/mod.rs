@@ -8,6 +8,7 @@
 mod diagnostics;
 mod geometry;
 mod header;
+mod image;
 mod laser_scan;
 mod odometry;
 mod people;
@@ -19,6 +20,9 @@ pub use geometry::{
     Twist, TwistWithCovariance, Vector3, QUATERNION_TOLERANCE,
 };
 pub use header::{Header, Time};
+pub use image::{
+    Bytes, CameraInfo, Image, ImageProblem, RegionOfInterest, COLOUR_ENCODINGS, DEPTH_ENCODINGS,
+};
 pub use laser_scan::{LaserScan, ScanProblem};
 pub use odometry::Odometry;
 pub use people::{People, Person};
