@@ -18,6 +18,9 @@ pub enum BenchCommand {
     /// The tracker's cost against the beam count: CPU time per scan and per beam of segmentation
     /// and of leg detection, on a room scan of 16k to 1M beams (linear: the ns per beam stay flat).
     Beams(BeamsArgs),
+    /// The live node over loopback DDS: a Cyclone DDS peer's laser at 12 Hz and 640 x 480
+    /// camera at 30 Hz; scan-to-/people and image-to-name latency, drops, CPU.
+    Node(crate::bench_node::NodeBenchArgs),
 }
 
 #[derive(Args)]
@@ -59,6 +62,7 @@ pub fn run(c: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Sim(a) => crate::sim::bench(a),
         BenchCommand::Face(a) => face(a),
         BenchCommand::Render => render(),
+        BenchCommand::Node(a) => crate::bench_node::run(a),
         BenchCommand::Beams(a) => {
             println!("| beams | segment (ms) | ns per beam | detect (ms) | ns per beam |");
             println!("|---|---|---|---|---|");

@@ -4,6 +4,7 @@
 
 mod args;
 mod bench;
+mod bench_node;
 mod config;
 mod diagnose;
 mod eval;

@@ -1,4 +1,5 @@
-//! `idtrack node`: the live ROS 2 node (crate `idtrack-ros2`), laser only for now.
+//! `idtrack node`: the live ROS 2 node (crate `idtrack-ros2`): laser, odometry and the camera
+//! in, `People` out.
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -13,7 +14,9 @@ use std::time::Duration;
 pub struct NodeArgs {
     /// A ROS 2 parameter file (`idtrack: ros__parameters: ...`): `scan_topic`, `odom_topic`,
     /// `tf_topic`, `tf_static_topic`, `people_topic`, `diagnostics_topic`, `config` (a pipeline
-    /// TOML, see `idtrack config default`), `fixed_frame`, `base_frame`.
+    /// TOML, see `idtrack config default`), `fixed_frame`, `base_frame`; the camera's
+    /// `image_topic`, `depth_topic`, `camera_info_topic`, `faces.enabled`, `faces.gallery`,
+    /// `faces.models_dir`, `max_image_pixels`, `camera_from_tf`.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Rename a topic, ROS style: `/scan:=/front/scan` (repeatable; after the parameter file).
@@ -54,8 +57,7 @@ pub fn run(a: NodeArgs) -> Result<()> {
     };
     eprintln!(
         "idtrack node: domain {domain_id}, ROS 2 {} discovery, {} + {} + {} + {} -> {} \
-         ({people_frame}) + {}, base frame {}, config {}, fusion {} (laser only: people stay \
-         anonymous)",
+         ({people_frame}) + {}, base frame {}, config {}, fusion {}",
         idtrack_ros2::ros_distro(),
         settings.scan_topic,
         settings.odom_topic,
@@ -70,11 +72,24 @@ pub fn run(a: NodeArgs) -> Result<()> {
             .map_or("built-in".into(), |p| p.display().to_string()),
         pipeline.fusion.method.key(),
     );
+    let c = &settings.camera;
+    let faces = face_source(&settings)?;
+    eprintln!(
+        "idtrack node: camera {} + {} + {}, faces {}",
+        c.image_topic,
+        c.depth_topic,
+        c.camera_info_topic,
+        if faces.is_some() {
+            "on (loaded at the first colour image)"
+        } else {
+            "off (the depth only)"
+        }
+    );
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
-    let summary = idtrack_ros2::run(
+    let summary = idtrack_ros2::live::run_with_faces(
         &RunOptions {
             settings,
             pipeline,
@@ -83,13 +98,70 @@ pub fn run(a: NodeArgs) -> Result<()> {
             timeout,
         },
         &stop,
+        faces,
     )?;
     eprintln!(
         "idtrack node: stopped ({}): {}",
         summary.stopped_by, summary.counts
     );
+    eprintln!("idtrack node: camera: {}", summary.camera);
+    eprintln!(
+        "idtrack node: latency: scan to People {}; image to faces fused {}; face networks {}; \
+         depth {}",
+        summary.scan_latency, summary.image_latency, summary.face_time, summary.depth_time
+    );
+    if let Some(cpu) = summary.cpu_s {
+        let cores = idtrack_ros2::cpu::cores();
+        let share = cpu / summary.wall_s.max(1e-9);
+        eprintln!(
+            "idtrack node: CPU: {cpu:.1} s in {:.1} s: {:.0} % of one core, {:.0} % of the \
+             machine's {cores} cores",
+            summary.wall_s,
+            100.0 * share,
+            100.0 * share / cores as f64
+        );
+    }
     if let Some(p) = summary.first_problem {
         eprintln!("idtrack node: first skipped input: {p}");
     }
     Ok(())
+}
+
+/// The face networks for the colour images, or `None` with `faces.enabled: false`. The models
+/// and the gallery file are checked now, so a missing install is an error at start; the
+/// networks load (and the built-in gallery is enrolled, as `idtrack identify` does) on the
+/// node's face worker.
+#[cfg(feature = "face")]
+fn face_source(s: &NodeSettings) -> Result<Option<idtrack_ros2::face_worker::FaceSourceFactory>> {
+    let c = &s.camera;
+    if !c.faces_enabled {
+        return Ok(None);
+    }
+    let store = idtrack_face::models::ModelStore::new(c.models_dir.as_deref());
+    idtrack_face::FaceModels::from_store(&store, idtrack_face::EmbedderKind::default()).context(
+        "the face networks for the colour images (install them, or give the node the parameter \
+         faces.enabled: false to run on the laser and depth only)",
+    )?;
+    if let Some(g) = &c.gallery {
+        if !g.is_file() {
+            anyhow::bail!("parameter faces.gallery: {}: no such file", g.display());
+        }
+    }
+    let (gallery, models) = (c.gallery.clone(), c.models_dir.clone());
+    Ok(Some(Box::new(move || {
+        let rec =
+            idtrack_experiments::real_faces::recogniser(gallery.as_deref(), models.as_deref())?;
+        Ok(Box::new(rec) as idtrack_ros2::face_worker::SendFaceSource)
+    })))
+}
+
+#[cfg(not(feature = "face"))]
+fn face_source(s: &NodeSettings) -> Result<Option<idtrack_ros2::face_worker::FaceSourceFactory>> {
+    if s.camera.faces_enabled {
+        eprintln!(
+            "warning: idtrack was built without the `face` feature: no face networks \
+             (faces.enabled: false silences this)"
+        );
+    }
+    Ok(None)
 }

@@ -29,6 +29,7 @@ pub mod export;
 pub mod limits;
 mod mcap_file;
 mod partial;
+pub mod peer_stream;
 pub mod reader;
 pub mod ros1;
 pub mod ros2_mcap;

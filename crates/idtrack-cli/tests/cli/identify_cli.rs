@@ -24,7 +24,7 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 /// `idtrack sim` of the first `secs` of a scenario, camera at 5 Hz.
-fn record(dir: &Path, exp: &str, secs: &str) -> PathBuf {
+pub(crate) fn record(dir: &Path, exp: &str, secs: &str) -> PathBuf {
     let run = dir.join(format!("{exp}.mcap"));
     let out = idtrack()
         .args(["sim", "--scenario", exp, "--seed", "1", "--duration", secs])

@@ -9,6 +9,7 @@ mod export_cli;
 mod face_cli;
 mod identify_cli;
 mod moving_robot;
+mod node_camera;
 mod node_cli;
 mod numbers_cli;
 mod soak_cli;
