@@ -14,9 +14,9 @@ from pathlib import Path
 
 from cyclonedds.idl._support import Endianness
 
-from ros2_msgs import (Bool, ColorRGBA, CompressedImage, DiagnosticArray, DiagnosticStatus, Duration, Float32,
-                       Header, IdsList, KeyValue, LaserScan, Marker, MarkerArray, MeshFile, Odometry, People,
-                       Person, Point, Pose, PoseWithCovariance, Quaternion, String, TFMessage, Time, Transform,
+from ros2_msgs import (Bool, CameraInfo, ColorRGBA, CompressedImage, DiagnosticArray, DiagnosticStatus, Duration, Float32,
+                       Header, IdsList, Image, KeyValue, LaserScan, Marker, MarkerArray, MeshFile, Odometry, People,
+                       Person, Point, Pose, PoseWithCovariance, Quaternion, RegionOfInterest, String, TFMessage, Time, Transform,
                        TransformStamped, Twist, TwistWithCovariance, UVCoordinate, Vector3)
 
 
@@ -127,6 +127,27 @@ def marker_array():
         uv_coordinates=[], text="", mesh_resource="", mesh_file=MeshFile(filename="", data=[]),
         mesh_use_embedded_materials=False)
     return MarkerArray(markers=[full, empty])
+def image():
+    # 3 x 2 bgr8 with a row padded to 12 bytes: the bytes are 0..23, so an offset shows.
+    return Image(header=Header(stamp=Time(sec=5, nanosec=250000000), frame_id="camera_color_optical_frame"),
+                 height=2, width=3, encoding="bgr8", is_bigendian=0, step=12, data=list(range(24)))
+
+
+def depth_image():
+    # 16UC1 big endian, 2 x 1: 1000 mm and 0 (no return).
+    return Image(header=Header(stamp=Time(sec=5, nanosec=250000000), frame_id="camera_color_optical_frame"),
+                 height=1, width=2, encoding="16UC1", is_bigendian=1, step=4, data=[3, 232, 0, 0])
+
+
+def camera_info():
+    return CameraInfo(
+        header=Header(stamp=Time(sec=5, nanosec=0), frame_id="camera_color_optical_frame"),
+        height=480, width=640, distortion_model="plumb_bob", d=[0.125, -0.25, 0.0, 0.0, 0.5],
+        k=[615.5, 0.0, 319.5, 0.0, 616.25, 239.5, 0.0, 0.0, 1.0],
+        r=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        p=[615.5, 0.0, 319.5, 0.0, 0.0, 616.25, 239.5, 0.0, 0.0, 0.0, 1.0, 0.0],
+        binning_x=0, binning_y=0,
+        roi=RegionOfInterest(x_offset=1, y_offset=2, height=3, width=4, do_rectify=True))
 
 
 def main(out):
@@ -141,12 +162,12 @@ def main(out):
                       ("ids_list_empty.cdr", IdsList(header=Header(Time(0, 0), ""), ids=[])),
                       ("bool.cdr", Bool(data=True)), ("string.cdr", String(data="alice")),
                       ("float32.cdr", Float32(data=0.625)), ("marker_array.cdr", marker_array()),
-                      ("marker_array_empty.cdr", MarkerArray(markers=[]))]:
-                      ("diagnostics.cdr", diagnostics()),
+                      ("marker_array_empty.cdr", MarkerArray(markers=[])),
                       ("twist.cdr", Twist(linear=Vector3(x=0.75, y=0.0, z=0.0),
                                           angular=Vector3(x=0.0, y=0.0, z=-0.5))),
                       ("string_json.cdr", String(data='{"state":"following"}')),
-                      ("string_empty.cdr", String(data=""))]:
+                      ("string_empty.cdr", String(data="")), ("image.cdr", image()),
+                      ("image_depth.cdr", depth_image()), ("camera_info.cdr", camera_info())]:
         data = msg.serialize(endianness=Endianness.Little, use_version_2=False)
         assert data[:2] == b"\x00\x01", data[:4]  # CDR_LE: XCDR1, as ROS 2 uses
         assert type(msg).deserialize(data) == msg

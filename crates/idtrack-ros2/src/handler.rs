@@ -21,12 +21,12 @@ pub enum Input {
 
 /// The pipeline, laser only, and the counts of what it was given.
 pub struct Handler {
-    pipeline: Pipeline,
+    pub(crate) pipeline: Pipeline,
     /// `[frames] fixed_frame` (empty: the odometry messages' frame).
     fixed_frame: String,
     /// The frame of the last usable odometry message.
     odom_frame: Option<String>,
-    settings: NodeSettings,
+    pub(crate) settings: NodeSettings,
     /// The newest scan stamp, the diagnostics' clock.
     pub last_scan_stamp: Option<Stamp>,
     /// The frame the last `People` went out in.
@@ -36,6 +36,10 @@ pub struct Handler {
     pub first_problem: Option<String>,
     /// The follower's steps since they were last taken ([`crate::follow_io`] drains them).
     pub follow_steps: Vec<FollowStep>,
+    /// The camera topics and the faces ([`crate::camera`]).
+    pub camera: crate::camera::CameraState,
+    /// Each scan taken from DDS to its `People` published (wall clock).
+    pub scan_latency: crate::latency::Latency,
 }
 
 impl Handler {
@@ -53,6 +57,8 @@ impl Handler {
             counts: Counts::default(),
             first_problem: None,
             follow_steps: Vec::new(),
+            camera: Default::default(),
+            scan_latency: Default::default(),
         })
     }
 

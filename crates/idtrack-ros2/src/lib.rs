@@ -17,13 +17,19 @@
 //! * [`hri`], [`markers`], [`person_topics`]: the REP 155 identity topics and the RViz markers
 //!   (settings in [`output_settings`]).
 
+pub mod camera;
+pub mod camera_params;
 pub mod counts;
+pub mod cpu;
 pub mod diagnostics;
 pub mod follow_io;
 pub mod follow_out;
 pub mod follow_params;
 pub mod handler;
 pub mod hri;
+pub mod face_worker;
+pub mod handler;
+pub mod latency;
 pub mod live;
 pub mod markers;
 pub mod msg;

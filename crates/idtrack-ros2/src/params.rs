@@ -57,6 +57,8 @@ pub struct NodeSettings {
     pub outputs: crate::output_settings::OutputSettings,
     /// Following: `follow.*` and its topics ([`crate::follow_params`]).
     pub follow: FollowParams,
+    /// The camera topics and the faces ([`crate::camera_params`]).
+    pub camera: crate::camera_params::CameraSettings,
 }
 
 impl Default for NodeSettings {
@@ -73,6 +75,7 @@ impl Default for NodeSettings {
             base_frame: None,
             outputs: Default::default(),
             follow: FollowParams::default(),
+            camera: Default::default(),
         }
     }
 }
@@ -201,6 +204,9 @@ impl NodeSettings {
         if let Some(r) = self.follow.set(key, v) {
             return r.map_err(|m| err(&m));
         }
+        if self.camera.set(key, v, file)? {
+            return Ok(());
+        }
         if TOPICS.contains(&key) {
             let t = topic(string()?).map_err(|m| err(&m))?;
             if let Some(field) = self.topic_mut(key) {
@@ -211,15 +217,7 @@ impl NodeSettings {
         match key {
             "fixed_frame" => self.fixed_frame = Some(frame(string()?, true).map_err(|m| err(&m))?),
             "base_frame" => self.base_frame = Some(frame(string()?, false).map_err(|m| err(&m))?),
-            "config" => {
-                let p = Path::new(string()?);
-                let dir = file.parent().unwrap_or(Path::new(""));
-                self.config = Some(if p.is_relative() {
-                    dir.join(p)
-                } else {
-                    p.into()
-                });
-            }
+            "config" => self.config = Some(beside(file, string()?)),
             "use_sim_time" => {
                 v.as_bool().ok_or_else(|| err("expected true or false"))?;
             }
@@ -228,10 +226,11 @@ impl NodeSettings {
                 None => {
                     return Err(err(&format!(
                         "unknown parameter (known: {}, config, fixed_frame, base_frame, \
-                         use_sim_time, {}, {})",
+                         use_sim_time, {}, {}, {})",
                         TOPICS.join(", "),
                         crate::output_settings::KEYS.join(", "),
-                        FOLLOW_PARAMS.join(", ")
+                        FOLLOW_PARAMS.join(", "),
+                        crate::camera_params::CAMERA_PARAMETERS
                     )))
                 }
             },
@@ -252,8 +251,12 @@ impl NodeSettings {
                 .ok_or_else(|| err("expected FROM:=TO".into()))?;
             let to = topic(to).map_err(err)?;
             let from = topic(from).map_err(err)?;
-            let hit = remap_hit(&self.topics(), &NodeSettings::default().topics(), &from);
-            if hit.is_none() && (self.outputs.remap(&from, &to) || self.follow.remap(&from, &to)) {
+            let hit = topic_param(&self.topics(), &NodeSettings::default().topics(), &from);
+            if hit.is_none()
+                && (self.outputs.remap(&from, &to)
+                    || self.follow.remap(&from, &to)
+                    || self.camera.remap(&from, &to))
+            {
                 continue;
             }
             match hit.and_then(|param| self.topic_mut(param)) {
@@ -271,9 +274,19 @@ impl NodeSettings {
     }
 }
 
-/// The parameter of the topic now or by default (`defaults`, in the same order as `now`) named
-/// `from`, as `(parameter, name)` pairs.
-pub(crate) fn remap_hit(
+/// A path given in the parameter file `file`: a relative one is taken from the file's folder.
+pub(crate) fn beside(file: &Path, p: &str) -> PathBuf {
+    let p = Path::new(p);
+    if p.is_relative() {
+        file.parent().unwrap_or(Path::new("")).join(p)
+    } else {
+        p.into()
+    }
+}
+
+/// The parameter of the topic now named `from`, or by default named `from` (`now` and
+/// `defaults` list the same parameters in the same order).
+pub(crate) fn topic_param(
     now: &[(&'static str, &str)],
     defaults: &[(&'static str, &str)],
     from: &str,
@@ -344,10 +357,10 @@ fn flatten<'a>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn load(text: &str) -> Result<NodeSettings, ParamsError> {
+    pub(crate) fn load(text: &str) -> Result<NodeSettings, ParamsError> {
         let mut s = NodeSettings::default();
         s.apply_yaml(text, Path::new("/robot/params.yaml"))?;
         Ok(s)

@@ -9,6 +9,7 @@ mod diagnostics;
 mod geometry;
 mod header;
 mod hri;
+mod image;
 mod laser_scan;
 mod marker;
 mod odometry;
@@ -22,6 +23,9 @@ pub use geometry::{
 };
 pub use header::{Header, Time};
 pub use hri::{BoolMsg, Float32Msg, IdsList, StringMsg};
+pub use image::{
+    Bytes, CameraInfo, Image, ImageProblem, RegionOfInterest, COLOUR_ENCODINGS, DEPTH_ENCODINGS,
+};
 pub use laser_scan::{LaserScan, ScanProblem};
 pub use marker::{
     ColorRgba, CompressedImage, Duration, Marker, MarkerArray, MeshFile, UvCoordinate,
