@@ -93,6 +93,42 @@ pub struct RunArgs {
     /// Face models directory for `--faces real`.
     #[arg(long)]
     pub models_dir: Option<PathBuf>,
+    /// With `--faces real`: run the networks on at most this many images per second (as
+    /// `identify --face-rate`); default: every image.
+    #[arg(long, value_parser = crate::args::positive)]
+    pub face_rate: Option<f64>,
+    /// With `--faces real`: where the detector looks (`faces.search`): `full` (every image
+    /// whole) or `tracks` (the tracks' heads, plus a full sweep every second).
+    #[arg(long, value_enum, default_value = "full")]
+    pub face_search: FaceSearchArg,
+    /// With `--faces real`: recognise each track once, then verify (`faces.once.enabled`);
+    /// other faces keep their track's last name (counted as `embeddings_skipped`).
+    #[arg(long)]
+    pub once_per_track: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FaceSearchArg {
+    /// Every image whole.
+    Full,
+    /// The projected heads of the tracker's confirmed tracks, plus a slow full-frame sweep.
+    Tracks,
+}
+
+impl RunArgs {
+    /// The face source's settings these flags ask for (the config's defaults otherwise).
+    fn face_settings(&self) -> idtrack_pipeline::FaceSettings {
+        let mut s = idtrack_pipeline::FaceSettings {
+            rate_hz: self.face_rate,
+            search: match self.face_search {
+                FaceSearchArg::Full => idtrack_pipeline::SearchKind::Full,
+                FaceSearchArg::Tracks => idtrack_pipeline::SearchKind::Tracks,
+            },
+            ..Default::default()
+        };
+        s.once.enabled = self.once_per_track;
+        s
+    }
 }
 
 #[derive(Args)]
@@ -223,7 +259,16 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
             }
             format!("model: {}", params.source)
         }
-        FacesArg::Real => "real networks on every rendered image".to_string(),
+        FacesArg::Real => {
+            let f = a.face_settings();
+            format!(
+                "real networks, {} images, search {:?}, once per track {}",
+                f.rate_hz
+                    .map_or("all".into(), |r| format!("at most {r} Hz of")),
+                f.search,
+                f.once.enabled
+            )
+        }
     };
     let t0 = Instant::now();
     eprintln!(
@@ -258,11 +303,12 @@ fn run_experiments(a: RunArgs) -> anyhow::Result<()> {
         FacesArg::Model => run_plan(&plan, &mut model_faces(params), &mut |l| line(l))?,
         FacesArg::Real if jobs > 1 => {
             // One recogniser per thread (the networks hold state; the gallery is enrolled once).
-            let make = real_faces_parallel(a.gallery.clone(), a.models_dir.clone())?;
+            let make =
+                real_faces_parallel(a.gallery.clone(), a.models_dir.clone(), a.face_settings())?;
             run_plan_parallel(&plan, jobs, make.as_ref(), &line)?
         }
         FacesArg::Real => {
-            let mut make = real_faces(a.gallery.clone(), a.models_dir.clone())?;
+            let mut make = real_faces(a.gallery.clone(), a.models_dir.clone(), a.face_settings())?;
             run_plan(&plan, make.as_mut(), &mut |l| line(l))?
         }
     };
@@ -359,6 +405,7 @@ fn hard_moment(a: HardMomentArgs) -> anyhow::Result<()> {
 fn real_faces(
     _gallery: Option<PathBuf>,
     _models: Option<PathBuf>,
+    _faces: idtrack_pipeline::FaceSettings,
 ) -> anyhow::Result<Box<idtrack_experiments::runner::MakeFaces<'static>>> {
     bail!("--faces real needs idtrack built with the `face` feature")
 }
@@ -367,6 +414,7 @@ fn real_faces(
 fn real_faces_parallel(
     _gallery: Option<PathBuf>,
     _models: Option<PathBuf>,
+    _faces: idtrack_pipeline::FaceSettings,
 ) -> anyhow::Result<Box<idtrack_experiments::runner::MakeFacesSync<'static>>> {
     bail!("--faces real needs idtrack built with the `face` feature")
 }
@@ -375,10 +423,12 @@ fn real_faces_parallel(
 fn real_faces_parallel(
     gallery: Option<PathBuf>,
     models: Option<PathBuf>,
+    faces: idtrack_pipeline::FaceSettings,
 ) -> anyhow::Result<Box<idtrack_experiments::runner::MakeFacesSync<'static>>> {
     let pool = std::sync::Arc::new(idtrack_experiments::real_faces::RecogniserPool::new(
         gallery.as_deref(),
         models.as_deref(),
+        faces,
     )?);
     Ok(Box::new(move |_sc, _seed| {
         Ok(Box::new(pool.source()?) as Box<dyn idtrack_experiments::runner::SimFaceSource>)
@@ -394,12 +444,14 @@ fn calibrate(_a: CalibrateArgs) -> anyhow::Result<()> {
 fn real_faces(
     gallery: Option<PathBuf>,
     models: Option<PathBuf>,
+    faces: idtrack_pipeline::FaceSettings,
 ) -> anyhow::Result<Box<idtrack_experiments::runner::MakeFaces<'static>>> {
     let rec = idtrack_experiments::real_faces::recogniser(gallery.as_deref(), models.as_deref())?;
     let rec = std::rc::Rc::new(std::cell::RefCell::new(rec));
     Ok(Box::new(move |_sc, _seed| {
         Ok(Box::new(idtrack_experiments::real_faces::RealFaces::shared(
             rec.clone(),
+            &faces,
         ))
             as Box<dyn idtrack_experiments::runner::SimFaceSource>)
     }))

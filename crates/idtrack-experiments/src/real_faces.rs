@@ -2,13 +2,17 @@
 
 use crate::runner::SimFaceSource;
 use anyhow::Context;
+use idtrack_core::BoundingBox;
 use idtrack_core::{FaceObservation, GroundTruthFrame, RgbImage, Stamp};
+use idtrack_face::FaceDetection;
 use idtrack_face::{
     EmbedderKind, FaceModels, FacePipeline, FaceRecogniser, FaceRecogniserConfig, Gallery,
     ModelStore, MtcnnConfig, TractBackend,
 };
 use idtrack_fusion::CameraGeometry;
-use idtrack_pipeline::FaceSource;
+use idtrack_pipeline::{
+    FaceNetworks, FaceSchedule, FaceSettings, GuidedSearch, SearchStats, TrackHint,
+};
 use std::cell::RefCell;
 use std::path::Path;
 use std::rc::Rc;
@@ -65,16 +69,25 @@ pub struct RecogniserPool {
     gallery: Gallery,
     models_dir: Option<std::path::PathBuf>,
     free: std::sync::Mutex<Vec<FaceRecogniser>>,
+    settings: FaceSettings,
+    /// Recognisers made so far (one per simulation running at once).
+    pub made: std::sync::atomic::AtomicUsize,
 }
 
 impl RecogniserPool {
-    pub fn new(gallery: Option<&Path>, models_dir: Option<&Path>) -> anyhow::Result<Self> {
+    pub fn new(
+        gallery: Option<&Path>,
+        models_dir: Option<&Path>,
+        settings: FaceSettings,
+    ) -> anyhow::Result<Self> {
         let g = gallery_for(gallery, models_dir)?;
         let first = FaceRecogniser::new(FaceRecogniserConfig::default(), models_dir, g.clone())?;
         Ok(RecogniserPool {
             gallery: g,
             models_dir: models_dir.map(Path::to_path_buf),
             free: std::sync::Mutex::new(vec![first]),
+            settings,
+            made: 1.into(),
         })
     }
 
@@ -82,6 +95,7 @@ impl RecogniserPool {
         if let Some(r) = self.free.lock().ok().and_then(|mut f| f.pop()) {
             return Ok(r);
         }
+        self.made.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         FaceRecogniser::new(
             FaceRecogniserConfig::default(),
             self.models_dir.as_deref(),
@@ -92,7 +106,11 @@ impl RecogniserPool {
     /// A face source for one simulation, holding one recogniser until it is dropped.
     pub fn source(self: &std::sync::Arc<Self>) -> anyhow::Result<PooledFaces> {
         Ok(PooledFaces {
-            rec: Some(self.take()?),
+            search: Some(idtrack_pipeline::faces::guided(
+                self.take()?,
+                &self.settings,
+            )),
+            schedule: FaceSchedule::new(&self.settings),
             pool: self.clone(),
             failures: 0,
         })
@@ -101,15 +119,16 @@ impl RecogniserPool {
 
 /// `--faces real` on one of several threads: [`RealFaces`] with a recogniser of its own.
 pub struct PooledFaces {
-    rec: Option<FaceRecogniser>,
+    search: Option<GuidedSearch<FaceRecogniser>>,
+    schedule: FaceSchedule,
     pool: std::sync::Arc<RecogniserPool>,
     pub failures: u64,
 }
 
 impl Drop for PooledFaces {
     fn drop(&mut self) {
-        if let (Some(r), Ok(mut free)) = (self.rec.take(), self.pool.free.lock()) {
-            free.push(r);
+        if let (Some(s), Ok(mut free)) = (self.search.take(), self.pool.free.lock()) {
+            free.push(s.nets);
         }
     }
 }
@@ -118,27 +137,43 @@ impl SimFaceSource for PooledFaces {
     fn faces(
         &mut self,
         img: &RgbImage,
-        _gt: &GroundTruthFrame,
+        gt: &GroundTruthFrame,
         camera: &CameraGeometry,
     ) -> Vec<FaceObservation> {
-        let Some(rec) = self.rec.as_mut() else {
+        self.faces_near(img, gt, camera, None)
+    }
+    fn faces_near(
+        &mut self,
+        img: &RgbImage,
+        _gt: &GroundTruthFrame,
+        camera: &CameraGeometry,
+        tracks: Option<&[TrackHint]>,
+    ) -> Vec<FaceObservation> {
+        let Some(s) = self.search.as_mut() else {
             return Vec::new();
         };
-        recognise_counted(rec, img, camera, &mut self.failures)
+        search_counted(s, img, camera, tracks, &mut self.failures)
+    }
+    fn due(&mut self, stamp: Stamp) -> bool {
+        self.schedule.due(stamp)
+    }
+    fn search_stats(&self) -> SearchStats {
+        self.search.as_ref().map(|s| s.stats).unwrap_or_default()
     }
     fn describe(&self) -> String {
         "real networks".into()
     }
 }
 
-/// One image through the networks; a failure is counted (warned once) and gives no faces.
-fn recognise_counted(
-    rec: &mut FaceRecogniser,
+/// One image through the search; a failure is counted (warned once) and gives no faces.
+fn search_counted<N: FaceNetworks>(
+    s: &mut GuidedSearch<N>,
     img: &RgbImage,
     camera: &CameraGeometry,
+    tracks: Option<&[TrackHint]>,
     failures: &mut u64,
 ) -> Vec<FaceObservation> {
-    match rec.faces(img, camera) {
+    match s.faces_near(img, camera, tracks) {
         Ok(f) => f,
         Err(e) => {
             *failures += 1;
@@ -150,16 +185,47 @@ fn recognise_counted(
     }
 }
 
-/// `--faces real`: one recogniser shared by the runs (loading models takes seconds). It never
-/// reads the ground truth the runner hands it.
+/// One recogniser's networks shared by the runs of one thread (loading models takes seconds);
+/// each run keeps its own search state (track ids restart with every simulation).
+pub struct SharedNets(pub Rc<RefCell<FaceRecogniser>>);
+
+impl FaceNetworks for SharedNets {
+    type Detection = FaceDetection;
+    fn check(&self, img: &RgbImage, camera: &CameraGeometry) -> anyhow::Result<()> {
+        self.0.borrow().check(img, camera)
+    }
+    fn detect(&mut self, img: &RgbImage) -> anyhow::Result<Vec<FaceDetection>> {
+        self.0.borrow_mut().detect(img)
+    }
+    fn bbox(d: &FaceDetection) -> BoundingBox {
+        FaceRecogniser::bbox(d)
+    }
+    fn shifted(d: &FaceDetection, dx: f64, dy: f64) -> FaceDetection {
+        FaceRecogniser::shifted(d, dx, dy)
+    }
+    fn identify(
+        &mut self,
+        img: &RgbImage,
+        faces: &[FaceDetection],
+    ) -> anyhow::Result<Vec<(String, f64)>> {
+        self.0.borrow_mut().identify(img, faces)
+    }
+}
+
+/// `--faces real` on one thread. It never reads the ground truth the runner hands it.
 pub struct RealFaces {
-    rec: Rc<RefCell<FaceRecogniser>>,
+    search: GuidedSearch<SharedNets>,
+    schedule: FaceSchedule,
     pub failures: u64,
 }
 
 impl RealFaces {
-    pub fn shared(rec: Rc<RefCell<FaceRecogniser>>) -> Self {
-        RealFaces { rec, failures: 0 }
+    pub fn shared(rec: Rc<RefCell<FaceRecogniser>>, settings: &FaceSettings) -> Self {
+        RealFaces {
+            search: idtrack_pipeline::faces::guided(SharedNets(rec), settings),
+            schedule: FaceSchedule::new(settings),
+            failures: 0,
+        }
     }
 }
 
@@ -167,10 +233,25 @@ impl SimFaceSource for RealFaces {
     fn faces(
         &mut self,
         img: &RgbImage,
-        _gt: &GroundTruthFrame,
+        gt: &GroundTruthFrame,
         camera: &CameraGeometry,
     ) -> Vec<FaceObservation> {
-        recognise_counted(&mut self.rec.borrow_mut(), img, camera, &mut self.failures)
+        self.faces_near(img, gt, camera, None)
+    }
+    fn faces_near(
+        &mut self,
+        img: &RgbImage,
+        _gt: &GroundTruthFrame,
+        camera: &CameraGeometry,
+        tracks: Option<&[TrackHint]>,
+    ) -> Vec<FaceObservation> {
+        search_counted(&mut self.search, img, camera, tracks, &mut self.failures)
+    }
+    fn due(&mut self, stamp: Stamp) -> bool {
+        self.schedule.due(stamp)
+    }
+    fn search_stats(&self) -> SearchStats {
+        self.search.stats
     }
     fn describe(&self) -> String {
         "real networks".into()

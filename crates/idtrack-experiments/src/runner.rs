@@ -19,7 +19,7 @@ use idtrack_core::{
     SensorMessage, SensorMount, StopReason, Twist,
 };
 use idtrack_fusion::{CameraGeometry, FollowMode};
-use idtrack_pipeline::Pipeline;
+use idtrack_pipeline::{Pipeline, SearchStats, TrackHint};
 use idtrack_sim::{ControllerKind, FaceSet, Scenario, Simulator};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -36,6 +36,27 @@ pub trait SimFaceSource {
         gt: &GroundTruthFrame,
         camera: &CameraGeometry,
     ) -> Vec<FaceObservation>;
+    /// The faces given the confirmed tracks of the runtime's tracker at the image's stamp
+    /// (`None`: no method runs a tracker); by default as [`Self::faces`].
+    fn faces_near(
+        &mut self,
+        img: &RgbImage,
+        gt: &GroundTruthFrame,
+        camera: &CameraGeometry,
+        tracks: Option<&[TrackHint]>,
+    ) -> Vec<FaceObservation> {
+        let _ = tracks;
+        self.faces(img, gt, camera)
+    }
+    /// Whether the image at `stamp` goes through the source (its rate limit); by default all.
+    fn due(&mut self, stamp: idtrack_core::Stamp) -> bool {
+        let _ = stamp;
+        true
+    }
+    /// What a guided search did so far (zero for sources without one).
+    fn search_stats(&self) -> SearchStats {
+        SearchStats::default()
+    }
     fn describe(&self) -> String;
 }
 
@@ -176,8 +197,14 @@ impl Controller for Rig<'_> {
             }
         }
         if let (SensorMessage::Rgb(img), Some(cam)) = (msg, self.camera) {
+            if !self.faces.due(img.stamp) {
+                return cmd;
+            }
             let t = Instant::now();
-            let faces = self.faces.faces(img, input.ground_truth, &cam);
+            let hints = merged_hints(&self.pipelines);
+            let faces = self
+                .faces
+                .faces_near(img, input.ground_truth, &cam, hints.as_deref());
             self.face_time += t.elapsed();
             self.face_frames += 1;
             for p in &mut self.pipelines {
@@ -187,6 +214,28 @@ impl Controller for Rig<'_> {
         }
         cmd
     }
+}
+
+/// The confirmed tracks the face source searches by, from the methods' pipelines (`None` when
+/// none runs a tracker). Every pipeline runs the same tracker on the same messages, so the
+/// tracks are the first tracker's; a track counts as named only when every method has named it,
+/// and in doubt when any method doubts it (the search then serves the most uncertain method).
+pub fn merged_hints(pipelines: &[Pipeline]) -> Option<Vec<TrackHint>> {
+    let mut with_tracker = pipelines.iter().filter(|p| p.tracker().is_some());
+    let mut hints = with_tracker.next()?.track_hints();
+    for other in with_tracker {
+        let theirs = other.track_hints();
+        for h in &mut hints {
+            match theirs.iter().find(|t| t.id == h.id) {
+                Some(t) => {
+                    h.named &= t.named;
+                    h.in_doubt |= t.in_doubt;
+                }
+                None => h.named = false,
+            }
+        }
+    }
+    Some(hints)
 }
 
 /// Tracks how the robot is doing at the end of a closed-loop run: the experiments'
@@ -297,11 +346,11 @@ pub fn run_seed(
                 sim.time(),
                 wall
             ));
+            let face_cost = face_diagnostics(&rig);
             for ((m, p), s) in settings.methods.iter().zip(&rig.pipelines).zip(&scorers) {
-                out.push((
-                    *m,
-                    SeedResult::new(seed, &s.metrics(), None, wall, p.diagnostics()),
-                ));
+                let mut d = p.diagnostics();
+                d.extend(face_cost.clone());
+                out.push((*m, SeedResult::new(seed, &s.metrics(), None, wall, d)));
             }
         }
         Some(mode) => {
@@ -317,6 +366,8 @@ pub fn run_seed(
                 let wall = t0.elapsed().as_secs_f64();
                 let robot = &rig.pipelines[0];
                 let follow = watch.outcome(robot);
+                let mut diagnostics = robot.diagnostics();
+                diagnostics.extend(face_diagnostics(&rig));
                 progress(&format!(
                     "{exp} seed {seed} {}: {:.0} s simulated in closed loop, {:.1} s; end: {:.2} m from target, following={}",
                     m.key(),
@@ -332,13 +383,37 @@ pub fn run_seed(
                         &scorers[0].metrics(),
                         Some(&follow),
                         wall,
-                        robot.diagnostics(),
+                        diagnostics,
                     ),
                 ));
             }
         }
     }
     Ok(out)
+}
+
+/// The face source's cost and what its search did, as diagnostics counters; none for sources
+/// without a search (the statistical model's results stay bit for bit the same from run to run).
+fn face_diagnostics(rig: &Rig<'_>) -> std::collections::BTreeMap<String, f64> {
+    let s = rig.faces.search_stats();
+    if s == SearchStats::default() {
+        return Default::default();
+    }
+    let frames = rig.face_frames.max(1) as f64;
+    [
+        ("face_frames", rig.face_frames as f64),
+        (
+            "face_ms_per_frame",
+            rig.face_time.as_secs_f64() * 1e3 / frames,
+        ),
+        ("face_full_frames", s.full_frames as f64),
+        ("face_regions", s.regions as f64),
+        ("face_embeddings", s.embeddings as f64),
+        ("embeddings_skipped", s.embeddings_skipped as f64),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
 }
 
 /// Step the simulator to the end, scoring every method at every scan.

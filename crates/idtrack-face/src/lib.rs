@@ -211,27 +211,41 @@ impl FacePipeline {
         let t0 = Instant::now();
         let faces = self.detector.detect(img)?;
         let t1 = Instant::now();
-        imgproc::to_f32(img, &mut self.img);
-        self.inputs.clear();
-        let (w, h) = (img.width as usize, img.height as usize);
-        for f in &faces {
-            self.embedder.align(&self.img, w, h, f, &mut self.inputs);
-        }
-        let t2 = Instant::now();
-        let embs = if faces.is_empty() {
-            Vec::new()
-        } else {
-            self.embedder.embed_aligned(&self.inputs, faces.len())?
-        };
-        let t3 = Instant::now();
+        let (embs, align, embed) = self.embed_timed(img, &faces)?;
         Ok((
             faces.into_iter().zip(embs).collect(),
             StageTimes {
                 detect: t1 - t0,
-                align: t2 - t1,
-                embed: t3 - t2,
+                align,
+                embed,
             },
         ))
+    }
+
+    /// The L2-normalised embedding of each of `faces` (found in `img`), in order.
+    pub fn embed(&mut self, img: &RgbImage, faces: &[FaceDetection]) -> Result<Vec<Vec<f32>>> {
+        Ok(self.embed_timed(img, faces)?.0)
+    }
+
+    /// [`Self::embed`] with the time of the alignment and of the network.
+    fn embed_timed(
+        &mut self,
+        img: &RgbImage,
+        faces: &[FaceDetection],
+    ) -> Result<(Vec<Vec<f32>>, Duration, Duration)> {
+        let t0 = Instant::now();
+        if faces.is_empty() {
+            return Ok((Vec::new(), Duration::ZERO, Duration::ZERO));
+        }
+        imgproc::to_f32(img, &mut self.img);
+        self.inputs.clear();
+        let (w, h) = (img.width as usize, img.height as usize);
+        for f in faces {
+            self.embedder.align(&self.img, w, h, f, &mut self.inputs);
+        }
+        let t1 = Instant::now();
+        let embs = self.embedder.embed_aligned(&self.inputs, faces.len())?;
+        Ok((embs, t1 - t0, t1.elapsed()))
     }
 
     pub fn analyse(&mut self, img: &RgbImage) -> Result<Vec<(FaceDetection, Vec<f32>)>> {
@@ -321,7 +335,8 @@ impl FaceRecogniser {
         })
     }
 
-    fn classify(&self, e: &[f32]) -> Match {
+    /// The gallery's match for an embedding, with the configured threshold.
+    pub fn classify(&self, e: &[f32]) -> Match {
         let mut m = self.gallery.classify(e);
         if let Some(t) = self.config.threshold {
             m.name = match (&m.nearest, m.score >= t) {
@@ -355,16 +370,7 @@ impl FaceRecogniser {
         img: &RgbImage,
         camera: &CameraInfo,
     ) -> Result<Vec<FaceObservation>> {
-        camera.validate("camera_info")?;
-        if camera.width != img.width || camera.height != img.height {
-            anyhow::bail!(
-                "rgb image is {}x{} but camera_info (fields width/height) says {}x{}",
-                img.width,
-                img.height,
-                camera.width,
-                camera.height
-            );
-        }
+        check_image(img, camera)?;
         Ok(self
             .recognise_detailed(img)?
             .into_iter()
@@ -381,4 +387,19 @@ impl FaceRecogniser {
             })
             .collect())
     }
+}
+
+/// An error unless `camera` is valid and describes images of `img`'s size.
+pub fn check_image(img: &RgbImage, camera: &CameraInfo) -> Result<()> {
+    camera.validate("camera_info")?;
+    if camera.width != img.width || camera.height != img.height {
+        anyhow::bail!(
+            "rgb image is {}x{} but camera_info (fields width/height) says {}x{}",
+            img.width,
+            img.height,
+            camera.width,
+            camera.height
+        );
+    }
+    Ok(())
 }

@@ -11,7 +11,9 @@
 //! * `fusion.method`: `improved`; `fusion.snnts.theta_thres_deg` = 15 deg, the paper's
 //!   theta_thres (Sec. III-C).
 //! * `faces.rate_hz`: none, every colour image goes through the face networks (the paper runs
-//!   them on every frame).
+//!   them on every frame). `faces.search`, `faces.tracks` and `faces.once`: where the detector
+//!   looks and which faces are embedded ([`crate::face_search`], [`crate::face_guided`]; the
+//!   numbers are documented there and measured in `docs/face.md`).
 //! * `follow.mode`: `off`; `follow.controller.follow_distance_m` = 1.0 m, our choice (the
 //!   paper states no follow distance); speed limits a Pioneer P3DX's comfortable indoor values
 //!   ([`FollowConfig`]).
@@ -116,6 +118,13 @@ pub struct FaceSettings {
     /// Run the face networks on at most this many images per second (they cost 0.06-0.2 s of
     /// CPU an image on a laptop core); none: every image.
     pub rate_hz: Option<f64>,
+    /// Where the detector looks: `full` (every image whole) or `tracks` (the confirmed tracks'
+    /// heads, plus a full sweep every `tracks.sweep_period_s`).
+    pub search: crate::face_search::SearchKind,
+    /// The head regions of `search = "tracks"`.
+    pub tracks: crate::face_search::TrackSearchSettings,
+    /// Recognise once per track, then verify (see [`crate::face_guided`]).
+    pub once: crate::face_guided::OnceSettings,
 }
 
 /// Whom the robot follows.
@@ -425,6 +434,14 @@ impl PipelineConfig {
                 )));
             }
         }
+        self.faces
+            .tracks
+            .validate("faces.tracks")
+            .map_err(bad("faces.tracks"))?;
+        self.faces
+            .once
+            .validate("faces.once")
+            .map_err(bad("faces.once"))?;
         if let Some(mode) = self.follow.follow_mode().map_err(bad("follow"))? {
             FollowConfig {
                 mode,
@@ -472,7 +489,7 @@ mod tests {
     fn a_file_changes_only_what_it_names() {
         let c = PipelineConfig::from_toml_str(
             "[fusion]\nmethod = \"snnts\"\nsnnts.theta_thres_deg = 10.0\n\
-             [faces]\nrate_hz = 5.0\n\
+             [faces]\nrate_hz = 5.0\nsearch = \"tracks\"\nonce.enabled = true\n\
              [follow]\nmode = \"target\"\ntarget = \"alice\"\ncontroller.follow_distance_m = 1.5\n\
              [tracker.association]\nmethod = \"greedy\"\n",
             "robot.toml",
@@ -482,6 +499,9 @@ mod tests {
         assert_eq!(c.fusion.snnts.theta_thres_deg, 10.0);
         assert_eq!(c.fusion.snnts.history_s, SnntsConfig::default().history_s);
         assert_eq!(c.faces.rate_hz, Some(5.0));
+        assert_eq!(c.faces.search, crate::face_search::SearchKind::Tracks);
+        assert!(c.faces.once.enabled);
+        assert_eq!(c.faces.tracks, Default::default());
         assert_eq!(
             c.follow.follow_mode().unwrap(),
             Some(FollowMode::FollowTarget("alice".into()))
@@ -564,6 +584,14 @@ mod tests {
                 "fusion.snnts.theta_thres_deg",
             ),
             ("[faces]\nrate_hz = 0.0\n", "faces.rate_hz"),
+            (
+                "[faces.tracks]\nsweep_period_s = 0.0\n",
+                "faces.tracks.sweep_period_s",
+            ),
+            (
+                "[faces.once]\ncrossing_deg = -1.0\n",
+                "faces.once.crossing_deg",
+            ),
             ("[follow]\nmode = \"target\"\n", "follow.target"),
             (
                 "[follow.controller]\nmode = \"follow_closest\"\n",

@@ -1,12 +1,14 @@
 //! Where recognised faces come from, and how often the pipeline asks.
 
 use crate::config::FaceSettings;
+use crate::face_guided::{FaceNetworks, GuidedSearch, SearchStats};
+use crate::face_search::TrackHint;
 use idtrack_core::{FaceObservation, RgbImage, Stamp, UNKNOWN};
 use idtrack_fusion::CameraGeometry;
 use serde::Serialize;
 
-/// A face recogniser: the faces in one colour image. Sources see the image and the camera, never
-/// ground truth.
+/// A face recogniser: the faces in one colour image. Sources see the image, the camera and the
+/// tracker's confirmed tracks, never ground truth.
 pub trait FaceSource {
     /// The faces in the image taken at `img.stamp`. An error skips the image (counted).
     fn faces(
@@ -14,6 +16,48 @@ pub trait FaceSource {
         img: &RgbImage,
         camera: &CameraGeometry,
     ) -> anyhow::Result<Vec<FaceObservation>>;
+    /// The faces of the image given the tracker's confirmed tracks at its stamp (a source that
+    /// can use them looks there first); by default the whole image. [`Self::faces`] is for
+    /// callers without a tracker.
+    fn faces_near(
+        &mut self,
+        img: &RgbImage,
+        camera: &CameraGeometry,
+        tracks: &[TrackHint],
+    ) -> anyhow::Result<Vec<FaceObservation>> {
+        let _ = tracks;
+        self.faces(img, camera)
+    }
+    /// What a guided search did so far (zero for sources without one).
+    fn search_stats(&self) -> SearchStats {
+        SearchStats::default()
+    }
+}
+
+impl<N: FaceNetworks> FaceSource for GuidedSearch<N> {
+    fn faces(
+        &mut self,
+        img: &RgbImage,
+        camera: &CameraGeometry,
+    ) -> anyhow::Result<Vec<FaceObservation>> {
+        GuidedSearch::faces_near(self, img, camera, None)
+    }
+    fn faces_near(
+        &mut self,
+        img: &RgbImage,
+        camera: &CameraGeometry,
+        tracks: &[TrackHint],
+    ) -> anyhow::Result<Vec<FaceObservation>> {
+        GuidedSearch::faces_near(self, img, camera, Some(tracks))
+    }
+    fn search_stats(&self) -> SearchStats {
+        self.stats
+    }
+}
+
+/// The networks behind the search and embedding rule `s` asks for.
+pub fn guided<N: FaceNetworks>(nets: N, s: &FaceSettings) -> GuidedSearch<N> {
+    GuidedSearch::new(nets, s.search, s.tracks.clone(), s.once.clone())
 }
 
 #[cfg(feature = "faces")]
@@ -40,6 +84,9 @@ pub struct FaceStats {
     pub named_faces: u64,
     /// Wall-clock time spent in the face source, seconds (a cost report; nothing depends on it).
     pub face_seconds: f64,
+    /// The search's regions and the embeddings it made and skipped.
+    #[serde(flatten)]
+    pub search: SearchStats,
     /// The first failure: the image's stamp and the error.
     #[serde(skip)]
     pub first_failure: Option<(Stamp, String)>,
@@ -47,13 +94,13 @@ pub struct FaceStats {
 
 /// The schedule of the face source: which images go through it.
 #[derive(Debug, Clone, Default)]
-pub(crate) struct FaceSchedule {
+pub struct FaceSchedule {
     rate_hz: Option<f64>,
     last: Option<Stamp>,
 }
 
 impl FaceSchedule {
-    pub(crate) fn new(s: &FaceSettings) -> Self {
+    pub fn new(s: &FaceSettings) -> Self {
         FaceSchedule {
             rate_hz: s.rate_hz,
             last: None,
@@ -61,7 +108,7 @@ impl FaceSchedule {
     }
 
     /// Whether the image at `stamp` is due (and, if it is, remember it).
-    pub(crate) fn due(&mut self, stamp: Stamp) -> bool {
+    pub fn due(&mut self, stamp: Stamp) -> bool {
         let due = match (self.rate_hz, self.last) {
             (Some(r), Some(t)) => stamp.secs_since(t) >= 1.0 / r - 1e-6,
             _ => true,
@@ -73,15 +120,22 @@ impl FaceSchedule {
     }
 }
 
-/// Run `source` on `img`, counting into `stats`; the faces, or none when it failed.
+/// Run `source` on `img` (with the confirmed `tracks` at its stamp, `None` without a tracker),
+/// counting into `stats`; the faces, or none when it failed.
 pub(crate) fn recognise(
     source: &mut dyn FaceSource,
     img: &RgbImage,
     camera: &CameraGeometry,
+    tracks: Option<&[TrackHint]>,
     stats: &mut FaceStats,
 ) -> Option<Vec<FaceObservation>> {
     let t = std::time::Instant::now();
-    let out = match source.faces(img, camera) {
+    let found = match tracks {
+        Some(t) => source.faces_near(img, camera, t),
+        None => source.faces(img, camera),
+    };
+    stats.search = source.search_stats();
+    let out = match found {
         Ok(faces) => {
             stats.images_recognised += 1;
             stats.faces += faces.len() as u64;
@@ -106,7 +160,10 @@ mod tests {
 
     #[test]
     fn the_rate_lets_through_one_image_per_period() {
-        let mut s = FaceSchedule::new(&FaceSettings { rate_hz: Some(5.0) });
+        let mut s = FaceSchedule::new(&FaceSettings {
+            rate_hz: Some(5.0),
+            ..Default::default()
+        });
         let due: Vec<bool> = (0..10)
             .map(|k| s.due(Stamp::from_secs_f64(k as f64 / 30.0 * 2.0)))
             .collect();

@@ -20,6 +20,8 @@
 //! [`IdentityFusion`]: idtrack_fusion::IdentityFusion
 
 pub mod config;
+pub mod face_guided;
+pub mod face_search;
 pub mod faces;
 pub mod follower;
 pub mod frames;
@@ -29,7 +31,9 @@ pub use config::{
     ConfigError, FaceSettings, FollowKind, FollowSettings, FusionMethod, FusionSettings, Mounts,
     PipelineConfig,
 };
-pub use faces::{FaceSource, FaceStats};
+pub use face_guided::{FaceNetworks, GuidedSearch, OnceSettings, SearchStats};
+pub use face_search::{SearchKind, TrackHint, TrackSearchSettings};
+pub use faces::{FaceSchedule, FaceSource, FaceStats};
 pub use follower::{closest_return_m, returns_in_base, FollowStats, Follower};
 pub use frames::{FrameStats, Frames, FramesConfig};
 pub use pipeline::{Pipeline, PipelineErrors, ScanOutput};

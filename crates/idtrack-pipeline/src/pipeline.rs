@@ -1,12 +1,13 @@
 //! The pipeline: sensor messages in stamp order in; named people and follow commands out.
 
 use crate::config::{ConfigError, FusionMethod, PipelineConfig};
+use crate::face_search::TrackHint;
 use crate::faces::{recognise, FaceSchedule, FaceSource, FaceStats};
 use crate::follower::Follower;
 use crate::frames::Frames;
 use idtrack_core::{
     CameraInfo, DepthImage, FaceObservation, FollowCommand, IdentifiedPerson, Pose2D, RgbImage,
-    SensorMessage, SensorMount, Stamp,
+    SensorMessage, SensorMount, Stamp, Track,
 };
 use idtrack_fusion::{
     CameraGeometry, FaceDepthFusion, FirstFrameIds, FollowConfig, FollowController, IdentityFusion,
@@ -47,6 +48,10 @@ pub struct ScanOutput {
 pub struct Pipeline {
     method: FusionMethod,
     tracker: Option<PersonTracker>,
+    /// The tracker's output of the last scan (what the face search is told).
+    last_tracks: Vec<Track>,
+    /// Below this name confidence a track's name is in doubt (the follower's threshold).
+    doubt_below: f64,
     fusion: Box<dyn IdentityFusion>,
     follower: Option<Follower>,
     faces: Option<Box<dyn FaceSource>>,
@@ -112,6 +117,8 @@ impl Pipeline {
         Ok(Pipeline {
             method: cfg.fusion.method,
             tracker,
+            last_tracks: Vec::new(),
+            doubt_below: cfg.follow.controller.min_name_confidence,
             fusion,
             follower,
             faces: None,
@@ -208,6 +215,26 @@ impl Pipeline {
             out.insert("tracker.static_map_cells".into(), t.static_map().len());
         }
         out
+    }
+
+    /// The tracker's confirmed tracks of the last scan with what the fusion says of each (named,
+    /// in doubt): what a face source searches by. Empty without a tracker.
+    pub fn track_hints(&self) -> Vec<TrackHint> {
+        if self.tracker.is_none() {
+            return Vec::new();
+        }
+        let people = self.fusion.people();
+        self.last_tracks
+            .iter()
+            .filter(|t| t.confirmed)
+            .map(|t| {
+                let conf = people
+                    .iter()
+                    .find(|p| p.track_id == Some(t.id) && p.name.is_some())
+                    .map(|p| p.name_confidence);
+                TrackHint::new(t, conf, self.doubt_below)
+            })
+            .collect()
     }
 
     /// The identified people as of `now` (base frame).
@@ -310,7 +337,10 @@ impl Pipeline {
                 self.fusion.on_scan(scan.stamp);
                 if let Some(tracker) = self.tracker.as_mut() {
                     match tracker.process_scan(scan, &self.laser_mount, self.odom) {
-                        Ok(tracks) => self.fusion.on_tracks(scan.stamp, &tracks),
+                        Ok(tracks) => {
+                            self.fusion.on_tracks(scan.stamp, &tracks);
+                            self.last_tracks = tracks;
+                        }
                         Err(e) => {
                             self.errors.bad_scans += 1;
                             self.errors.last_error = Some(e.to_string());
@@ -339,9 +369,17 @@ impl Pipeline {
                     self.image_pair(Some(img), None);
                 }
                 self.face_stats.images += 1;
+                let hints =
+                    (self.faces.is_some() && self.tracker.is_some()).then(|| self.track_hints());
                 if let (Some(source), Some(cam)) = (self.faces.as_mut(), self.camera) {
                     if self.schedule.due(img.stamp) {
-                        let found = recognise(source.as_mut(), img, &cam, &mut self.face_stats);
+                        let found = recognise(
+                            source.as_mut(),
+                            img,
+                            &cam,
+                            hints.as_deref(),
+                            &mut self.face_stats,
+                        );
                         if let Some(faces) = found {
                             self.on_faces(img.stamp, &faces);
                         }
