@@ -94,7 +94,8 @@ impl FollowParams {
 
     /// Renames the topic now or by default called `from` to `to`; false when there is none.
     pub fn remap(&mut self, from: &str, to: &str) -> bool {
-        let hit = crate::params::topic_param(&self.topics(), &FollowParams::default().topics(), from);
+        let hit =
+            crate::params::topic_param(&self.topics(), &FollowParams::default().topics(), from);
         match hit.and_then(|p| self.topic_mut(p)) {
             Some(t) => {
                 *t = to.into();

@@ -1,7 +1,7 @@
 //! idtrack as a live ROS 2 node, in pure Rust: DDS through `ros2-client` on RustDDS, so no ROS
 //! install is needed, and it talks to ROS 2 nodes on Cyclone DDS or Fast DDS.
 //!
-//! This slice runs the pipeline laser only: it subscribes `sensor_msgs/msg/LaserScan` on
+//! It subscribes `sensor_msgs/msg/LaserScan` on
 //! `/scan` (best effort, as sensor drivers publish), `nav_msgs/msg/Odometry` on `/odom` and
 //! `tf2_msgs/msg/TFMessage` on `/tf` and `/tf_static`, and answers each usable scan with one
 //! `people_msgs/msg/People` on `/people`, stamped with the scan's stamp, in the odometry (or
@@ -22,13 +22,12 @@ pub mod camera_params;
 pub mod counts;
 pub mod cpu;
 pub mod diagnostics;
+pub mod face_worker;
 pub mod follow_io;
 pub mod follow_out;
 pub mod follow_params;
 pub mod handler;
 pub mod hri;
-pub mod face_worker;
-pub mod handler;
 pub mod latency;
 pub mod live;
 pub mod markers;

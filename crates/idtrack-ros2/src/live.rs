@@ -4,8 +4,8 @@
 use crate::camera::CameraCounts;
 use crate::counts::Counts;
 use crate::diagnostics::Reporter;
-use crate::follow_io::FollowIo;
 use crate::face_worker::{FaceSourceFactory, FaceWorker, Outcome};
+use crate::follow_io::FollowIo;
 use crate::handler::{Handler, Input};
 use crate::latency::Quantiles;
 use crate::msg::{

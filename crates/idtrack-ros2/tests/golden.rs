@@ -352,6 +352,8 @@ mod person_outputs {
         check("marker_array_empty.cdr", &MarkerArray::default());
         assert_eq!(golden("marker_array_empty.cdr").len(), 8);
     }
+}
+
 #[test]
 fn twist_and_string_bytes_equal_cyclone_dds() {
     let twist = idtrack_ros2::follow_out::twist_message(idtrack_core::Twist {
@@ -366,6 +368,8 @@ fn twist_and_string_bytes_equal_cyclone_dds() {
         },
     );
     check("string_empty.cdr", &idtrack_ros2::msg::StringMsg::default());
+}
+
 fn optical_header(sec: i32, nanosec: u32) -> Header {
     Header {
         stamp: Time { sec, nanosec },
