@@ -48,6 +48,13 @@ pub struct StaticMapConfig {
     pub max_range: f64,
     /// Returns within this distance of a confirmed person track are not mapped, metres.
     pub track_clearance: f64,
+    /// A track that showed two legs but has not walked keeps its place out of the map only
+    /// while no static cell (but its own) lies within this distance of it, metres; 0: always.
+    /// A door jamb pairs as two legs at the end of its mapped wall; a person stands clear of
+    /// structure. 0.1 m (one cell) is ours, measured in docs/tracker.md: it cuts the false
+    /// tracks on structure, and costs a person who stands right against structure before
+    /// they have walked.
+    pub pair_structure_clearance: f64,
 }
 
 impl Default for StaticMapConfig {
@@ -61,6 +68,7 @@ impl Default for StaticMapConfig {
             max_log_odds: 4.0,
             max_range: 12.0,
             track_clearance: 0.5,
+            pair_structure_clearance: 0.1,
         }
     }
 }
@@ -80,6 +88,12 @@ impl StaticMapConfig {
             ("static_map.max_log_odds", self.max_log_odds, 1e-3, 1e3),
             ("static_map.max_range", self.max_range, 0.1, 100.0),
             ("static_map.track_clearance", self.track_clearance, 0.0, 5.0),
+            (
+                "static_map.pair_structure_clearance",
+                self.pair_structure_clearance,
+                0.0,
+                2.0,
+            ),
         ] {
             if !(v.is_finite() && (lo..=hi).contains(&v)) {
                 return Err(InputError::bad_field(
@@ -157,6 +171,34 @@ impl StaticMap {
                 .key(p)
                 .and_then(|k| self.cells.get(&k))
                 .is_some_and(|c| c.log_odds as f64 >= self.config.static_log_odds)
+    }
+
+    /// Whether a static cell other than `p`'s own lies within `r` metres of `p` (fixed frame):
+    /// `p` touches mapped structure.
+    pub fn touches_static(&self, p: Point2<f64>, r: f64) -> bool {
+        let (Some(own), true) = (self.key(p), self.config.enabled) else {
+            return false;
+        };
+        let cs = self.config.cell_size;
+        let n = (r / cs).ceil() as i32;
+        for di in -n..=n {
+            for dj in -n..=n {
+                let k = (own.0 + di, own.1 + dj);
+                let Some(c) = self.cells.get(&k).filter(|_| k != own) else {
+                    continue;
+                };
+                if (c.log_odds as f64) < self.config.static_log_odds {
+                    continue;
+                }
+                // The cell's nearest point to p.
+                let nx = p.x.clamp(k.0 as f64 * cs, (k.0 + 1) as f64 * cs);
+                let ny = p.y.clamp(k.1 as f64 * cs, (k.1 + 1) as f64 * cs);
+                if (nx - p.x).powi(2) + (ny - p.y).powi(2) <= r * r {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// The cells at or above the static threshold, as cell centres (for drawing).
@@ -344,6 +386,42 @@ mod tests {
             &[],
         );
         assert!(m.is_empty());
+    }
+
+    #[test]
+    fn a_place_beside_mapped_structure_touches_it_one_clear_of_it_does_not() {
+        let mut m = StaticMap::new(StaticMapConfig::default());
+        for _ in 0..40 {
+            m.update(&scan_with(wall), Pose2D::default(), 0.1, &[]);
+        }
+        // The wall's cells span x in [3.0, 3.1): a jamb-like place on the wall touches it, as
+        // does one 5 cm in front; 0.4 m in front (a person by the wall) does not.
+        assert!(m.touches_static(Point2::new(3.05, 0.05), 0.1));
+        assert!(m.touches_static(Point2::new(2.95, 0.05), 0.1));
+        assert!(!m.touches_static(Point2::new(2.6, 0.05), 0.1));
+        // A place whose only static neighbour is its own cell does not touch anything.
+        let mut one = StaticMap::new(StaticMapConfig::default());
+        // One beam (at 5 degrees) hits a thin post 3.05 m away.
+        let at = 5f64.to_radians();
+        let post = |a: f64| {
+            if (a - at).abs() < 0.005 {
+                3.05
+            } else {
+                f32::INFINITY
+            }
+        };
+        for _ in 0..40 {
+            one.update(&scan_with(post), Pose2D::default(), 0.1, &[]);
+        }
+        let p = Point2::new(3.05 * at.cos(), 3.05 * at.sin());
+        assert!(one.is_static(p));
+        assert_eq!(one.static_cells().len(), 1);
+        assert!(!one.touches_static(p, 0.1));
+        let off = StaticMap::new(StaticMapConfig {
+            enabled: false,
+            ..Default::default()
+        });
+        assert!(!off.touches_static(Point2::new(3.05, 0.05), 0.1));
     }
 
     #[test]

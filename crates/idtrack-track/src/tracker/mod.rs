@@ -303,12 +303,16 @@ impl PersonTracker {
         // neither, so it cannot keep its wall out of the map), tracks that showed two legs, and
         // this scan's leg pairs (a person standing still shows two legs; a wall seldom does), so
         // a person who stands before the tracker has confirmed them is not mapped either.
+        // With `pair_structure_clearance`, two legs beside mapped structure are not enough.
         let motion = self.config.lifecycle.motion_evidence;
+        let clear = map.config().pair_structure_clearance;
+        let free = |p: Point2<f64>| clear <= 0.0 || !map.touches_static(p, clear);
         let mut people: Vec<Point2<f64>> = self
             .tracks
             .iter()
             .filter(|t| {
-                (t.confirmed && (t.max_travel >= motion || t.depth_hits > 0)) || t.two_leg_hits > 0
+                (t.confirmed && (t.max_travel >= motion || t.depth_hits > 0))
+                    || (t.two_leg_hits > 0 && free(Point2::new(t.x[0], t.x[1])))
             })
             .map(|t| Point2::new(t.x[0], t.x[1]))
             .collect();
