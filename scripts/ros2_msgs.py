@@ -175,11 +175,6 @@ class Bool(IdlStruct, typename="std_msgs::msg::dds_::Bool_"):
 
 
 @dataclass
-class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
-    data: str
-
-
-@dataclass
 class Float32(IdlStruct, typename="std_msgs::msg::dds_::Float32_"):
     data: float32
 
@@ -202,6 +197,10 @@ class Duration(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
 class CompressedImage(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
     header: Header
     format: str
+    data: sequence[uint8]
+
+
+@dataclass
 class Image(IdlStruct, typename="sensor_msgs::msg::dds_::Image_"):
     header: Header
     height: uint32
@@ -253,6 +252,9 @@ class Marker(IdlStruct, typename="visualization_msgs::msg::dds_::Marker_"):
 @dataclass
 class MarkerArray(IdlStruct, typename="visualization_msgs::msg::dds_::MarkerArray_"):
     markers: sequence[Marker]
+
+
+@dataclass
 class RegionOfInterest(IdlStruct, typename="sensor_msgs::msg::dds_::RegionOfInterest_"):
     x_offset: uint32
     y_offset: uint32
