@@ -13,6 +13,11 @@ an image of an encoding the node does not take (yuv422), one whose data is short
 height, and one of 641 x 480 (over the node's max_image_pixels when the test sets it to 640 x
 480).
 
+--wait-faces: before the replay, sends the camera info and a black colour image (stamped a
+second before the recording) every 0.2 s until the node's `idtrack: camera` status says its face
+networks are ready (they load at the first colour image), so a slow machine's load time is not
+mistaken for the node missing names; the black images are counted as `warmup_images`.
+
 --stream FILE: records of <u8 kind><i64 stamp ns><u32 length><CDR payload with its 4-byte header>,
 kind 0 scan, 1 odometry, 2 camera info, 3 depth, 4 colour, in the order to publish.
 
@@ -80,6 +85,8 @@ def main():
     ap.add_argument("--realtime", action="store_true",
                     help="pace the replay at the recording's rate (else as fast as the answers come)")
     ap.add_argument("--bench-s", type=float)
+    ap.add_argument("--wait-faces", action="store_true")
+    ap.add_argument("--faces-timeout-s", type=float, default=120.0)
     ap.add_argument("--settle-s", type=float, default=2.0,
                     help="after the last scan, how long to wait for late faces and the last report")
     a = ap.parse_args()
@@ -120,11 +127,13 @@ def main():
                 if isinstance(m, DiagnosticArray):
                     log.append({"diagnostics": diagnostics_json(m)})
 
+    warmup = wait_faces(a, msgs, w, diag) if a.wait_faces else 0
     summary = {}
     if a.bench_s:
         summary = bench(a, msgs, w, take, arrival)
     else:
         summary = replay(a, msgs, w, take, answered)
+    summary["warmup_images"] = warmup
     t0 = time.monotonic()
     while time.monotonic() - t0 < a.settle_s:
         take()
@@ -134,6 +143,29 @@ def main():
             out.write(json.dumps(m, allow_nan=True) + "\n")
         out.write(json.dumps({"summary": summary}) + "\n")
     print(f"peer: {summary}")
+
+
+def wait_faces(a, msgs, w, diag):
+    info = next(m for k, _, m in msgs if k == 2)
+    first = msgs[0][1] - 1_000_000_000
+    h = Header(stamp=stamp_of(first), frame_id=info.header.frame_id)
+    info.header = h
+    black = Image(header=h, height=info.height, width=info.width, encoding="rgb8", is_bigendian=0,
+                  step=info.width * 3, data=bytes(info.width * info.height * 3))
+    sent = 0
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < a.faces_timeout_s:
+        w[2].write(info)
+        time.sleep(0.01)
+        w[4].write(black)
+        sent += 1
+        time.sleep(0.2)
+        for m in diag.take(N=16):
+            if isinstance(m, DiagnosticArray):
+                for st in m.status:
+                    if any(kv.key == "face networks" and kv.value == "ready" for kv in st.values):
+                        return sent
+    sys.exit(f"peer: the node's face networks were not ready after {a.faces_timeout_s} s")
 
 
 def replay(a, msgs, w, take, answered):

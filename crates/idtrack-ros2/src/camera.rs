@@ -100,7 +100,10 @@ pub struct CameraState {
     pub mount_frame: Option<String>,
     /// When the last colour image came (the freeze check).
     pub last_image: Option<Instant>,
+    /// Where the face networks are: `off`, `loading`, `ready` (the worker says so).
+    pub faces_state: &'static str,
     last_report: CameraCounts,
+    last_report_at: Option<Instant>,
 }
 
 impl CameraState {
@@ -137,6 +140,17 @@ impl CameraState {
     pub fn status(&mut self, now: Instant, scan_latency: Quantiles) -> DiagnosticStatus {
         let (c, l) = (self.counts, self.last_report);
         self.last_report = c;
+        let period_s = self
+            .last_report_at
+            .replace(now)
+            .map_or(0.0, |t| now.duration_since(t).as_secs_f64());
+        let per_s = |n: u64, l: u64| {
+            if period_s > 0.0 {
+                format!("{:.1}", n.saturating_sub(l) as f64 / period_s)
+            } else {
+                "0.0".into()
+            }
+        };
         let mut warn = Vec::new();
         if let Some(age) = self.frozen(now) {
             warn.push(format!("no colour image for {:.1} s", age.as_secs_f64()));
@@ -175,6 +189,27 @@ impl CameraState {
         let image = self.image_latency.quantiles();
         let depth = self.depth_time.quantiles();
         let mut values = vec![
+            KeyValue {
+                key: "face networks".into(),
+                value: if self.faces_state.is_empty() {
+                    "off"
+                } else {
+                    self.faces_state
+                }
+                .into(),
+            },
+            KeyValue {
+                key: "images per s".into(),
+                value: per_s(c.images_received, l.images_received),
+            },
+            KeyValue {
+                key: "images recognised per s".into(),
+                value: per_s(c.images_recognised, l.images_recognised),
+            },
+            KeyValue {
+                key: "depth images per s".into(),
+                value: per_s(c.depth_received, l.depth_received),
+            },
             n("images received", c.images_received),
             n("images recognised", c.images_recognised),
             n("stale images dropped", c.stale_images_dropped),
@@ -325,6 +360,14 @@ impl Handler {
             self.camera.counts.images_before_camera_info += 1;
             return None;
         };
+        // Bad images are counted here, not in the worker: one the worker has no time for
+        // would otherwise be dropped as stale, uncounted, and an oversized one never queued.
+        let topic = self.settings.camera.image_topic.clone();
+        if let Err(p) = image.check_colour(&topic, self.settings.camera.max_image_pixels) {
+            self.camera.skipped(&p, false);
+            self.note(format!("colour image skipped: {p}"));
+            return None;
+        }
         self.camera.counts.images_offered += 1;
         Some(Job {
             image,
@@ -351,6 +394,7 @@ impl Handler {
                 self.note(format!("colour image skipped: {p}"));
             }
             Outcome::Unavailable(_) => {} // the loop stops on it
+            Outcome::Ready => self.camera.faces_state = "ready",
             Outcome::Failed { stamp, error } => {
                 self.camera.counts.recognition_failures += 1;
                 self.note(format!(

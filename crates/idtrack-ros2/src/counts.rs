@@ -2,6 +2,11 @@
 //! line when it stops.
 
 use serde::Serialize;
+use std::time::Duration;
+
+/// A silence of the scan topic this long is a gap (counted when scans come again) and a WARN
+/// on `/diagnostics` while it lasts: lidars publish at 5 to 40 Hz.
+pub const SCAN_GAP: Duration = Duration::from_secs(1);
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct Counts {
@@ -20,6 +25,17 @@ pub struct Counts {
     pub bad_fields: u64,
     /// Scans the tracker refused after the checks above.
     pub tracker_errors: u64,
+    /// Scans of more than `max_scan_beams` beams (skipped before they are copied).
+    pub oversized: u64,
+    /// Scans stamped before the newest one so far (a restarted driver or bag, a clock reset):
+    /// used, after the tracker forgot its tracks, which cannot be predicted backwards.
+    pub stamp_jumps_back: u64,
+    /// Silences of the scan topic over [`SCAN_GAP`] after which scans came again (a driver that
+    /// died and was restarted).
+    pub scan_gaps: u64,
+    /// Scans answered in the scan's own frame although `fixed_frame` is set: the transform
+    /// tree had no base pose in it yet (TF missing).
+    pub not_in_fixed_frame: u64,
     /// Beams without a return (NaN, infinite, zero or outside the range limits): dropped by the
     /// tracker, their scans used.
     pub beams_without_return: u64,
@@ -52,7 +68,12 @@ pub struct Counts {
 impl Counts {
     /// Scans skipped for any reason.
     pub fn skipped(&self) -> u64 {
-        self.undecodable + self.empty + self.bad_stamp + self.bad_fields + self.tracker_errors
+        self.undecodable
+            + self.empty
+            + self.bad_stamp
+            + self.bad_fields
+            + self.tracker_errors
+            + self.oversized
     }
 }
 
@@ -61,7 +82,8 @@ impl std::fmt::Display for Counts {
         write!(
             f,
             "{} scans received, {} People published, {} skipped ({} undecodable, {} empty, {} bad \
-             stamp, {} bad fields, {} tracker errors), {} beams without return, {} odometry \
+             stamp, {} bad fields, {} tracker errors, {} oversized), {} stamps back, {} scan gaps, \
+             {} not in the fixed frame, {} beams without return, {} odometry \
              messages ({} skipped), {} transforms ({} skipped), {} publish errors, {} persons \
              refused",
             self.scans_received,
@@ -72,6 +94,10 @@ impl std::fmt::Display for Counts {
             self.bad_stamp,
             self.bad_fields,
             self.tracker_errors,
+            self.oversized,
+            self.stamp_jumps_back,
+            self.scan_gaps,
+            self.not_in_fixed_frame,
             self.beams_without_return,
             self.odometry_received,
             self.bad_odometry,

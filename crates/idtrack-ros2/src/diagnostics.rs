@@ -21,15 +21,20 @@ pub struct Snapshot {
     pub frames: FrameStats,
     /// Legs dropped for lying on static structure (the tracker's map).
     pub static_legs: u64,
+    /// How long the scan topic has been silent, when over [`crate::counts::SCAN_GAP`].
+    pub scan_silence: Option<Duration>,
 }
 
 impl Snapshot {
     /// What was dropped so far, by kind: a period in which any of these rose is WARN.
     /// (Odometry gaps and jumps are survived, not dropped: counted, not warned about.)
-    fn dropped(&self) -> [(&'static str, u64); 6] {
+    fn dropped(&self) -> [(&'static str, u64); 9] {
         let (c, f) = (&self.counts, &self.frames);
         [
             ("scans skipped", c.skipped()),
+            ("scan stamps back", c.stamp_jumps_back),
+            ("scan gaps", c.scan_gaps),
+            ("scans not in the fixed frame", c.not_in_fixed_frame),
             ("odometry skipped", c.bad_odometry + f.bad_odometry),
             ("transforms skipped", c.bad_transforms + f.bad_transforms),
             ("tf lookups failed", f.tf_failures),
@@ -39,17 +44,29 @@ impl Snapshot {
     }
 }
 
-/// The status for the totals `now`, the last report's being `last`; `people_frame` is the
-/// frame `/people` went out in last (empty before the first).
-pub fn status(last: &Snapshot, now: &Snapshot, people_frame: &str) -> DiagnosticStatus {
+/// The status for the totals `now`, the last report's being `last`, `period_s` seconds ago
+/// (the rates); `people_frame` is the frame `/people` went out in last (empty before the first).
+pub fn status(
+    last: &Snapshot,
+    now: &Snapshot,
+    period_s: f64,
+    people_frame: &str,
+) -> DiagnosticStatus {
     let (c, f) = (&now.counts, &now.frames);
-    let rose: Vec<String> = now
+    let mut rose: Vec<String> = now
         .dropped()
         .iter()
         .zip(last.dropped())
         .filter(|((_, n), (_, l))| n > l)
         .map(|((what, n), (_, l))| format!("{what} {}", n - l))
         .collect();
+    if let Some(s) = now.scan_silence {
+        rose.push(format!("no scan for {:.1} s", s.as_secs_f64()));
+    }
+    let rate = |n: u64, l: u64| KeyValue {
+        key: String::new(),
+        value: format!("{:.1}", n.saturating_sub(l) as f64 / period_s.max(1e-3)),
+    };
     let (level, message) = if rose.is_empty() {
         (DiagnosticStatus::OK, "ok".to_string())
     } else {
@@ -63,6 +80,14 @@ pub fn status(last: &Snapshot, now: &Snapshot, people_frame: &str) -> Diagnostic
         value: v.to_string(),
     };
     let mut values = vec![
+        KeyValue {
+            key: "scans per s".into(),
+            ..rate(c.scans_received, last.counts.scans_received)
+        },
+        KeyValue {
+            key: "people per s".into(),
+            ..rate(c.people_published, last.counts.people_published)
+        },
         n("scans received", c.scans_received),
         n("scans answered", c.scans_received - c.skipped()),
         n("scans skipped", c.skipped()),
@@ -71,6 +96,10 @@ pub fn status(last: &Snapshot, now: &Snapshot, people_frame: &str) -> Diagnostic
         n("scans skipped: bad stamp", c.bad_stamp),
         n("scans skipped: bad fields", c.bad_fields),
         n("scans skipped: tracker errors", c.tracker_errors),
+        n("scans skipped: oversized", c.oversized),
+        n("scan stamps back", c.stamp_jumps_back),
+        n("scan gaps", c.scan_gaps),
+        n("scans not in the fixed frame", c.not_in_fixed_frame),
         n("beams without return", c.beams_without_return),
         n("odometry messages", c.odometry_received),
         n("odometry skipped", c.bad_odometry + f.bad_odometry),
@@ -107,6 +136,7 @@ pub struct Reporter {
     period: Duration,
     next: Instant,
     last: Snapshot,
+    last_at: Instant,
 }
 
 impl Reporter {
@@ -116,6 +146,7 @@ impl Reporter {
             period,
             next: start + period,
             last: Snapshot::default(),
+            last_at: start,
         }
     }
 
@@ -136,8 +167,10 @@ impl Reporter {
         if self.next <= now {
             self.next = now + self.period;
         }
-        let s = status(&self.last, &snapshot, people_frame);
+        let period_s = now.duration_since(self.last_at).as_secs_f64();
+        let s = status(&self.last, &snapshot, period_s, people_frame);
         self.last = snapshot;
+        self.last_at = now;
         DiagnosticArray {
             header: Header {
                 stamp,

@@ -45,6 +45,8 @@ pub enum Outcome {
     Failed { stamp: Stamp, error: String },
     /// The face source could not be made: the node cannot name anyone.
     Unavailable(String),
+    /// The face source is made: images are recognised from now on.
+    Ready,
 }
 
 /// The worker's answer for one image, with the image's receive time.
@@ -86,7 +88,17 @@ impl FaceWorker {
             .name("idtrack-faces".into())
             .spawn(move || {
                 let mut source = match make() {
-                    Ok(s) => s,
+                    Ok(s) => {
+                        let ready = Done {
+                            outcome: Outcome::Ready,
+                            received: Instant::now(),
+                        };
+                        if tx.send(ready).is_err() {
+                            return;
+                        }
+                        wake();
+                        s
+                    }
                     Err(e) => {
                         let _ = tx.send(Done {
                             outcome: Outcome::Unavailable(format!("{e:#}")),
@@ -129,33 +141,39 @@ impl FaceWorker {
         self.results.try_iter()
     }
 
-    /// Stops the worker after its current image; results not taken are dropped.
-    pub fn stop(mut self) {
-        self.close();
+    /// Stops the worker after its current image: whether an image was still waiting in the
+    /// slot (dropped, a stale one), and every result not taken yet, the current image's too,
+    /// so the node's counts add up.
+    pub fn finish(mut self) -> (bool, Vec<Done>) {
+        let mut done = Vec::new();
+        let pending = self.close(|d| done.push(d));
+        (pending, done)
     }
 
-    fn close(&mut self) {
+    fn close(&mut self, mut keep: impl FnMut(Done)) -> bool {
         let (m, cv) = &*self.slot;
-        {
+        let pending = {
             let mut s = m.lock().unwrap_or_else(|p| p.into_inner());
             s.closed = true;
-            s.job = None;
-        }
+            s.job.take().is_some()
+        };
         cv.notify_one();
         // A worker blocked on a full channel needs its results drained to see the close.
         while let Some(t) = self.thread.take() {
             while !t.is_finished() {
-                for _ in self.results.try_iter() {}
+                self.results.try_iter().for_each(&mut keep);
                 std::thread::sleep(Duration::from_millis(5));
             }
             let _ = t.join();
         }
+        self.results.try_iter().for_each(keep);
+        pending
     }
 }
 
 impl Drop for FaceWorker {
     fn drop(&mut self) {
-        self.close();
+        self.close(drop);
     }
 }
 
@@ -274,7 +292,7 @@ mod tests {
         assert!(w.offer(job(3, 0)), "image 2 was stale");
         assert!(w.offer(job(4, 255)), "image 3 was stale");
         go.store(true, Ordering::Relaxed);
-        let done = wait(&w, 2);
+        let done = wait(&w, 3);
         let stamps: Vec<String> = done
             .iter()
             .map(|d| match &d.outcome {
@@ -282,10 +300,11 @@ mod tests {
                     format!("faces {} {}", stamp.secs_f64(), faces.len())
                 }
                 Outcome::Failed { stamp, error } => format!("failed {} {error}", stamp.secs_f64()),
+                Outcome::Ready => "ready".into(),
                 _ => "other".into(),
             })
             .collect();
-        assert_eq!(stamps, ["faces 1 1", "failed 4 no"]);
+        assert_eq!(stamps, ["ready", "faces 1 1", "failed 4 no"]);
         // A bad image comes back as such.
         let mut bad = job(5, 0);
         bad.image.encoding = "mono8".into();
@@ -297,7 +316,8 @@ mod tests {
                 ..
             }]
         ));
-        w.stop();
+        let (pending, rest) = w.finish();
+        assert!(!pending && rest.is_empty());
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Received messages through the pipeline, each scan to its `People` message (no DDS here, so
 //! it is tested on its own).
 
-use crate::counts::Counts;
+use crate::counts::{Counts, SCAN_GAP};
 use crate::diagnostics::Snapshot;
 use crate::follow_out::FollowStep;
 use crate::msg::{LaserScan, Odometry, People, ScanProblem, TfMessage};
@@ -9,6 +9,7 @@ use crate::params::NodeSettings;
 use crate::people_out::{people_message, Placement};
 use idtrack_core::{SensorMessage, Stamp};
 use idtrack_pipeline::{Pipeline, PipelineConfig};
+use std::time::{Duration, Instant};
 
 /// The topics the node takes in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -40,6 +41,8 @@ pub struct Handler {
     pub camera: crate::camera::CameraState,
     /// Each scan taken from DDS to its `People` published (wall clock).
     pub scan_latency: crate::latency::Latency,
+    /// When the last scan message was taken from DDS (the gap and silence checks).
+    pub last_scan_at: Option<Instant>,
 }
 
 impl Handler {
@@ -59,6 +62,7 @@ impl Handler {
             follow_steps: Vec::new(),
             camera: Default::default(),
             scan_latency: Default::default(),
+            last_scan_at: None,
         })
     }
 
@@ -146,6 +150,24 @@ impl Handler {
         }
     }
 
+    /// A scan message was taken from DDS at `now`: after a silence over [`SCAN_GAP`] (the
+    /// driver died and came back) the gap is counted.
+    pub fn scan_arrived(&mut self, now: Instant) {
+        if self
+            .last_scan_at
+            .is_some_and(|t| now.duration_since(t) > SCAN_GAP)
+        {
+            self.counts.scan_gaps += 1;
+        }
+        self.last_scan_at = Some(now);
+    }
+
+    /// How long the scan topic has been silent, once scans came and for over [`SCAN_GAP`].
+    pub fn scan_silence(&self, now: Instant) -> Option<Duration> {
+        let age = now.duration_since(self.last_scan_at?);
+        (age > SCAN_GAP).then_some(age)
+    }
+
     /// One decoded scan: the people as of its stamp ([`Handler::placement`]), or `None`
     /// (counted) when the scan cannot be used.
     ///
@@ -154,6 +176,15 @@ impl Handler {
     pub fn on_scan(&mut self, msg: &LaserScan) -> Option<People> {
         self.counts.scans_received += 1;
         let topic = self.settings.scan_topic.clone();
+        let beams = msg.ranges.len().max(msg.intensities.len()) as u64;
+        if beams > self.settings.max_scan_beams {
+            self.counts.oversized += 1;
+            self.note(format!(
+                "{topic}: scan skipped: {beams} beams, over max_scan_beams ({})",
+                self.settings.max_scan_beams
+            ));
+            return None;
+        }
         let scan = match msg.to_scan(&topic) {
             Ok(s) => s,
             Err(p) => {
@@ -167,6 +198,15 @@ impl Handler {
             }
         };
         let stamp = scan.stamp;
+        if self.last_scan_stamp.is_some_and(|s| stamp < s) {
+            // The tracker forgets its tracks on it; the scan is answered, the clock follows it.
+            self.counts.stamp_jumps_back += 1;
+            self.note(format!(
+                "{topic}: scan stamp {:.3} s before the last one: tracks reset",
+                self.last_scan_stamp.unwrap().secs_since(stamp)
+            ));
+            self.last_scan_stamp = Some(stamp);
+        }
         self.last_scan_stamp = Some(self.last_scan_stamp.map_or(stamp, |s| s.max(stamp)));
         let errors_before = self.pipeline.errors.bad_scans;
         let cmd = self.pipeline.on_message(&SensorMessage::Scan(scan));
@@ -183,6 +223,9 @@ impl Handler {
         let tracks = tracker.map_or(&[][..], |t| t.tracks());
         let people = self.pipeline.people(stamp);
         let placement = self.placement(&msg.header.frame_id);
+        if !self.fixed_frame.is_empty() && matches!(placement, Placement::Laser { .. }) {
+            self.counts.not_in_fixed_frame += 1;
+        }
         self.people_frame = placement.frame_id().into();
         Some(people_message(stamp, &placement, &people, tracks))
     }
@@ -193,6 +236,7 @@ impl Handler {
             counts: self.counts,
             frames: self.pipeline.frames().stats(),
             static_legs: self.pipeline.tracker().map_or(0, |t| t.stats().static_legs),
+            scan_silence: self.scan_silence(Instant::now()),
         }
     }
 
@@ -380,5 +424,53 @@ mod tests {
         h.undecodable(Input::Tf, "truncated");
         h.undecodable(Input::Odometry, "truncated");
         assert_eq!((h.counts.bad_transforms, h.counts.bad_odometry), (1, 1));
+    }
+
+    #[test]
+    fn oversized_scans_are_skipped_backward_stamps_reset_and_gaps_are_counted() {
+        let mut h = handler(&PipelineConfig::default());
+        assert!(h.on_scan(&scan(5, vec![4.0; 181])).is_some());
+        // Ten million beams: refused on the length alone.
+        let huge = scan(6, vec![4.0; 10_000_000]);
+        assert!(h.on_scan(&huge).is_none());
+        assert_eq!((h.counts.oversized, h.counts.skipped()), (1, 1));
+        assert!(h
+            .first_problem
+            .as_deref()
+            .unwrap()
+            .contains("max_scan_beams"));
+        // A stamp before the newest: answered, counted once, the clock follows it back.
+        assert!(h.on_scan(&scan(7, vec![4.0; 181])).is_some());
+        assert!(h.on_scan(&scan(2, vec![4.0; 181])).is_some());
+        assert!(h.on_scan(&scan(3, vec![4.0; 181])).is_some());
+        assert_eq!(h.counts.stamp_jumps_back, 1);
+        assert_eq!(h.pipeline.tracker().unwrap().stats().resets, 1);
+        assert_eq!(h.last_scan_stamp.unwrap().secs_f64(), 3.0);
+        // Wall-clock gaps: one silence over a second, then scans again.
+        let t = Instant::now();
+        h.scan_arrived(t);
+        h.scan_arrived(t + Duration::from_millis(100));
+        assert_eq!(h.scan_silence(t + Duration::from_millis(900)), None);
+        assert!(h.scan_silence(t + Duration::from_secs(3)).is_some());
+        h.scan_arrived(t + Duration::from_secs(3));
+        assert_eq!(h.counts.scan_gaps, 1);
+    }
+
+    #[test]
+    fn with_a_fixed_frame_and_no_tf_people_stay_in_the_scan_frame_counted() {
+        let mut cfg = PipelineConfig::default();
+        cfg.frames.fixed_frame = "map".into();
+        let mut h = handler(&cfg);
+        for t in 1..=3 {
+            let m = h.on_scan(&scan(t, vec![4.0; 181])).unwrap();
+            assert_eq!(m.header.frame_id, "base_scan");
+        }
+        // Odometry does not stand in for the missing map -> base_link transform.
+        h.on_odometry(&odom(4, 1.0, 0.0));
+        assert_eq!(
+            h.on_scan(&scan(4, vec![4.0; 181])).unwrap().header.frame_id,
+            "base_scan"
+        );
+        assert_eq!(h.counts.not_in_fixed_frame, 4);
     }
 }

@@ -345,7 +345,10 @@ pub fn run_with_faces(
                             let _ = w.wake();
                         },
                     ) {
-                        Ok(w) => worker = Some(w),
+                        Ok(w) => {
+                            worker = Some(w);
+                            handler.camera.faces_state = "loading";
+                        }
                         Err(e) => {
                             colour_error = Some(anyhow::anyhow!("starting the face worker: {e}"))
                         }
@@ -377,6 +380,7 @@ pub fn run_with_faces(
             }
         }
         drain(&scans, |m| {
+            handler.scan_arrived(Instant::now());
             match m {
                 Ok(scan) => {
                     let taken = Instant::now();
@@ -405,7 +409,11 @@ pub fn run_with_faces(
     // A last report with the final totals, and a moment for DDS to deliver it (and the last
     // People) to reliable subscribers before the participant goes.
     if let Some(w) = worker.take() {
-        w.stop();
+        let (pending, rest) = w.finish();
+        handler.camera.counts.stale_images_dropped += pending as u64;
+        for done in rest {
+            handler.on_face_result(done);
+        }
     }
     report(&mut handler, &mut reporter);
     std::thread::sleep(Duration::from_millis(300));

@@ -9,6 +9,8 @@
 //!   folder; default: the built-in config;
 //! * `fixed_frame`, `base_frame`: the pipeline's `[frames]` names (default: the config's, `""`
 //!   and `base_link`): with a fixed frame the base pose comes from `/tf`, else from `/odom`;
+//! * `max_scan_beams` (default 100000, over ten times a 2D lidar's): a scan with more beams is
+//!   skipped and counted before it is copied, so a bad sender cannot make the tracker allocate;
 //! * `use_sim_time`: accepted (launch files add it) and without effect: the node's only clock is
 //!   the stamps of its scans.
 //!
@@ -59,6 +61,8 @@ pub struct NodeSettings {
     pub follow: FollowParams,
     /// The camera topics and the faces ([`crate::camera_params`]).
     pub camera: crate::camera_params::CameraSettings,
+    /// Scans with more beams are skipped and counted (`max_scan_beams`).
+    pub max_scan_beams: u64,
 }
 
 impl Default for NodeSettings {
@@ -76,9 +80,13 @@ impl Default for NodeSettings {
             outputs: Default::default(),
             follow: FollowParams::default(),
             camera: Default::default(),
+            max_scan_beams: DEFAULT_MAX_SCAN_BEAMS,
         }
     }
 }
+
+/// `max_scan_beams`' default: 2D lidars give at most a few thousand beams a scan.
+pub const DEFAULT_MAX_SCAN_BEAMS: u64 = 100_000;
 
 /// The topic parameters, by name.
 const TOPICS: [&str; 6] = [
@@ -218,6 +226,12 @@ impl NodeSettings {
             "fixed_frame" => self.fixed_frame = Some(frame(string()?, true).map_err(|m| err(&m))?),
             "base_frame" => self.base_frame = Some(frame(string()?, false).map_err(|m| err(&m))?),
             "config" => self.config = Some(beside(file, string()?)),
+            "max_scan_beams" => {
+                self.max_scan_beams = v
+                    .as_u64()
+                    .filter(|n| *n > 0)
+                    .ok_or_else(|| err("expected a positive whole number"))?
+            }
             "use_sim_time" => {
                 v.as_bool().ok_or_else(|| err("expected true or false"))?;
             }
@@ -226,7 +240,7 @@ impl NodeSettings {
                 None => {
                     return Err(err(&format!(
                         "unknown parameter (known: {}, config, fixed_frame, base_frame, \
-                         use_sim_time, {}, {}, {})",
+                         max_scan_beams, use_sim_time, {}, {}, {})",
                         TOPICS.join(", "),
                         crate::output_settings::KEYS.join(", "),
                         FOLLOW_PARAMS.join(", "),

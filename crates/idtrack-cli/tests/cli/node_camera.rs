@@ -8,6 +8,7 @@
 //!   worker takes the newest image only, and its names reach the fusion a few scans after the
 //!   image), so scans where only one of the two has named a track yet are not compared; at
 //!   least half of identify's named rows must be compared, so an unnamed node cannot pass.
+//!   The peer first waits for the node's face networks to load (`--wait-faces`).
 //! * Malformed, oversized and wrongly encoded images are skipped and counted by kind.
 //! * A camera that freezes while the laser goes on: every scan is still answered, and
 //!   `/diagnostics` shows the freeze.
@@ -154,7 +155,7 @@ fn node_names_people_like_identify_and_skips_bad_images() {
         &stream,
         "    max_image_pixels: 307200\n",
         scans,
-        &["--bad-images"],
+        &["--bad-images", "--wait-faces"],
     );
     assert_eq!(summary["missing"], 0, "{summary}");
     let mut compared = 0;
@@ -197,9 +198,10 @@ fn node_names_people_like_identify_and_skips_bad_images() {
     let received = value(last, "images received");
     assert_eq!(
         received,
-        summary["sent"]["4"].as_u64().unwrap() + 3,
+        summary["sent"]["4"].as_u64().unwrap() + 3 + summary["warmup_images"].as_u64().unwrap(),
         "{last}"
     );
+    assert_eq!(last["values"]["face networks"], "ready", "{last}");
     assert!(value(last, "images recognised") > 0, "{last}");
     assert_eq!(
         value(last, "images recognised")

@@ -284,7 +284,7 @@ fn node_answers_every_scan_of_a_cyclone_dds_peer_with_the_track_bag_tracks_in_th
     assert!(
         node_err.contains(&format!(
             "{} scans received, {} People published, 5 skipped (1 undecodable, 1 empty, 1 bad \
-             stamp, 2 bad fields, 0 tracker errors)",
+             stamp, 2 bad fields, 0 tracker errors, 0 oversized)",
             n + 6,
             n + 1
         )),

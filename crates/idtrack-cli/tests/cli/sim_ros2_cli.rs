@@ -246,7 +246,7 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
     let sim = succeeded(sim, "idtrack sim --ros2");
     let sim_text = String::from_utf8_lossy(&sim.stdout).into_owned();
     eprintln!("{sim_text}{}", String::from_utf8_lossy(&node_out.stderr));
-    assert!(sim_text.contains(" 0 refused"), "{sim_text}");
+    assert!(sim_text.contains("(0 refused"), "{sim_text}");
 
     let run = idtrack_io::RunReader::read_all(rec.join("run.mcap")).unwrap();
     let gt: Vec<GroundTruthFrame> = run
@@ -269,8 +269,10 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
     sc.camera.enabled = false;
     let target = sc.target.clone().unwrap();
     let mut sim = idtrack_sim::Simulator::new(&sc, SEED).unwrap();
-    let mut cfg = PipelineConfig::default();
-    cfg.follow = FollowSettings::with_mode(&mode);
+    let mut cfg = PipelineConfig {
+        follow: FollowSettings::with_mode(&mode),
+        ..Default::default()
+    };
     cfg.mounts.laser = sim.laser_mount();
     let mut ctrl = InProcess(Pipeline::new(&cfg).unwrap());
     let mut gt_local = Vec::new();

@@ -141,6 +141,26 @@ impl Image {
         })
     }
 
+    /// [`Image::to_rgb`]'s checks without the conversion (cheap: no pixel is copied).
+    pub fn check_colour(&self, topic: &str, max_pixels: u64) -> Result<(), ImageProblem> {
+        if !matches!(self.encoding.as_str(), "rgb8" | "bgr8") {
+            return Err(self.wrong_encoding(topic, COLOUR_ENCODINGS));
+        }
+        self.checked(topic, max_pixels)?;
+        let row = self.width as u64 * 3;
+        let need = self.step as u64 * self.height as u64;
+        if (self.step as u64) < row || (self.data.0.len() as u64) < need {
+            return Err(ImageProblem::BadField(format!(
+                "{topic}: data: {} bytes for {} x {} rgb8 at step {}",
+                self.data.0.len(),
+                self.width,
+                self.height,
+                self.step
+            )));
+        }
+        Ok(())
+    }
+
     /// The colour image (`rgb8`, or `bgr8` swapped to RGB), row padding removed.
     pub fn to_rgb(&self, topic: &str, max_pixels: u64) -> Result<RgbImage, ImageProblem> {
         if !matches!(self.encoding.as_str(), "rgb8" | "bgr8") {
