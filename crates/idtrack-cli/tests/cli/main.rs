@@ -12,6 +12,7 @@ mod moving_robot;
 mod node_camera;
 mod node_cli;
 mod node_fastdds_cli;
+mod node_faults_cli;
 mod node_follow_cli;
 mod node_outputs_cli;
 mod numbers_cli;
