@@ -324,3 +324,94 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The closed loop with the camera: the node names the scenario's target with its face
+/// networks and follows it by name (`follow.mode: target`). The simulator runs at half speed so
+/// the face worker, which shares this machine's two cores with the renderer, keeps up.
+#[cfg(feature = "face")]
+#[test]
+fn closed_loop_exp5_over_dds_with_faces_follows_the_named_target_to_the_end() {
+    use idtrack_face::models::{MOBILEFACENET, ONET, PNET, RNET};
+    let Some(_python) = cyclonedds_python() else {
+        return;
+    };
+    if crate::common::face_models_or_skip(&[PNET, RNET, ONET, MOBILEFACENET]).is_none() {
+        return;
+    }
+    const SECONDS: f64 = 20.0;
+    let target = idtrack_sim::Scenario::builtin("exp5")
+        .unwrap()
+        .target
+        .unwrap();
+    let mode = FollowMode::FollowTarget(target.clone());
+    let dir =
+        std::env::temp_dir().join(format!("idtrack-closed-loop-faces-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let params = dir.join("params.yaml");
+    std::fs::write(&params, node_params(&mode)).unwrap();
+    let d = domain(57);
+    let node = idtrack()
+        .arg("node")
+        .arg("--params")
+        .arg(&params)
+        .args(["--timeout-s", "150"])
+        .env("ROS_DOMAIN_ID", d.to_string())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rec = dir.join("rec");
+    let sim = idtrack()
+        .args(["sim", "--ros2", "--scenario", "exp5", "--seed", "1"])
+        .args(["--duration", &SECONDS.to_string(), "--speed", "0.5"])
+        .args(["--warmup-s", "8"]) // the node's face networks load meanwhile
+        .arg("--record")
+        .arg(&rec)
+        .env("ROS_DOMAIN_ID", d.to_string())
+        .output()
+        .unwrap();
+    // SIGINT, as Ctrl-C: the node stops and prints its summary.
+    let _ = Command::new("kill")
+        .args(["-INT", &node.id().to_string()])
+        .status();
+    let node_out = node.wait_with_output().unwrap();
+    let sim = succeeded(sim, "idtrack sim --ros2");
+    let sim_text = String::from_utf8_lossy(&sim.stdout).into_owned();
+    let node_err = String::from_utf8_lossy(&node_out.stderr).into_owned();
+    eprintln!("{sim_text}{node_err}");
+    assert!(sim_text.contains("(0 refused"), "{sim_text}");
+    assert!(
+        node_err.contains(&format!("following Target {target}")),
+        "{node_err}"
+    );
+
+    let run = idtrack_io::RunReader::read_all(rec.join("run.mcap")).unwrap();
+    let gt: Vec<GroundTruthFrame> = run
+        .iter()
+        .filter_map(|m| match m {
+            RunMessage::GroundTruth(g) => Some(g.clone()),
+            _ => None,
+        })
+        .collect();
+    assert!(gt.last().unwrap().stamp.secs_f64() > SECONDS - 0.5);
+    let mut watch = idtrack_experiments::runner::EndWatch::new(mode.clone());
+    gt.iter().for_each(|g| watch.update(g));
+    let dist = distances(&gt, &target, &mode);
+    let (mean, max) = summary(&dist, SECONDS / 2.0);
+    let moved = (gt.last().unwrap().robot.x - gt[0].robot.x)
+        .hypot(gt.last().unwrap().robot.y - gt[0].robot.y);
+    eprintln!(
+        "closed loop exp5 with faces, {SECONDS} s at half speed, following {target}: the robot \
+         moved {moved:.2} m, distance to {target} over the second half mean {mean:.2} m max \
+         {max:.2} m, end {:.2} m, following at end {}",
+        dist.last().unwrap().1,
+        watch.following_at_end()
+    );
+    assert!(moved > 1.0, "the robot followed: moved {moved:.2} m");
+    assert!(
+        watch.following_at_end(),
+        "over DDS the robot follows {target} to the end"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
