@@ -164,6 +164,35 @@ fn node_params(mode: &FollowMode) -> String {
     )
 }
 
+/// `idtrack node` following `mode`, on domain `d`, until killed (or 150 s).
+fn closed_loop_node(dir: &Path, mode: &FollowMode, d: u32) -> std::process::Child {
+    let params = dir.join("params.yaml");
+    std::fs::write(&params, node_params(mode)).unwrap();
+    idtrack()
+        .arg("node")
+        .arg("--params")
+        .arg(&params)
+        .args(["--timeout-s", "150"])
+        .env("ROS_DOMAIN_ID", d.to_string())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// The simulator's recording of `rec`: every message, and the ground truth.
+fn recorded(rec: &Path) -> (Vec<RunMessage>, Vec<GroundTruthFrame>) {
+    let run = idtrack_io::RunReader::read_all(rec.join("run.mcap")).unwrap();
+    let gt = run
+        .iter()
+        .filter_map(|m| match m {
+            RunMessage::GroundTruth(g) => Some(g.clone()),
+            _ => None,
+        })
+        .collect();
+    (run, gt)
+}
+
 /// The in-process run: the same pipeline following, called by the simulator at every message.
 struct InProcess(Pipeline);
 
@@ -205,19 +234,8 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
     let mode = closed_loop_mode();
     let dir = std::env::temp_dir().join(format!("idtrack-closed-loop-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let params = dir.join("params.yaml");
-    std::fs::write(&params, node_params(&mode)).unwrap();
     let d = domain(53);
-    let node = idtrack()
-        .arg("node")
-        .arg("--params")
-        .arg(&params)
-        .args(["--timeout-s", "90"])
-        .env("ROS_DOMAIN_ID", d.to_string())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let node = closed_loop_node(&dir, &mode, d);
     let rec = dir.join("rec");
     let sim = idtrack()
         .args([
@@ -248,14 +266,7 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
     eprintln!("{sim_text}{}", String::from_utf8_lossy(&node_out.stderr));
     assert!(sim_text.contains("(0 refused"), "{sim_text}");
 
-    let run = idtrack_io::RunReader::read_all(rec.join("run.mcap")).unwrap();
-    let gt: Vec<GroundTruthFrame> = run
-        .iter()
-        .filter_map(|m| match m {
-            RunMessage::GroundTruth(g) => Some(g.clone()),
-            _ => None,
-        })
-        .collect();
+    let (run, gt) = recorded(&rec);
     assert!(gt.last().unwrap().stamp.secs_f64() > SECONDS - 0.5);
     let commands = run
         .iter()
@@ -348,19 +359,8 @@ fn closed_loop_exp5_over_dds_with_faces_follows_the_named_target_to_the_end() {
         std::env::temp_dir().join(format!("idtrack-closed-loop-faces-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let params = dir.join("params.yaml");
-    std::fs::write(&params, node_params(&mode)).unwrap();
     let d = domain(57);
-    let node = idtrack()
-        .arg("node")
-        .arg("--params")
-        .arg(&params)
-        .args(["--timeout-s", "150"])
-        .env("ROS_DOMAIN_ID", d.to_string())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let node = closed_loop_node(&dir, &mode, d);
     let rec = dir.join("rec");
     let sim = idtrack()
         .args(["sim", "--ros2", "--scenario", "exp5", "--seed", "1"])
@@ -381,19 +381,20 @@ fn closed_loop_exp5_over_dds_with_faces_follows_the_named_target_to_the_end() {
     let node_err = String::from_utf8_lossy(&node_out.stderr).into_owned();
     eprintln!("{sim_text}{node_err}");
     assert!(sim_text.contains("(0 refused"), "{sim_text}");
+    assert!(node_err.contains("stopped (signal)"), "{node_err}");
+    let named: u64 = node_err
+        .split(" named)")
+        .next()
+        .and_then(|t| t.rsplit('(').next())
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or(0);
+    assert!(named > 0, "the node named faces: {node_err}");
     assert!(
         node_err.contains(&format!("following Target {target}")),
         "{node_err}"
     );
 
-    let run = idtrack_io::RunReader::read_all(rec.join("run.mcap")).unwrap();
-    let gt: Vec<GroundTruthFrame> = run
-        .iter()
-        .filter_map(|m| match m {
-            RunMessage::GroundTruth(g) => Some(g.clone()),
-            _ => None,
-        })
-        .collect();
+    let (_, gt) = recorded(&rec);
     assert!(gt.last().unwrap().stamp.secs_f64() > SECONDS - 0.5);
     let mut watch = idtrack_experiments::runner::EndWatch::new(mode.clone());
     gt.iter().for_each(|g| watch.update(g));
