@@ -513,4 +513,16 @@ pub(crate) mod tests {
         let e = s.remap(&["/scan=/x".into()]).unwrap_err().to_string();
         assert!(e.contains("FROM:=TO"), "{e}");
     }
+
+    #[test]
+    fn the_documented_parameter_file_loads_with_its_defaults() {
+        let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/ros2/idtrack.yaml");
+        let s = NodeSettings::load(Some(&f)).unwrap();
+        let d = NodeSettings::default();
+        assert_eq!(s.max_scan_beams, DEFAULT_MAX_SCAN_BEAMS);
+        assert_eq!(s.camera.max_image_pixels, d.camera.max_image_pixels);
+        assert_eq!(s.topics(), d.topics());
+        assert_eq!(format!("{:?}", s.follow.mode), "Some(Off)", "following off");
+        assert_eq!(s.follow.cmd_vel_topic, d.follow.cmd_vel_topic);
+    }
 }
