@@ -26,18 +26,16 @@ import json
 import os
 import time
 
-from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
-from cyclonedds.util import duration
 
 from ros2_msgs import DiagnosticArray, LaserScan, People, String, Time, Twist
 from ros2_peer import PEOPLE_QOS, SENSOR_QOS, scan_of, wait_for
 
-KEEP_ALL = Qos(Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)),
-               Policy.Durability.Volatile, Policy.History.KeepAll)
+# Reliable, volatile, keep all: every twist, state and report the node sends.
+KEEP_ALL = PEOPLE_QOS
 
 
 def main():
