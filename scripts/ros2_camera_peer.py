@@ -245,7 +245,9 @@ def bench(a, msgs, w, take, arrival):
             if depth is not None:
                 depth.write(stamp)
             n_img += 1
-            next_img += 1 / 30
+            # After a stall (this Python starved of CPU) the missed frames are skipped, as a
+            # camera driver does: a burst of them would overflow the socket buffers.
+            next_img = max(next_img + 1 / 30, now)
         if now >= next_scan:
             s = scans[n_scan % len(scans)]
             s.header.stamp = stamp
@@ -259,7 +261,10 @@ def bench(a, msgs, w, take, arrival):
     take()
     lat = sorted(arrival[s] - t for s, t in sent_at.items() if s in arrival)
     q = lambda p: round(1e3 * lat[min(len(lat) - 1, int(p * len(lat)))], 3) if lat else None
+    sends = sorted(sent_at.values())
+    interval = max((b - a for a, b in zip(sends, sends[1:])), default=0.0)
     return {"scans_sent": n_scan, "images_sent": n_img, "scans_answered": len(lat),
+            "max_scan_interval_ms": round(1e3 * interval, 1),
             "scans_unanswered": n_scan - len(lat), "scan_to_people_p50_ms": q(0.5),
             "scan_to_people_p99_ms": q(0.99), "scan_to_people_max_ms": q(1.0)}
 
