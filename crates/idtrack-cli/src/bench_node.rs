@@ -131,7 +131,10 @@ pub fn run(a: NodeBenchArgs) -> Result<()> {
             "scan_to_people_max_ms",
             "scan to /people max, ms (peer round trip)",
         ),
-        ("max_scan_interval_ms", "longest time between two scans sent, ms"),
+        (
+            "max_scan_interval_ms",
+            "longest time between two scans sent, ms",
+        ),
     ] {
         println!("| {label} | {} |", s[k]);
     }

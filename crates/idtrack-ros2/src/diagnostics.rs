@@ -53,27 +53,28 @@ pub fn status(
     people_frame: &str,
 ) -> DiagnosticStatus {
     let (c, f) = (&now.counts, &now.frames);
-    let mut rose: Vec<String> = now
+    let rose: Vec<String> = now
         .dropped()
         .iter()
         .zip(last.dropped())
         .filter(|((_, n), (_, l))| n > l)
         .map(|((what, n), (_, l))| format!("{what} {}", n - l))
         .collect();
+    let mut warn = Vec::new();
+    if !rose.is_empty() {
+        warn.push(format!("since the last report: {}", rose.join(", ")));
+    }
     if let Some(s) = now.scan_silence {
-        rose.push(format!("no scan for {:.1} s", s.as_secs_f64()));
+        warn.push(format!("no scan for {:.1} s", s.as_secs_f64()));
     }
     let rate = |n: u64, l: u64| KeyValue {
         key: String::new(),
         value: format!("{:.1}", n.saturating_sub(l) as f64 / period_s.max(1e-3)),
     };
-    let (level, message) = if rose.is_empty() {
+    let (level, message) = if warn.is_empty() {
         (DiagnosticStatus::OK, "ok".to_string())
     } else {
-        (
-            DiagnosticStatus::WARN,
-            format!("since the last report: {}", rose.join(", ")),
-        )
+        (DiagnosticStatus::WARN, warn.join("; "))
     };
     let n = |k: &str, v: u64| KeyValue {
         key: k.into(),
@@ -205,6 +206,11 @@ mod tests {
             (DiagnosticStatus::OK, STATUS_NAME)
         );
         assert_eq!(st.value("scans answered"), Some("10"));
+        assert_eq!(
+            st.value("scans per s"),
+            Some("10.0"),
+            "10 scans in the 1 s period"
+        );
         assert_eq!(st.value("odometry gaps"), Some("1"));
         assert_eq!(st.value("legs on static structure"), Some("4"));
         assert_eq!(st.value("people frame"), Some("odom"));
@@ -232,6 +238,16 @@ mod tests {
             (DiagnosticStatus::OK, "ok")
         );
         assert_eq!(st.value("scans skipped"), Some("2"));
+        // A silent laser is WARN while it lasts, without anything dropped.
+        s.scan_silence = Some(Duration::from_millis(2500));
+        let st = r
+            .report(start + Duration::from_secs(4), s, Time::default(), "odom")
+            .status
+            .remove(0);
+        assert_eq!(st.level, DiagnosticStatus::WARN);
+        assert_eq!(st.message, "no scan for 2.5 s");
+        assert_eq!(st.value("scans per s"), Some("0.0"));
+        s.scan_silence = None;
         // A loop that fell far behind does not fire a burst of reports.
         let late = start + Duration::from_secs(10);
         r.report(late, s, Time::default(), "odom");
