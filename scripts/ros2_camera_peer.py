@@ -15,7 +15,7 @@ height, and one of 641 x 480 (over the node's max_image_pixels when the test set
 
 --wait-faces: before the replay, sends the camera info and a black colour image (stamped a
 second before the recording) every 0.2 s until the node's `idtrack: camera` status says its face
-networks are ready (they load at the first colour image), so a slow machine's load time is not
+networks are ready (they load on the node's worker as it starts), so a slow machine's load time is not
 mistaken for the node missing names; the black images are counted as `warmup_images`.
 
 --stream FILE: records of <u8 kind><i64 stamp ns><u32 length><CDR payload with its 4-byte header>,

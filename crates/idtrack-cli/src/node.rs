@@ -92,7 +92,7 @@ pub fn run(a: NodeArgs) -> Result<()> {
         c.depth_topic,
         c.camera_info_topic,
         if faces.is_some() {
-            "on (loaded at the first colour image)"
+            "on (loading on the face worker)"
         } else {
             "off (the depth only)"
         }

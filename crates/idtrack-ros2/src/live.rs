@@ -183,12 +183,11 @@ pub fn run(opts: &RunOptions, stop: &AtomicBool) -> Result<RunSummary> {
 }
 
 /// [`run`], with the face networks on the colour images when `faces` is given: made on the
-/// worker thread once the first colour image comes, so a node without a camera never loads
-/// them.
+/// worker thread as the node starts, so the laser is answered meanwhile.
 pub fn run_with_faces(
     opts: &RunOptions,
     stop: &AtomicBool,
-    mut faces: Option<FaceSourceFactory>,
+    faces: Option<FaceSourceFactory>,
 ) -> Result<RunSummary> {
     let s = &opts.settings;
     let mut handler = Handler::new(&opts.pipeline, s)?;
@@ -255,7 +254,20 @@ pub fn run_with_faces(
     reg.register(&mut camera_info, Token(6), Interest::READABLE)
         .context("poll")?;
     let waker = Arc::new(Waker::new(reg, Token(7)).context("poll")?);
+    // The networks load on the worker from the start: loaded at the first image, the first
+    // seconds a person faces the camera would pass unnamed.
     let mut worker: Option<FaceWorker> = None;
+    if let Some(make) = faces {
+        let w = waker.clone();
+        let wake = move || {
+            let _ = w.wake();
+        };
+        worker = Some(
+            FaceWorker::start(make, cam.image_topic.clone(), cam.max_image_pixels, wake)
+                .context("starting the face worker")?,
+        );
+        handler.camera.faces_state = "loading";
+    }
     let mut events = Events::with_capacity(16);
     let start = Instant::now();
     let cpu0 = crate::cpu::process_cpu_s();
@@ -325,7 +337,6 @@ pub fn run_with_faces(
             }
             true
         });
-        let mut colour_error = None;
         drain(&colour, |m| {
             let img = match m {
                 Ok(m) => m,
@@ -334,27 +345,6 @@ pub fn run_with_faces(
                     return true;
                 }
             };
-            if worker.is_none() {
-                if let Some(make) = faces.take() {
-                    let w = waker.clone();
-                    match FaceWorker::start(
-                        make,
-                        cam.image_topic.clone(),
-                        cam.max_image_pixels,
-                        move || {
-                            let _ = w.wake();
-                        },
-                    ) {
-                        Ok(w) => {
-                            worker = Some(w);
-                            handler.camera.faces_state = "loading";
-                        }
-                        Err(e) => {
-                            colour_error = Some(anyhow::anyhow!("starting the face worker: {e}"))
-                        }
-                    }
-                }
-            }
             let Some(w) = &worker else {
                 // No faces: the images are counted, nothing else.
                 handler.camera.counts.images_received += 1;
@@ -368,9 +358,6 @@ pub fn run_with_faces(
             }
             true
         });
-        if let Some(e) = colour_error {
-            return Err(e);
-        }
         if let Some(w) = &worker {
             for done in w.results() {
                 if let Outcome::Unavailable(e) = &done.outcome {

@@ -337,8 +337,9 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
 }
 
 /// The closed loop with the camera: the node names the scenario's target with its face
-/// networks and follows it by name (`follow.mode: target`). The simulator runs at half speed so
-/// the face worker, which shares this machine's two cores with the renderer, keeps up.
+/// networks and follows it by name (`follow.mode: target`). The simulator runs at half speed
+/// with a 10 Hz camera so the face worker, which shares this machine's two cores with the
+/// renderer, keeps up.
 #[cfg(feature = "face")]
 #[test]
 fn closed_loop_exp5_over_dds_with_faces_follows_the_named_target_to_the_end() {
@@ -365,6 +366,7 @@ fn closed_loop_exp5_over_dds_with_faces_follows_the_named_target_to_the_end() {
     let sim = idtrack()
         .args(["sim", "--ros2", "--scenario", "exp5", "--seed", "1"])
         .args(["--duration", &SECONDS.to_string(), "--speed", "0.5"])
+        .args(["--camera-rate", "10"]) // the renderer leaves the face worker the CPU
         .args(["--warmup-s", "8"]) // the node's face networks load meanwhile
         .arg("--record")
         .arg(&rec)
