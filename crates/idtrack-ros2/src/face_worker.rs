@@ -11,6 +11,7 @@ use crate::msg::{Image, ImageProblem};
 use idtrack_core::{FaceObservation, Stamp};
 use idtrack_fusion::CameraGeometry;
 use idtrack_pipeline::FaceSource;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
@@ -66,6 +67,8 @@ pub struct FaceWorker {
     slot: Arc<(Mutex<Slot>, Condvar)>,
     results: Receiver<Done>,
     thread: Option<JoinHandle<()>>,
+    /// Set once the face source is made (or failed): before, stopping does not wait for it.
+    made: Arc<AtomicBool>,
 }
 
 /// Results the channel holds before the worker waits for the main loop (which drains it every
@@ -84,10 +87,14 @@ impl FaceWorker {
         let slot = Arc::new((Mutex::new(Slot::default()), Condvar::new()));
         let (tx, results): (SyncSender<Done>, _) = mpsc::sync_channel(RESULTS);
         let theirs = slot.clone();
+        let made = Arc::new(AtomicBool::new(false));
+        let made_theirs = made.clone();
         let thread = std::thread::Builder::new()
             .name("idtrack-faces".into())
             .spawn(move || {
-                let mut source = match make() {
+                let made = make();
+                made_theirs.store(true, Ordering::Release);
+                let mut source = match made {
                     Ok(s) => {
                         let ready = Done {
                             outcome: Outcome::Ready,
@@ -124,6 +131,7 @@ impl FaceWorker {
             slot,
             results,
             thread: Some(thread),
+            made,
         })
     }
 
@@ -158,6 +166,12 @@ impl FaceWorker {
             s.job.take().is_some()
         };
         cv.notify_one();
+        if !self.made.load(Ordering::Acquire) {
+            // Still loading the networks (seconds): left to finish on its own and see the close;
+            // it has no result yet.
+            self.thread.take();
+            return pending;
+        }
         // A worker blocked on a full channel needs its results drained to see the close.
         while let Some(t) = self.thread.take() {
             while !t.is_finished() {
@@ -216,7 +230,6 @@ mod tests {
     use super::*;
     use crate::msg::{Bytes, Header, Time};
     use idtrack_core::{CameraInfo, RgbImage, SensorMount};
-    use std::sync::atomic::{AtomicBool, Ordering};
 
     /// A face source that waits until it is let go, then names one face per image.
     struct Gate(Arc<AtomicBool>);
@@ -332,5 +345,29 @@ mod tests {
         assert!(
             matches!(&wait(&w, 1)[..], [Done { outcome: Outcome::Unavailable(e), .. }] if e == "no models")
         );
+    }
+
+    #[test]
+    fn stopping_does_not_wait_for_networks_still_loading() {
+        let go = Arc::new(AtomicBool::new(false));
+        let g = go.clone();
+        let w = FaceWorker::start(
+            Box::new(move || {
+                while !g.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+                Ok(Box::new(Gate(g)) as SendFaceSource)
+            }),
+            "/c".into(),
+            10,
+            || {},
+        )
+        .unwrap();
+        assert!(!w.offer(job(1, 0)));
+        // Were finish to wait for the loading, this would never return: `go` is set after it.
+        let (pending, rest) = w.finish();
+        assert!(pending, "the image never taken is reported");
+        assert!(rest.is_empty());
+        go.store(true, Ordering::Relaxed);
     }
 }
