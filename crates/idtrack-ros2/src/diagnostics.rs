@@ -21,15 +21,20 @@ pub struct Snapshot {
     pub frames: FrameStats,
     /// Legs dropped for lying on static structure (the tracker's map).
     pub static_legs: u64,
+    /// How long the scan topic has been silent, when over [`crate::counts::SCAN_GAP`].
+    pub scan_silence: Option<Duration>,
 }
 
 impl Snapshot {
     /// What was dropped so far, by kind: a period in which any of these rose is WARN.
     /// (Odometry gaps and jumps are survived, not dropped: counted, not warned about.)
-    fn dropped(&self) -> [(&'static str, u64); 6] {
+    fn dropped(&self) -> [(&'static str, u64); 9] {
         let (c, f) = (&self.counts, &self.frames);
         [
             ("scans skipped", c.skipped()),
+            ("scan stamps back", c.stamp_jumps_back),
+            ("scan gaps", c.scan_gaps),
+            ("scans not in the fixed frame", c.not_in_fixed_frame),
             ("odometry skipped", c.bad_odometry + f.bad_odometry),
             ("transforms skipped", c.bad_transforms + f.bad_transforms),
             ("tf lookups failed", f.tf_failures),
@@ -39,9 +44,14 @@ impl Snapshot {
     }
 }
 
-/// The status for the totals `now`, the last report's being `last`; `people_frame` is the
-/// frame `/people` went out in last (empty before the first).
-pub fn status(last: &Snapshot, now: &Snapshot, people_frame: &str) -> DiagnosticStatus {
+/// The status for the totals `now`, the last report's being `last`, `period_s` seconds ago
+/// (the rates); `people_frame` is the frame `/people` went out in last (empty before the first).
+pub fn status(
+    last: &Snapshot,
+    now: &Snapshot,
+    period_s: f64,
+    people_frame: &str,
+) -> DiagnosticStatus {
     let (c, f) = (&now.counts, &now.frames);
     let rose: Vec<String> = now
         .dropped()
@@ -50,19 +60,35 @@ pub fn status(last: &Snapshot, now: &Snapshot, people_frame: &str) -> Diagnostic
         .filter(|((_, n), (_, l))| n > l)
         .map(|((what, n), (_, l))| format!("{what} {}", n - l))
         .collect();
-    let (level, message) = if rose.is_empty() {
+    let mut warn = Vec::new();
+    if !rose.is_empty() {
+        warn.push(format!("since the last report: {}", rose.join(", ")));
+    }
+    if let Some(s) = now.scan_silence {
+        warn.push(format!("no scan for {:.1} s", s.as_secs_f64()));
+    }
+    let rate = |n: u64, l: u64| KeyValue {
+        key: String::new(),
+        value: format!("{:.1}", n.saturating_sub(l) as f64 / period_s.max(1e-3)),
+    };
+    let (level, message) = if warn.is_empty() {
         (DiagnosticStatus::OK, "ok".to_string())
     } else {
-        (
-            DiagnosticStatus::WARN,
-            format!("since the last report: {}", rose.join(", ")),
-        )
+        (DiagnosticStatus::WARN, warn.join("; "))
     };
     let n = |k: &str, v: u64| KeyValue {
         key: k.into(),
         value: v.to_string(),
     };
     let mut values = vec![
+        KeyValue {
+            key: "scans per s".into(),
+            ..rate(c.scans_received, last.counts.scans_received)
+        },
+        KeyValue {
+            key: "people per s".into(),
+            ..rate(c.people_published, last.counts.people_published)
+        },
         n("scans received", c.scans_received),
         n("scans answered", c.scans_received - c.skipped()),
         n("scans skipped", c.skipped()),
@@ -71,6 +97,10 @@ pub fn status(last: &Snapshot, now: &Snapshot, people_frame: &str) -> Diagnostic
         n("scans skipped: bad stamp", c.bad_stamp),
         n("scans skipped: bad fields", c.bad_fields),
         n("scans skipped: tracker errors", c.tracker_errors),
+        n("scans skipped: oversized", c.oversized),
+        n("scan stamps back", c.stamp_jumps_back),
+        n("scan gaps", c.scan_gaps),
+        n("scans not in the fixed frame", c.not_in_fixed_frame),
         n("beams without return", c.beams_without_return),
         n("odometry messages", c.odometry_received),
         n("odometry skipped", c.bad_odometry + f.bad_odometry),
@@ -107,6 +137,7 @@ pub struct Reporter {
     period: Duration,
     next: Instant,
     last: Snapshot,
+    last_at: Instant,
 }
 
 impl Reporter {
@@ -116,6 +147,7 @@ impl Reporter {
             period,
             next: start + period,
             last: Snapshot::default(),
+            last_at: start,
         }
     }
 
@@ -136,8 +168,10 @@ impl Reporter {
         if self.next <= now {
             self.next = now + self.period;
         }
-        let s = status(&self.last, &snapshot, people_frame);
+        let period_s = now.duration_since(self.last_at).as_secs_f64();
+        let s = status(&self.last, &snapshot, period_s, people_frame);
         self.last = snapshot;
+        self.last_at = now;
         DiagnosticArray {
             header: Header {
                 stamp,
@@ -172,6 +206,11 @@ mod tests {
             (DiagnosticStatus::OK, STATUS_NAME)
         );
         assert_eq!(st.value("scans answered"), Some("10"));
+        assert_eq!(
+            st.value("scans per s"),
+            Some("10.0"),
+            "10 scans in the 1 s period"
+        );
         assert_eq!(st.value("odometry gaps"), Some("1"));
         assert_eq!(st.value("legs on static structure"), Some("4"));
         assert_eq!(st.value("people frame"), Some("odom"));
@@ -199,6 +238,16 @@ mod tests {
             (DiagnosticStatus::OK, "ok")
         );
         assert_eq!(st.value("scans skipped"), Some("2"));
+        // A silent laser is WARN while it lasts, without anything dropped.
+        s.scan_silence = Some(Duration::from_millis(2500));
+        let st = r
+            .report(start + Duration::from_secs(4), s, Time::default(), "odom")
+            .status
+            .remove(0);
+        assert_eq!(st.level, DiagnosticStatus::WARN);
+        assert_eq!(st.message, "no scan for 2.5 s");
+        assert_eq!(st.value("scans per s"), Some("0.0"));
+        s.scan_silence = None;
         // A loop that fell far behind does not fire a burst of reports.
         let late = start + Duration::from_secs(10);
         r.report(late, s, Time::default(), "odom");

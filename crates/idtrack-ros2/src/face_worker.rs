@@ -11,6 +11,7 @@ use crate::msg::{Image, ImageProblem};
 use idtrack_core::{FaceObservation, Stamp};
 use idtrack_fusion::CameraGeometry;
 use idtrack_pipeline::FaceSource;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
@@ -45,6 +46,8 @@ pub enum Outcome {
     Failed { stamp: Stamp, error: String },
     /// The face source could not be made: the node cannot name anyone.
     Unavailable(String),
+    /// The face source is made: images are recognised from now on.
+    Ready,
 }
 
 /// The worker's answer for one image, with the image's receive time.
@@ -64,6 +67,8 @@ pub struct FaceWorker {
     slot: Arc<(Mutex<Slot>, Condvar)>,
     results: Receiver<Done>,
     thread: Option<JoinHandle<()>>,
+    /// Set once the face source is made (or failed): before, stopping does not wait for it.
+    made: Arc<AtomicBool>,
 }
 
 /// Results the channel holds before the worker waits for the main loop (which drains it every
@@ -82,11 +87,25 @@ impl FaceWorker {
         let slot = Arc::new((Mutex::new(Slot::default()), Condvar::new()));
         let (tx, results): (SyncSender<Done>, _) = mpsc::sync_channel(RESULTS);
         let theirs = slot.clone();
+        let made = Arc::new(AtomicBool::new(false));
+        let made_theirs = made.clone();
         let thread = std::thread::Builder::new()
             .name("idtrack-faces".into())
             .spawn(move || {
-                let mut source = match make() {
-                    Ok(s) => s,
+                let made = make();
+                made_theirs.store(true, Ordering::Release);
+                let mut source = match made {
+                    Ok(s) => {
+                        let ready = Done {
+                            outcome: Outcome::Ready,
+                            received: Instant::now(),
+                        };
+                        if tx.send(ready).is_err() {
+                            return;
+                        }
+                        wake();
+                        s
+                    }
                     Err(e) => {
                         let _ = tx.send(Done {
                             outcome: Outcome::Unavailable(format!("{e:#}")),
@@ -112,6 +131,7 @@ impl FaceWorker {
             slot,
             results,
             thread: Some(thread),
+            made,
         })
     }
 
@@ -129,33 +149,45 @@ impl FaceWorker {
         self.results.try_iter()
     }
 
-    /// Stops the worker after its current image; results not taken are dropped.
-    pub fn stop(mut self) {
-        self.close();
+    /// Stops the worker after its current image: whether an image was still waiting in the
+    /// slot (dropped, a stale one), and every result not taken yet, the current image's too,
+    /// so the node's counts add up.
+    pub fn finish(mut self) -> (bool, Vec<Done>) {
+        let mut done = Vec::new();
+        let pending = self.close(|d| done.push(d));
+        (pending, done)
     }
 
-    fn close(&mut self) {
+    fn close(&mut self, mut keep: impl FnMut(Done)) -> bool {
         let (m, cv) = &*self.slot;
-        {
+        let pending = {
             let mut s = m.lock().unwrap_or_else(|p| p.into_inner());
             s.closed = true;
-            s.job = None;
-        }
+            s.job.take().is_some()
+        };
         cv.notify_one();
+        if !self.made.load(Ordering::Acquire) {
+            // Still loading the networks (seconds): left to finish on its own and see the close;
+            // it has no result yet.
+            self.thread.take();
+            return pending;
+        }
         // A worker blocked on a full channel needs its results drained to see the close.
         while let Some(t) = self.thread.take() {
             while !t.is_finished() {
-                for _ in self.results.try_iter() {}
+                self.results.try_iter().for_each(&mut keep);
                 std::thread::sleep(Duration::from_millis(5));
             }
             let _ = t.join();
         }
+        self.results.try_iter().for_each(keep);
+        pending
     }
 }
 
 impl Drop for FaceWorker {
     fn drop(&mut self) {
-        self.close();
+        self.close(drop);
     }
 }
 
@@ -198,7 +230,6 @@ mod tests {
     use super::*;
     use crate::msg::{Bytes, Header, Time};
     use idtrack_core::{CameraInfo, RgbImage, SensorMount};
-    use std::sync::atomic::{AtomicBool, Ordering};
 
     /// A face source that waits until it is let go, then names one face per image.
     struct Gate(Arc<AtomicBool>);
@@ -274,7 +305,7 @@ mod tests {
         assert!(w.offer(job(3, 0)), "image 2 was stale");
         assert!(w.offer(job(4, 255)), "image 3 was stale");
         go.store(true, Ordering::Relaxed);
-        let done = wait(&w, 2);
+        let done = wait(&w, 3);
         let stamps: Vec<String> = done
             .iter()
             .map(|d| match &d.outcome {
@@ -282,10 +313,11 @@ mod tests {
                     format!("faces {} {}", stamp.secs_f64(), faces.len())
                 }
                 Outcome::Failed { stamp, error } => format!("failed {} {error}", stamp.secs_f64()),
+                Outcome::Ready => "ready".into(),
                 _ => "other".into(),
             })
             .collect();
-        assert_eq!(stamps, ["faces 1 1", "failed 4 no"]);
+        assert_eq!(stamps, ["ready", "faces 1 1", "failed 4 no"]);
         // A bad image comes back as such.
         let mut bad = job(5, 0);
         bad.image.encoding = "mono8".into();
@@ -297,7 +329,8 @@ mod tests {
                 ..
             }]
         ));
-        w.stop();
+        let (pending, rest) = w.finish();
+        assert!(!pending && rest.is_empty());
     }
 
     #[test]
@@ -312,5 +345,29 @@ mod tests {
         assert!(
             matches!(&wait(&w, 1)[..], [Done { outcome: Outcome::Unavailable(e), .. }] if e == "no models")
         );
+    }
+
+    #[test]
+    fn stopping_does_not_wait_for_networks_still_loading() {
+        let go = Arc::new(AtomicBool::new(false));
+        let g = go.clone();
+        let w = FaceWorker::start(
+            Box::new(move || {
+                while !g.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+                Ok(Box::new(Gate(g)) as SendFaceSource)
+            }),
+            "/c".into(),
+            10,
+            || {},
+        )
+        .unwrap();
+        assert!(!w.offer(job(1, 0)));
+        // Were finish to wait for the loading, this would never return: `go` is set after it.
+        let (pending, rest) = w.finish();
+        assert!(pending, "the image never taken is reported");
+        assert!(rest.is_empty());
+        go.store(true, Ordering::Relaxed);
     }
 }

@@ -164,6 +164,35 @@ fn node_params(mode: &FollowMode) -> String {
     )
 }
 
+/// `idtrack node` following `mode`, on domain `d`, until killed (or 150 s).
+fn closed_loop_node(dir: &Path, mode: &FollowMode, d: u32) -> std::process::Child {
+    let params = dir.join("params.yaml");
+    std::fs::write(&params, node_params(mode)).unwrap();
+    idtrack()
+        .arg("node")
+        .arg("--params")
+        .arg(&params)
+        .args(["--timeout-s", "150"])
+        .env("ROS_DOMAIN_ID", d.to_string())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// The simulator's recording of `rec`: every message, and the ground truth.
+fn recorded(rec: &Path) -> (Vec<RunMessage>, Vec<GroundTruthFrame>) {
+    let run = idtrack_io::RunReader::read_all(rec.join("run.mcap")).unwrap();
+    let gt = run
+        .iter()
+        .filter_map(|m| match m {
+            RunMessage::GroundTruth(g) => Some(g.clone()),
+            _ => None,
+        })
+        .collect();
+    (run, gt)
+}
+
 /// The in-process run: the same pipeline following, called by the simulator at every message.
 struct InProcess(Pipeline);
 
@@ -205,19 +234,8 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
     let mode = closed_loop_mode();
     let dir = std::env::temp_dir().join(format!("idtrack-closed-loop-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let params = dir.join("params.yaml");
-    std::fs::write(&params, node_params(&mode)).unwrap();
     let d = domain(53);
-    let node = idtrack()
-        .arg("node")
-        .arg("--params")
-        .arg(&params)
-        .args(["--timeout-s", "90"])
-        .env("ROS_DOMAIN_ID", d.to_string())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let node = closed_loop_node(&dir, &mode, d);
     let rec = dir.join("rec");
     let sim = idtrack()
         .args([
@@ -246,16 +264,9 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
     let sim = succeeded(sim, "idtrack sim --ros2");
     let sim_text = String::from_utf8_lossy(&sim.stdout).into_owned();
     eprintln!("{sim_text}{}", String::from_utf8_lossy(&node_out.stderr));
-    assert!(sim_text.contains(" 0 refused"), "{sim_text}");
+    assert!(sim_text.contains("(0 refused"), "{sim_text}");
 
-    let run = idtrack_io::RunReader::read_all(rec.join("run.mcap")).unwrap();
-    let gt: Vec<GroundTruthFrame> = run
-        .iter()
-        .filter_map(|m| match m {
-            RunMessage::GroundTruth(g) => Some(g.clone()),
-            _ => None,
-        })
-        .collect();
+    let (run, gt) = recorded(&rec);
     assert!(gt.last().unwrap().stamp.secs_f64() > SECONDS - 0.5);
     let commands = run
         .iter()
@@ -269,8 +280,10 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
     sc.camera.enabled = false;
     let target = sc.target.clone().unwrap();
     let mut sim = idtrack_sim::Simulator::new(&sc, SEED).unwrap();
-    let mut cfg = PipelineConfig::default();
-    cfg.follow = FollowSettings::with_mode(&mode);
+    let mut cfg = PipelineConfig {
+        follow: FollowSettings::with_mode(&mode),
+        ..Default::default()
+    };
     cfg.mounts.laser = sim.laser_mount();
     let mut ctrl = InProcess(Pipeline::new(&cfg).unwrap());
     let mut gt_local = Vec::new();
@@ -319,6 +332,89 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
     assert!(
         (dds_mean - local_mean).abs() < 0.5,
         "mean distance {dds_mean:.2} m over DDS, {local_mean:.2} m in process"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The closed loop with the camera: the node names the scenario's target with its face
+/// networks and follows it by name (`follow.mode: target`). The simulator runs at half speed
+/// with a 10 Hz camera so the face worker, which shares this machine's two cores with the
+/// renderer, keeps up.
+#[cfg(feature = "face")]
+#[test]
+fn closed_loop_exp5_over_dds_with_faces_follows_the_named_target_to_the_end() {
+    use idtrack_face::models::{MOBILEFACENET, ONET, PNET, RNET};
+    let Some(_python) = cyclonedds_python() else {
+        return;
+    };
+    if crate::common::face_models_or_skip(&[PNET, RNET, ONET, MOBILEFACENET]).is_none() {
+        return;
+    }
+    const SECONDS: f64 = 20.0;
+    let target = idtrack_sim::Scenario::builtin("exp5")
+        .unwrap()
+        .target
+        .unwrap();
+    let mode = FollowMode::FollowTarget(target.clone());
+    let dir =
+        std::env::temp_dir().join(format!("idtrack-closed-loop-faces-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let d = domain(57);
+    let node = closed_loop_node(&dir, &mode, d);
+    let rec = dir.join("rec");
+    let sim = idtrack()
+        .args(["sim", "--ros2", "--scenario", "exp5", "--seed", "1"])
+        .args(["--duration", &SECONDS.to_string(), "--speed", "0.5"])
+        .args(["--camera-rate", "10"]) // the renderer leaves the face worker the CPU
+        .args(["--warmup-s", "8"]) // the node's face networks load meanwhile
+        .arg("--record")
+        .arg(&rec)
+        .env("ROS_DOMAIN_ID", d.to_string())
+        .output()
+        .unwrap();
+    // SIGINT, as Ctrl-C: the node stops and prints its summary.
+    let _ = Command::new("kill")
+        .args(["-INT", &node.id().to_string()])
+        .status();
+    let node_out = node.wait_with_output().unwrap();
+    let sim = succeeded(sim, "idtrack sim --ros2");
+    let sim_text = String::from_utf8_lossy(&sim.stdout).into_owned();
+    let node_err = String::from_utf8_lossy(&node_out.stderr).into_owned();
+    eprintln!("{sim_text}{node_err}");
+    assert!(sim_text.contains("(0 refused"), "{sim_text}");
+    assert!(node_err.contains("stopped (signal)"), "{node_err}");
+    let named: u64 = node_err
+        .split(" named)")
+        .next()
+        .and_then(|t| t.rsplit('(').next())
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or(0);
+    assert!(named > 0, "the node named faces: {node_err}");
+    assert!(
+        node_err.contains(&format!("following Target {target}")),
+        "{node_err}"
+    );
+
+    let (_, gt) = recorded(&rec);
+    assert!(gt.last().unwrap().stamp.secs_f64() > SECONDS - 0.5);
+    let mut watch = idtrack_experiments::runner::EndWatch::new(mode.clone());
+    gt.iter().for_each(|g| watch.update(g));
+    let dist = distances(&gt, &target, &mode);
+    let (mean, max) = summary(&dist, SECONDS / 2.0);
+    let moved = (gt.last().unwrap().robot.x - gt[0].robot.x)
+        .hypot(gt.last().unwrap().robot.y - gt[0].robot.y);
+    eprintln!(
+        "closed loop exp5 with faces, {SECONDS} s at half speed, following {target}: the robot \
+         moved {moved:.2} m, distance to {target} over the second half mean {mean:.2} m max \
+         {max:.2} m, end {:.2} m, following at end {}",
+        dist.last().unwrap().1,
+        watch.following_at_end()
+    );
+    assert!(moved > 1.0, "the robot followed: moved {moved:.2} m");
+    assert!(
+        watch.following_at_end(),
+        "over DDS the robot follows {target} to the end"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
