@@ -55,6 +55,26 @@ pub struct FaceBenchArgs {
     /// Folder of the installed models (default: the model store's).
     #[arg(long)]
     pub models_dir: Option<PathBuf>,
+    /// Which tables: `stages` (one frame, per stage), `stream` (ms per camera frame over an
+    /// experiment's camera stream, per search mode) or `both`.
+    #[arg(long, default_value = "both", value_parser = ["stages", "stream", "both"])]
+    pub table: String,
+    /// The stream table's experiment (driven by the simulator's ground-truth controller, so every
+    /// mode sees the same images).
+    #[arg(long, default_value = "exp5")]
+    pub stream_exp: String,
+    #[arg(long, default_value_t = 1)]
+    pub stream_seed: u64,
+    /// Cut the stream to this many seconds (default: the whole experiment).
+    #[arg(long, value_parser = crate::args::positive)]
+    pub stream_seconds: Option<f64>,
+    /// Camera rate of the stream, Hz (default: the experiment's, 30 Hz for Exp 5).
+    #[arg(long, value_parser = crate::args::positive)]
+    pub stream_camera_hz: Option<f64>,
+    /// Run the full search (which keeps no state from frame to frame) on every N-th frame only:
+    /// at 150 ms a frame the whole 120 s stream would take 9 minutes.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub full_every: u64,
 }
 
 pub fn run(c: BenchCommand) -> anyhow::Result<()> {
@@ -91,6 +111,12 @@ fn face(a: FaceBenchArgs) -> anyhow::Result<()> {
     } else {
         vec![DetectorKind::parse(&a.detector).context("--detector")?]
     };
+    if a.table != "stages" {
+        stream(&a)?;
+        if a.table == "stream" {
+            return Ok(());
+        }
+    }
     let o = idtrack_face::bench::BenchOptions {
         iters: a.iters as usize,
         out: a.out,
@@ -101,6 +127,50 @@ fn face(a: FaceBenchArgs) -> anyhow::Result<()> {
         models_dir: a.models_dir,
     };
     idtrack_face::bench::bench(&o, &mut std::io::stdout().lock())
+}
+
+/// The stream table: full search with every face embedded, tracks search, tracks search with
+/// the once-per-track rule (`idtrack_experiments::face_stream`).
+#[cfg(feature = "face")]
+fn stream(a: &FaceBenchArgs) -> anyhow::Result<()> {
+    use idtrack_experiments::face_stream::{bench, table, StreamMode, StreamSpec};
+    use idtrack_pipeline::{FaceSettings, SearchKind};
+    let mode = |label: &str, search, once: bool, every| {
+        let mut faces = FaceSettings {
+            search,
+            ..Default::default()
+        };
+        faces.once.enabled = once;
+        StreamMode {
+            label: label.into(),
+            faces,
+            every,
+        }
+    };
+    let modes = [
+        mode("full, every face", SearchKind::Full, false, a.full_every),
+        mode("tracks, every face", SearchKind::Tracks, false, 1),
+        mode("tracks, once per track", SearchKind::Tracks, true, 1),
+    ];
+    let spec = StreamSpec {
+        exp: a.stream_exp.clone(),
+        seed: a.stream_seed,
+        seconds: a.stream_seconds,
+        camera_hz: a.stream_camera_hz,
+    };
+    let load = || std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "face cost per camera frame over {} seed {} (MTCNN + MobileFaceNet, one thread; load average before: {})",
+        spec.exp,
+        spec.seed,
+        load().trim()
+    );
+    let rows = bench(&spec, &modes, a.models_dir.as_deref(), &mut |l| {
+        eprintln!("{l}")
+    })?;
+    print!("{}", table(&rows));
+    println!("load average after: {}", load().trim());
+    Ok(())
 }
 
 #[cfg(not(feature = "face"))]

@@ -76,5 +76,7 @@ impl Method {
 
 pub mod pipeline;
 #[cfg(feature = "real-faces")]
+pub mod face_stream;
+#[cfg(feature = "real-faces")]
 pub mod real_faces;
 pub mod runner;

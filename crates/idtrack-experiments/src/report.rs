@@ -328,8 +328,8 @@ impl Results {
         v
     }
 
-    /// `results.json`: exp -> method -> metric means over seeds, plus `std`, `per_seed` and
-    /// `seeds`.
+    /// `results.json`: exp -> method -> metric means over seeds, plus `std`, `per_seed`,
+    /// `seeds` and, for real faces, `face_cost` (what the face search did and cost).
     pub fn to_json(&self) -> Value {
         let mut root = Map::new();
         for (exp, methods) in &self.runs {
@@ -364,6 +364,9 @@ impl Results {
                     "wall_s".into(),
                     json!(seeds.iter().map(|s| s.wall_s).sum::<f64>()),
                 );
+                if let Some(cost) = face_cost(seeds) {
+                    means.insert("face_cost".into(), cost);
+                }
                 em.insert(mkey.clone(), Value::Object(means));
             }
             root.insert(exp.clone(), Value::Object(em));
@@ -710,4 +713,29 @@ fn cell(v: f64, sd: f64, paper: Option<f64>, digits: usize, scale: f64, unit: &s
         Some(p) => format!("{ours} ({:.*})", digits, p * scale),
         None => ours,
     }
+}
+
+/// The face source's counters of a method's seeds (`face_ms_per_frame`, `face_embeddings`, ...),
+/// each the mean over seeds; `None` when no seed has any (the statistical model).
+fn face_cost(seeds: &[SeedResult]) -> Option<Value> {
+    let face = |k: &str| k.starts_with("face_") || k == "embeddings_skipped";
+    let mut keys: Vec<&String> = seeds
+        .iter()
+        .flat_map(|s| s.diagnostics.keys())
+        .filter(|k| face(k))
+        .collect();
+    keys.sort();
+    keys.dedup();
+    if keys.is_empty() {
+        return None;
+    }
+    let mut m = Map::new();
+    for k in keys {
+        let v: Vec<f64> = seeds
+            .iter()
+            .map(|s| s.diagnostics.get(k).copied().unwrap_or(f64::NAN))
+            .collect();
+        m.insert(k.clone(), num(mean_std(&v).0));
+    }
+    Some(Value::Object(m))
 }

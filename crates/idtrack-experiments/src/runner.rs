@@ -602,9 +602,10 @@ pub fn run_plan(
 pub type MakeFacesSync<'a> =
     dyn Fn(&Scenario, u64) -> anyhow::Result<Box<dyn SimFaceSource>> + Sync + 'a;
 
-/// [`run_plan`] with the (experiment, seed) simulations spread over `jobs` threads. The results
-/// are the same as [`run_plan`]'s (each simulation is deterministic for its seed) and in the same
-/// order.
+/// [`run_plan`] with its simulations spread over `jobs` threads: one unit per (experiment, seed)
+/// of an open-loop experiment (every method sees the same simulation), one per (experiment,
+/// seed, method) of a closed-loop one (each method drives its own robot). The results are the
+/// same as [`run_plan`]'s (each simulation is deterministic for its seed) and in the same order.
 pub fn run_plan_parallel(
     plan: &Plan,
     jobs: usize,
@@ -615,11 +616,23 @@ pub fn run_plan_parallel(
     use std::sync::Mutex;
     let face_set = Arc::new(FaceSet::embedded()?);
     let prog = Mutex::new(Progress::new(plan)?);
-    let units: Vec<(&String, u64)> = plan
-        .exps
-        .iter()
-        .flat_map(|e| plan.seeds.iter().map(move |s| (e, *s)))
-        .collect();
+    let mut units: Vec<(&String, u64, RunSettings)> = Vec::new();
+    for e in &plan.exps {
+        let closed = follow_mode(&scenario(e, &plan.settings)?)?.is_some();
+        for &s in &plan.seeds {
+            if closed {
+                for &m in &plan.settings.methods {
+                    let one = RunSettings {
+                        methods: vec![m],
+                        ..plan.settings.clone()
+                    };
+                    units.push((e, s, one));
+                }
+            } else {
+                units.push((e, s, plan.settings.clone()));
+            }
+        }
+    }
     type Out = anyhow::Result<Vec<(Method, SeedResult)>>;
     let outputs: Mutex<Vec<Option<Out>>> = Mutex::new((0..units.len()).map(|_| None).collect());
     let next = AtomicUsize::new(0);
@@ -627,16 +640,16 @@ pub fn run_plan_parallel(
         for _ in 0..jobs.clamp(1, units.len().max(1)) {
             scope.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::SeqCst);
-                let Some(&(exp, seed)) = units.get(i) else {
+                let Some((exp, seed, settings)) = units.get(i) else {
                     break;
                 };
-                let out = scenario(exp, &plan.settings).and_then(|sc| {
+                let out = scenario(exp, settings).and_then(|sc| {
                     let mut mk = |s: u64| make_faces(&sc, s);
                     let mut line = |text: &str| {
                         let l = prog.lock().map(|mut p| p.line(sc.duration_s, text));
                         progress(&l.unwrap_or_else(|_| text.to_string()))
                     };
-                    run_seed(exp, seed, &plan.settings, &mut mk, &face_set, &mut line)
+                    run_seed(exp, *seed, settings, &mut mk, &face_set, &mut line)
                 });
                 if let Ok(mut o) = outputs.lock() {
                     o[i] = Some(out);
@@ -648,7 +661,7 @@ pub fn run_plan_parallel(
         .into_inner()
         .map_err(|_| anyhow::anyhow!("a worker thread panicked"))?;
     let mut results = crate::report::Results::default();
-    for ((exp, _), out) in units.iter().zip(outputs) {
+    for ((exp, _, _), out) in units.iter().zip(outputs) {
         let rs = out.ok_or_else(|| anyhow::anyhow!("{exp}: a worker thread panicked"))??;
         add_runs(&mut results, exp, rs);
     }

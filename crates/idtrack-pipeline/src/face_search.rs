@@ -126,10 +126,10 @@ impl TrackHint {
         }
     }
 
-    /// The position at `stamp`, moved with the track's velocity (at most 0.25 s ahead: older
-    /// tracks are not extrapolated further).
+    /// The position at `stamp`, moved with the track's velocity, forward or back (by at most
+    /// 0.25 s: a track older or newer than that is not extrapolated further).
     pub fn at(&self, stamp: Stamp) -> (f64, f64) {
-        let dt = stamp.secs_since(self.stamp).clamp(0.0, 0.25);
+        let dt = stamp.secs_since(self.stamp).clamp(-0.25, 0.25);
         (self.x + self.vx * dt, self.y + self.vy * dt)
     }
 }
@@ -369,6 +369,23 @@ mod tests {
         );
         // Behind the camera: nothing.
         assert!(project_head(&hint(2, -2.0, 0.0), Stamp::ZERO, &cam, &s).is_none());
+    }
+
+    #[test]
+    fn a_track_is_moved_to_the_image_stamp_both_ways_by_at_most_a_quarter_second() {
+        let h = TrackHint {
+            vx: 1.0,
+            vy: -2.0,
+            stamp: Stamp::from_secs_f64(10.0),
+            ..hint(1, 3.0, 0.0)
+        };
+        let at = |t: f64| h.at(Stamp::from_secs_f64(t));
+        let near = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).hypot(a.1 - b.1) < 1e-9;
+        assert!(near(at(10.1), (3.1, -0.2)));
+        // An image older than the scan: the track is moved back.
+        assert!(near(at(9.9), (2.9, 0.2)));
+        assert!(near(at(12.0), (3.25, -0.5)));
+        assert!(near(at(8.0), (2.75, 0.5)));
     }
 
     #[test]

@@ -160,7 +160,12 @@ fn real_faces_on_two_threads_give_the_results_of_one() {
         json.as_object_mut().unwrap().remove("settings");
         for exp in ["exp1", "exp3"] {
             for m in ["snnts", "improved"] {
-                json[exp][m].as_object_mut().unwrap().remove("wall_s");
+                let o = json[exp][m].as_object_mut().unwrap();
+                o.remove("wall_s");
+                // Time per frame differs from run to run; the counts must not.
+                let cost = o["face_cost"].as_object_mut().unwrap();
+                assert!(cost["face_embeddings"].as_f64().unwrap() > 0.0, "{cost:?}");
+                cost.remove("face_ms_per_frame");
             }
         }
         results.push(json);
