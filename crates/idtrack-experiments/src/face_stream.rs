@@ -77,7 +77,7 @@ impl Controller for Listener<'_> {
         self.pipeline.on_message(msg);
         if let (SensorMessage::Rgb(img), Some(cam)) = (msg, self.camera) {
             self.frames += 1;
-            if (self.frames - 1) % self.every == 0 {
+            if (self.frames - 1).is_multiple_of(self.every) {
                 let hints = self.pipeline.track_hints();
                 let t = Instant::now();
                 let found = self.search.faces_near(img, &cam, Some(&hints));
@@ -85,8 +85,8 @@ impl Controller for Listener<'_> {
                 match found {
                     Ok(f) => {
                         self.faces += f.len() as u64;
-                        self.named += f.iter().filter(|f| f.name != idtrack_core::UNKNOWN).count()
-                            as u64;
+                        self.named +=
+                            f.iter().filter(|f| f.name != idtrack_core::UNKNOWN).count() as u64;
                         self.pipeline.on_faces(img.stamp, &f);
                     }
                     Err(_) => self.failures += 1,

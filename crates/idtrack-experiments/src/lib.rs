@@ -74,9 +74,9 @@ impl Method {
     }
 }
 
-pub mod pipeline;
 #[cfg(feature = "real-faces")]
 pub mod face_stream;
+pub mod pipeline;
 #[cfg(feature = "real-faces")]
 pub mod real_faces;
 pub mod runner;

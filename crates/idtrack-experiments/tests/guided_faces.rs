@@ -100,17 +100,22 @@ fn regions_only() -> TrackSearchSettings {
 #[test]
 fn the_guided_search_finds_the_faces_the_full_search_finds() {
     let Some(nets) = networks() else { return };
-    let (frames, cam) = frames("exp5", 40.0, 20);
+    let (frames, cam) = frames("exp5", 40.0, 10);
     let off = OnceSettings::default();
     let mut full = GuidedSearch::new(nets, SearchKind::Full, Default::default(), off.clone());
     let full_faces: Vec<Vec<FaceObservation>> = frames
         .iter()
-        .map(|f| full.faces_near(&f.img, &cam, Some(&hints(f, false))).unwrap())
+        .map(|f| {
+            full.faces_near(&f.img, &cam, Some(&hints(f, false)))
+                .unwrap()
+        })
         .collect();
     let mut guided = GuidedSearch::new(full.nets, SearchKind::Tracks, regions_only(), off);
     let (mut total, mut found, mut same_name, mut extra) = (0, 0, 0, 0);
     for (f, want) in frames.iter().zip(&full_faces) {
-        let got = guided.faces_near(&f.img, &cam, Some(&hints(f, false))).unwrap();
+        let got = guided
+            .faces_near(&f.img, &cam, Some(&hints(f, false)))
+            .unwrap();
         for w in want.iter().filter(|w| person_of(f, w).is_some()) {
             total += 1;
             let near = got
@@ -123,7 +128,11 @@ fn the_guided_search_finds_the_faces_the_full_search_finds() {
         }
         extra += got
             .iter()
-            .filter(|g| !want.iter().any(|w| (g.u - w.u).hypot(g.v - w.v) < 0.3 * w.bbox.w.max(8.0)))
+            .filter(|g| {
+                !want
+                    .iter()
+                    .any(|w| (g.u - w.u).hypot(g.v - w.v) < 0.3 * w.bbox.w.max(8.0))
+            })
             .count();
     }
     let s = guided.stats;
@@ -131,14 +140,24 @@ fn the_guided_search_finds_the_faces_the_full_search_finds() {
         "{} frames: full search {total} faces on people, guided found {found} ({same_name} same name), {extra} extra; {s:?}",
         frames.len()
     );
-    assert!(total >= 40, "too few faces to compare: {total}");
-    assert!(found as f64 >= 0.95 * total as f64, "guided found {found} of {total}");
-    assert!(same_name as f64 >= 0.95 * found as f64, "{same_name} of {found} named alike");
+    assert!(total >= 50, "too few faces to compare: {total}");
+    assert!(
+        found as f64 >= 0.95 * total as f64,
+        "guided found {found} of {total}"
+    );
+    assert!(
+        same_name as f64 >= 0.95 * found as f64,
+        "{same_name} of {found} named alike"
+    );
     // One full sweep (the first image), the rest in regions, a fraction of the pixels.
     assert_eq!(s.full_frames, 1);
     assert_eq!(s.region_frames, frames.len() as u64 - 1);
     let all = (frames.len() as u64) * 640 * 480;
-    assert!(s.pixels_scanned * 2 < all, "{} of {all} pixels", s.pixels_scanned);
+    assert!(
+        s.pixels_scanned * 2 < all,
+        "{} of {all} pixels",
+        s.pixels_scanned
+    );
 }
 
 #[test]
@@ -146,7 +165,7 @@ fn once_per_track_names_people_as_well_as_every_face_through_a_crossing() {
     let Some(nets) = networks() else { return };
     // exp5_crossing: a bystander walks between the robot and its target.
     let (frames, cam) = frames("exp5_crossing", 45.0, 3);
-    let mut run = |nets: FaceRecogniser, once: bool| {
+    let run = |nets: FaceRecogniser, once: bool| {
         let rule = OnceSettings {
             enabled: once,
             ..Default::default()
@@ -186,7 +205,11 @@ fn once_per_track_names_people_as_well_as_every_face_through_a_crossing() {
     assert!(cf >= 5, "the crossing was not seen: {cf} faces");
     assert_eq!(short, 0, "every face of a crossing track is embedded");
     // Skips most embeddings, and names as many faces rightly within 2 % of the faces.
-    assert!(once.stats.embeddings * 2 < every.stats.embeddings, "{:?}", once.stats);
+    assert!(
+        once.stats.embeddings * 2 < every.stats.embeddings,
+        "{:?}",
+        once.stats
+    );
     assert!(
         r_once as f64 >= r_every as f64 - 0.02 * n_every as f64,
         "once per track {r_once} right against every face {r_every} (of {n_every})"
@@ -194,5 +217,7 @@ fn once_per_track_names_people_as_well_as_every_face_through_a_crossing() {
 }
 
 fn enrolled(name: &str) -> bool {
-    idtrack_sim::faces::enrolled_names().iter().any(|n| n == name)
+    idtrack_sim::faces::enrolled_names()
+        .iter()
+        .any(|n| n == name)
 }

@@ -54,14 +54,16 @@ fn every_pasted_face_lies_in_its_persons_projected_head_region() {
                 };
                 area += h.rect.area();
                 let (u, v) = b.centre();
-                let ok = h.rect.contains(u, v)
-                    && b.x >= h.rect.x0 as f64 - 1.0
-                    && b.x + b.w <= h.rect.x1 as f64 + 1.0
-                    && b.y >= h.rect.y0 as f64 - 1.0
-                    && b.y + b.h <= h.rect.y1 as f64 + 1.0;
+                // The pasted box may run off the image; the region is clipped to it.
+                let (w, ht) = (cam.info.width as f64, cam.info.height as f64);
+                let ok = b.x.max(0.0) >= h.rect.x0 as f64 - 1.0
+                    && (b.x + b.w).min(w) <= h.rect.x1 as f64 + 1.0
+                    && b.y.max(0.0) >= h.rect.y0 as f64 - 1.0
+                    && (b.y + b.h).min(ht) <= h.rect.y1 as f64 + 1.0;
                 inside += usize::from(ok);
                 assert!(
-                    h.rect.contains(u, v),
+                    h.rect
+                        .contains(u.clamp(0.0, w - 1.0), v.clamp(0.0, ht - 1.0)),
                     "{exp} {name} at ({x:.2}, {y:.2}): face {b:?} centre outside {:?}",
                     h.rect
                 );
@@ -70,7 +72,7 @@ fn every_pasted_face_lies_in_its_persons_projected_head_region() {
     }
     eprintln!("{faces} faces in {frames} frames, {inside} wholly inside their region");
     assert!(faces >= 200, "too few pasted faces: {faces}");
-    assert!(inside as f64 >= 0.98 * faces as f64, "{inside} of {faces}");
+    assert_eq!(inside, faces, "faces wholly inside their region");
     // The regions are a fraction of the image per face (the point of the search).
     let per_face = area as f64 / faces as f64;
     assert!(per_face < 0.25 * 640.0 * 480.0, "{per_face} px a region");

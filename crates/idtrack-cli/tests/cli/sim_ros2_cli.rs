@@ -269,8 +269,10 @@ fn closed_loop_exp5_over_dds_follows_like_the_in_process_run() {
     sc.camera.enabled = false;
     let target = sc.target.clone().unwrap();
     let mut sim = idtrack_sim::Simulator::new(&sc, SEED).unwrap();
-    let mut cfg = PipelineConfig::default();
-    cfg.follow = FollowSettings::with_mode(&mode);
+    let mut cfg = PipelineConfig {
+        follow: FollowSettings::with_mode(&mode),
+        ..Default::default()
+    };
     cfg.mounts.laser = sim.laser_mount();
     let mut ctrl = InProcess(Pipeline::new(&cfg).unwrap());
     let mut gt_local = Vec::new();
