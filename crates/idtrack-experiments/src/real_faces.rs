@@ -200,8 +200,11 @@ impl FaceNetworks for SharedNets {
     fn bbox(d: &FaceDetection) -> BoundingBox {
         FaceRecogniser::bbox(d)
     }
-    fn shifted(d: &FaceDetection, dx: f64, dy: f64) -> FaceDetection {
-        FaceRecogniser::shifted(d, dx, dy)
+    fn mapped(d: &FaceDetection, scale: f64, dx: f64, dy: f64) -> FaceDetection {
+        FaceRecogniser::mapped(d, scale, dx, dy)
+    }
+    fn min_face_px(&self) -> f64 {
+        self.0.borrow().min_face_px()
     }
     fn identify(
         &mut self,

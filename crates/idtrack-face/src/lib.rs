@@ -53,6 +53,8 @@ pub struct FaceDetection {
 /// Anything that finds faces in an image ([`Mtcnn`], [`RetinaFace`]).
 pub trait FaceDetector: Send {
     fn detect(&mut self, img: &RgbImage) -> Result<Vec<FaceDetection>>;
+    /// The smallest face it finds, pixels.
+    fn min_face_px(&self) -> f64;
 }
 
 /// Which face detector a pipeline runs.

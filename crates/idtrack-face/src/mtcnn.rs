@@ -472,6 +472,9 @@ impl Mtcnn {
 }
 
 impl FaceDetector for Mtcnn {
+    fn min_face_px(&self) -> f64 {
+        self.config.min_face_size
+    }
     fn detect(&mut self, img: &RgbImage) -> Result<Vec<FaceDetection>> {
         img.validate("rgb image")?;
         let (w, h) = (img.width as usize, img.height as usize);

@@ -72,8 +72,12 @@ pub trait FaceNetworks {
     fn check(&self, img: &RgbImage, camera: &CameraGeometry) -> anyhow::Result<()>;
     fn detect(&mut self, img: &RgbImage) -> anyhow::Result<Vec<Self::Detection>>;
     fn bbox(d: &Self::Detection) -> BoundingBox;
-    /// The detection moved by `(dx, dy)` pixels (from a crop's pixels to the image's).
-    fn shifted(d: &Self::Detection, dx: f64, dy: f64) -> Self::Detection;
+    /// The detection of a crop scaled by `scale` mapped into the image: divided by `scale`, then
+    /// moved by `(dx, dy)` pixels.
+    fn mapped(d: &Self::Detection, scale: f64, dx: f64, dy: f64) -> Self::Detection;
+    /// The smallest face the detector looks for, pixels (a region is shrunk while its
+    /// tracks' faces stay well above it).
+    fn min_face_px(&self) -> f64;
     /// The gallery's name and score of each face of `img`, in order.
     fn identify(
         &mut self,
@@ -233,12 +237,23 @@ impl<N: FaceNetworks> GuidedSearch<N> {
         }
         self.stats.region_frames += 1;
         let mut out = Vec::new();
+        let target = self.tracks.face_over_min * self.nets.min_face_px();
         for r in merge_overlapping(heads.iter().map(|h| h.rect).collect()) {
+            // The smallest face of the tracks in the region sets how far it can be shrunk.
+            let smallest = heads
+                .iter()
+                .filter(|h| h.rect.overlaps(&r))
+                .map(|h| h.face_px)
+                .fold(f64::INFINITY, f64::min);
+            let scale = (target / smallest).clamp(0.05, 1.0);
+            let mut crop = crop(img, &r);
+            if scale < 1.0 {
+                crop = scaled(&crop, scale);
+            }
             self.stats.regions += 1;
-            self.stats.pixels_scanned += r.area();
-            let crop = crop(img, &r);
+            self.stats.pixels_scanned += crop.width as u64 * crop.height as u64;
             for d in self.nets.detect(&crop)? {
-                out.push(N::shifted(&d, r.x0 as f64, r.y0 as f64));
+                out.push(N::mapped(&d, scale, r.x0 as f64, r.y0 as f64));
             }
         }
         Ok(out)
@@ -314,6 +329,36 @@ pub fn crop(img: &RgbImage, r: &PixelRect) -> RgbImage {
     }
 }
 
+/// `img` resized by `scale` (< 1; bilinear, same stamp).
+pub fn scaled(img: &RgbImage, scale: f64) -> RgbImage {
+    let (w, h) = (img.width as usize, img.height as usize);
+    let nw = ((w as f64 * scale).round() as usize).max(1);
+    let nh = ((h as f64 * scale).round() as usize).max(1);
+    let mut data = Vec::with_capacity(nw * nh * 3);
+    let px = |x: usize, y: usize, c: usize| img.data[(y * w + x) * 3 + c] as f64;
+    for y in 0..nh {
+        let sy = ((y as f64 + 0.5) / scale - 0.5).clamp(0.0, (h - 1) as f64);
+        let (y0, fy) = (sy.floor() as usize, sy.fract());
+        let y1 = (y0 + 1).min(h - 1);
+        for x in 0..nw {
+            let sx = ((x as f64 + 0.5) / scale - 0.5).clamp(0.0, (w - 1) as f64);
+            let (x0, fx) = (sx.floor() as usize, sx.fract());
+            let x1 = (x0 + 1).min(w - 1);
+            for c in 0..3 {
+                let top = px(x0, y0, c) * (1.0 - fx) + px(x1, y0, c) * fx;
+                let bottom = px(x0, y1, c) * (1.0 - fx) + px(x1, y1, c) * fx;
+                data.push((top * (1.0 - fy) + bottom * fy).round() as u8);
+            }
+        }
+    }
+    RgbImage {
+        stamp: img.stamp,
+        width: nw as u32,
+        height: nh as u32,
+        data,
+    }
+}
+
 #[cfg(feature = "faces")]
 impl FaceNetworks for idtrack_face::FaceRecogniser {
     type Detection = idtrack_face::FaceDetection;
@@ -326,15 +371,20 @@ impl FaceNetworks for idtrack_face::FaceRecogniser {
     fn bbox(d: &Self::Detection) -> BoundingBox {
         d.bbox
     }
-    fn shifted(d: &Self::Detection, dx: f64, dy: f64) -> Self::Detection {
+    fn mapped(d: &Self::Detection, scale: f64, dx: f64, dy: f64) -> Self::Detection {
         let mut d = *d;
-        d.bbox.x += dx;
-        d.bbox.y += dy;
+        d.bbox.x = d.bbox.x / scale + dx;
+        d.bbox.y = d.bbox.y / scale + dy;
+        d.bbox.w /= scale;
+        d.bbox.h /= scale;
         for l in &mut d.landmarks {
-            l[0] += dx;
-            l[1] += dy;
+            l[0] = l[0] / scale + dx;
+            l[1] = l[1] / scale + dy;
         }
         d
+    }
+    fn min_face_px(&self) -> f64 {
+        self.pipeline.detector.min_face_px()
     }
     fn identify(
         &mut self,
@@ -375,8 +425,11 @@ mod tests {
         fn bbox(d: &BoundingBox) -> BoundingBox {
             *d
         }
-        fn shifted(d: &BoundingBox, _: f64, _: f64) -> BoundingBox {
+        fn mapped(d: &BoundingBox, _: f64, _: f64, _: f64) -> BoundingBox {
             *d
+        }
+        fn min_face_px(&self) -> f64 {
+            20.0
         }
         fn identify(
             &mut self,
@@ -422,6 +475,23 @@ mod tests {
             height: 480,
             data: vec![0; 640 * 480 * 3],
         }
+    }
+
+    #[test]
+    fn a_shrunk_crop_keeps_its_picture() {
+        // A left-to-right ramp, 8 x 4: halved, each pixel is the mean of the two it covers.
+        let img = RgbImage {
+            stamp: Stamp::ZERO,
+            width: 8,
+            height: 4,
+            data: (0..4)
+                .flat_map(|_| (0..8u8).flat_map(|x| [x * 30; 3]))
+                .collect(),
+        };
+        let half = scaled(&img, 0.5);
+        assert_eq!((half.width, half.height), (4, 2));
+        let row: Vec<u8> = half.data.chunks(3).take(4).map(|p| p[0]).collect();
+        assert_eq!(row, [15, 75, 135, 195]);
     }
 
     #[test]

@@ -50,6 +50,12 @@ pub struct TrackSearchSettings {
     /// A full-frame sweep at least this often, seconds of data time (people the tracker does
     /// not have yet).
     pub sweep_period_s: f64,
+    /// A region is shrunk before detection until the smallest face its tracks can show (a face
+    /// 1.5 x `head_half_width_m` wide at the track's range plus `margin_m`) is this many times
+    /// the detector's smallest face. The detector's cost falls with the square of the scale; 1.6
+    /// leaves a face at the far margin well above the detector's limit. A large value turns
+    /// shrinking off.
+    pub face_over_min: f64,
 }
 
 impl Default for TrackSearchSettings {
@@ -61,6 +67,7 @@ impl Default for TrackSearchSettings {
             margin_m: 0.25,
             min_region_px: 64,
             sweep_period_s: 1.0,
+            face_over_min: 1.6,
         }
     }
 }
@@ -86,6 +93,10 @@ impl TrackSearchSettings {
         let p = self.sweep_period_s;
         if !(p.is_finite() && p > 0.0) {
             return bad("sweep_period_s", format!("must be > 0 seconds, got {p}"));
+        }
+        let f = self.face_over_min;
+        if !(f.is_finite() && f >= 1.0) {
+            return bad("face_over_min", format!("must be >= 1, got {f}"));
         }
         Ok(())
     }
@@ -176,6 +187,8 @@ pub struct ProjectedHead {
     pub rect: PixelRect,
     /// Pixel column of the head's centre line (may lie outside `rect` only when clipped).
     pub u: f64,
+    /// Width of the smallest face the track can show, pixels (at its range plus the margin).
+    pub face_px: f64,
 }
 
 /// The head region of one track at `stamp`; `None` when it is behind the camera or wholly
@@ -233,10 +246,12 @@ pub fn project_head(
         )))?
         .0;
     let rect = grown_and_clipped(u0, v0, u1, v1, s.min_region_px, camera)?;
+    let face_px = camera.info.fx * 1.5 * s.head_half_width_m / (d + s.margin_m);
     Some(ProjectedHead {
         id: hint.id,
         rect,
         u,
+        face_px,
     })
 }
 
