@@ -9,6 +9,7 @@
 use crate::real_faces::recogniser;
 use crate::Method;
 use idtrack_core::{ControlInput, Controller, SensorMessage, Twist};
+use idtrack_face::bench::thread_cpu;
 use idtrack_face::FaceRecogniser;
 use idtrack_fusion::CameraGeometry;
 use idtrack_pipeline::{FaceSettings, GuidedSearch, Pipeline, SearchStats};
@@ -34,9 +35,13 @@ pub struct StreamRow {
     /// Camera frames of the stream, and those given to the networks.
     pub frames: u64,
     pub frames_run: u64,
+    /// Wall time per frame, ms.
     pub ms_median: f64,
     pub ms_mean: f64,
     pub ms_p95: f64,
+    /// The thread's CPU time per frame, ms (leaves out waiting for a core on a loaded machine).
+    pub cpu_median: f64,
+    pub cpu_mean: f64,
     pub faces_per_frame: f64,
     pub named_per_frame: f64,
     pub embeddings_per_frame: f64,
@@ -63,6 +68,7 @@ struct Listener<'a> {
     every: u64,
     frames: u64,
     ms: Vec<f64>,
+    cpu_ms: Vec<f64>,
     faces: u64,
     named: u64,
     failures: u64,
@@ -79,9 +85,10 @@ impl Controller for Listener<'_> {
             self.frames += 1;
             if (self.frames - 1).is_multiple_of(self.every) {
                 let hints = self.pipeline.track_hints();
-                let t = Instant::now();
+                let (t, c) = (Instant::now(), thread_cpu());
                 let found = self.search.faces_near(img, &cam, Some(&hints));
                 self.ms.push(t.elapsed().as_secs_f64() * 1e3);
+                self.cpu_ms.push((thread_cpu() - c).as_secs_f64() * 1e3);
                 match found {
                     Ok(f) => {
                         self.faces += f.len() as u64;
@@ -131,6 +138,7 @@ pub fn bench(
             every: m.every,
             frames: 0,
             ms: Vec::new(),
+            cpu_ms: Vec::new(),
             faces: 0,
             named: 0,
             failures: 0,
@@ -143,16 +151,22 @@ pub fn bench(
             l.failures
         );
         let run = l.ms.len().max(1) as f64;
-        let mut sorted = l.ms.clone();
-        sorted.sort_by(f64::total_cmp);
-        let q = |p: f64| sorted.get(((sorted.len() as f64 - 1.0) * p).round() as usize);
+        let q = |v: &[f64], p: f64| {
+            let mut s = v.to_vec();
+            s.sort_by(f64::total_cmp);
+            s.get(((s.len() as f64 - 1.0) * p).round() as usize)
+                .copied()
+                .unwrap_or(f64::NAN)
+        };
         let row = StreamRow {
             label: m.label.clone(),
             frames: l.frames,
             frames_run: l.ms.len() as u64,
-            ms_median: q(0.5).copied().unwrap_or(f64::NAN),
+            ms_median: q(&l.ms, 0.5),
             ms_mean: l.ms.iter().sum::<f64>() / run,
-            ms_p95: q(0.95).copied().unwrap_or(f64::NAN),
+            ms_p95: q(&l.ms, 0.95),
+            cpu_median: q(&l.cpu_ms, 0.5),
+            cpu_mean: l.cpu_ms.iter().sum::<f64>() / run,
             faces_per_frame: l.faces as f64 / run,
             named_per_frame: l.named as f64 / run,
             embeddings_per_frame: search.stats.embeddings as f64 / run,
@@ -172,22 +186,25 @@ pub fn bench(
     Ok(rows)
 }
 
-/// The table of [`bench`]'s rows, Markdown, with each row's mean against the first row's.
+/// The table of [`bench`]'s rows, Markdown, with each row's mean CPU time against the first
+/// row's.
 pub fn table(rows: &[StreamRow]) -> String {
     let mut s = String::from(
-        "| search | frames run | ms per frame, median | mean | p95 | mean vs first row | faces per frame | named per frame | embeddings per frame | skipped per frame | full-frame scans |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| search | frames run | CPU ms per frame, median | CPU mean | wall ms, median | wall mean | wall p95 | CPU mean vs first row | faces per frame | named per frame | embeddings per frame | skipped per frame | full-frame scans |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    let base = rows.first().map(|r| r.ms_mean).unwrap_or(f64::NAN);
+    let base = rows.first().map(|r| r.cpu_mean).unwrap_or(f64::NAN);
     for r in rows {
         s += &format!(
-            "| {} | {} of {} | {:.1} | {:.1} | {:.1} | {:.1}x faster | {:.2} | {:.2} | {:.2} | {:.2} | {} |\n",
+            "| {} | {} of {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1}x less | {:.2} | {:.2} | {:.2} | {:.2} | {} |\n",
             r.label,
             r.frames_run,
             r.frames,
+            r.cpu_median,
+            r.cpu_mean,
             r.ms_median,
             r.ms_mean,
             r.ms_p95,
-            base / r.ms_mean,
+            base / r.cpu_mean,
             r.faces_per_frame,
             r.named_per_frame,
             r.embeddings_per_frame,

@@ -28,7 +28,7 @@ use std::time::{Duration, Instant};
 type Log = Arc<Mutex<Vec<(String, Vec<usize>, Duration, Duration)>>>;
 
 /// This thread's CPU time.
-fn thread_cpu() -> Duration {
+pub fn thread_cpu() -> Duration {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
