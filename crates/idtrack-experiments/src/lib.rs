@@ -74,6 +74,8 @@ impl Method {
     }
 }
 
+#[cfg(feature = "real-faces")]
+pub mod face_stream;
 pub mod pipeline;
 #[cfg(feature = "real-faces")]
 pub mod real_faces;
