@@ -43,7 +43,7 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 from ros2_msgs import CameraInfo, DiagnosticArray, Header, Image, LaserScan, Odometry, People, Time
-from ros2_peer import ODOM_QOS, PEOPLE_QOS, SENSOR_QOS, wait_for
+from ros2_peer import ODOM_QOS, PEOPLE_QOS, SENSOR_QOS, wait_matched
 
 KINDS = {0: LaserScan, 1: Odometry, 2: CameraInfo, 3: Image, 4: Image}
 CAM = "rt/camera/camera"
@@ -103,11 +103,8 @@ def main():
     reader = DataReader(dp, Topic(dp, "rt/people", People), qos=PEOPLE_QOS)
     diag = DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), qos=PEOPLE_QOS)
     kinds_used = {k for k, _, _ in msgs}
-    for k in sorted(kinds_used):
-        wait_for(f"the node's subscription of kind {k}", lambda: w[k].get_matched_subscriptions(),
-                 a.discovery_timeout_s)
-    wait_for("the node's /people", lambda: reader.get_matched_publications(), a.discovery_timeout_s)
-    wait_for("the node's /diagnostics", lambda: diag.get_matched_publications(), a.discovery_timeout_s)
+    wait_matched([(f"subscription of kind {k}", w[k]) for k in sorted(kinds_used)]
+                 + [("/people", reader), ("/diagnostics", diag)], a.discovery_timeout_s)
     time.sleep(0.5)  # the node matches our writers too: best-effort samples before that are lost
 
     log = []

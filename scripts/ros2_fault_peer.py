@@ -32,7 +32,7 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 from ros2_msgs import DiagnosticArray, LaserScan, People, String, Time, Twist
-from ros2_peer import PEOPLE_QOS, SENSOR_QOS, scan_of, wait_for
+from ros2_peer import PEOPLE_QOS, SENSOR_QOS, scan_of, wait_matched
 
 # Reliable, volatile, keep all: every twist, state and report the node sends.
 KEEP_ALL = PEOPLE_QOS
@@ -68,10 +68,8 @@ def main():
     cmd_r = DataReader(dp, Topic(dp, "rt/cmd_vel", Twist), qos=KEEP_ALL)
     state_r = DataReader(dp, Topic(dp, "rt/idtrack/follow_state", String), qos=KEEP_ALL)
     diag_r = DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), qos=KEEP_ALL)
-    wait_for("the node's /scan subscription", lambda: scan_w.get_matched_subscriptions(),
-             a.discovery_timeout_s)
-    wait_for("the node's /people", lambda: people_r.get_matched_publications(), a.discovery_timeout_s)
-    wait_for("the node's /diagnostics", lambda: diag_r.get_matched_publications(), a.discovery_timeout_s)
+    wait_matched([("/scan subscription", scan_w), ("/people", people_r), ("/diagnostics", diag_r)],
+                 a.discovery_timeout_s)
     time.sleep(0.5)  # the node matches our writer too: best-effort samples before that are lost
     events = []
     answered = set()

@@ -30,7 +30,7 @@ from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
 from ros2_msgs import DiagnosticArray, LaserScan, String, Twist
-from ros2_peer import SENSOR_QOS, scan_of, wait_for
+from ros2_peer import SENSOR_QOS, scan_of, wait_matched
 
 RELIABLE = Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100))
 KEEP_ALL = Qos(RELIABLE, Policy.Durability.Volatile, Policy.History.KeepAll)
@@ -61,11 +61,9 @@ def main():
     cmd_r = DataReader(dp, Topic(dp, "rt/cmd_vel", Twist), qos=KEEP_ALL)
     state_r = DataReader(dp, Topic(dp, "rt/idtrack/follow_state", String), qos=KEEP_ALL)
     diag_r = DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), qos=KEEP_ALL)
-    for what, cond in [("/scan subscription", lambda: scan_w.get_matched_subscriptions()),
-                       ("/idtrack/follow_target subscription", lambda: target_w.get_matched_subscriptions()),
-                       ("/cmd_vel publisher", lambda: cmd_r.get_matched_publications()),
-                       ("/idtrack/follow_state publisher", lambda: state_r.get_matched_publications())]:
-        wait_for(f"the node's {what}", cond, a.discovery_timeout_s)
+    wait_matched([("/scan subscription", scan_w), ("/idtrack/follow_target subscription", target_w),
+                  ("/cmd_vel publisher", cmd_r), ("/idtrack/follow_state publisher", state_r)],
+                 a.discovery_timeout_s)
     time.sleep(0.5)
     events = []
 

@@ -123,6 +123,13 @@ def wait_for(what, cond, timeout):
         time.sleep(0.01)
 
 
+def wait_matched(endpoints, timeout, who="node"):
+    """Waits until the peer at the other end has matched each (what, our DataWriter or DataReader)."""
+    for what, e in endpoints:
+        matched = e.get_matched_subscriptions if isinstance(e, DataWriter) else e.get_matched_publications
+        wait_for(f"the {who}'s {what}", matched, timeout)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--domain", type=int, required=True)
@@ -150,25 +157,18 @@ def main():
     # A second participant: one participant cannot have two types on one topic name.
     dp_bad = DomainParticipant(a.domain)
     bad_writer = DataWriter(dp_bad, Topic(dp_bad, "rt/scan", TruncatedScan), qos=SENSOR_QOS)
-    wait_for("the node's /scan subscription", lambda: writer.get_matched_subscriptions(),
-             a.discovery_timeout_s)
-    wait_for("the node's /people publisher", lambda: reader.get_matched_publications(),
-             a.discovery_timeout_s)
-    wait_for("the node's /diagnostics publisher", lambda: diag_reader.get_matched_publications(),
-             a.discovery_timeout_s)
-    wait_for("the node's /tf subscription", lambda: tf_writer.get_matched_subscriptions(),
-             a.discovery_timeout_s)
-    if odom_writer:
-        wait_for("the node's /odom subscription", lambda: odom_writer.get_matched_subscriptions(),
+    wait_matched([("/scan subscription", writer), ("/people publisher", reader),
+                  ("/diagnostics publisher", diag_reader), ("/tf subscription", tf_writer)],
                  a.discovery_timeout_s)
+    if odom_writer:
+        wait_matched([("/odom subscription", odom_writer)], a.discovery_timeout_s)
         # A moment for the node to match the writers too (best effort: a sample sent before its
         # reader knows the writer is lost), then a first pose before the first scan.
         time.sleep(0.5)
         s0 = scans[0].header.stamp
         odom_writer.write(odometry(Time(s0.sec, s0.nanosec), *a.odom))
         time.sleep(0.2)
-    wait_for("the node's /scan subscription (second participant)",
-             lambda: bad_writer.get_matched_subscriptions(), a.discovery_timeout_s)
+    wait_matched([("/scan subscription (second participant)", bad_writer)], a.discovery_timeout_s)
 
     received = []
     # Everything received, People and reports, in order.

@@ -29,7 +29,7 @@ from cyclonedds.topic import Topic
 from cyclonedds.core import Policy
 
 from ros2_msgs import Bool, Float32, IdsList, LaserScan, MarkerArray, People, TFMessage
-from ros2_peer import PEOPLE_QOS, RELIABLE, SENSOR_QOS, person_json, scan_of, wait_for
+from ros2_peer import PEOPLE_QOS, RELIABLE, SENSOR_QOS, person_json, scan_of, wait_matched
 
 LATCHED_QOS = Qos(RELIABLE, Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
 
@@ -54,12 +54,9 @@ def main():
     tracked = DataReader(dp, Topic(dp, "rt/humans/persons/tracked", IdsList), qos=PEOPLE_QOS)
     tf = DataReader(dp, Topic(dp, "rt/tf", TFMessage), qos=PEOPLE_QOS)
     markers = DataReader(dp, Topic(dp, "rt/idtrack/markers", MarkerArray), qos=PEOPLE_QOS)
-    wait_for("the node's /scan subscription", lambda: writer.get_matched_subscriptions(),
-             a.discovery_timeout_s)
-    for name, r in [("/people", people), ("/humans/persons/tracked", tracked), ("/tf", tf),
-                    ("/idtrack/markers", markers)]:
-        wait_for(f"the node's {name} publisher", lambda: r.get_matched_publications(),
-                 a.discovery_timeout_s)
+    wait_matched([("/scan subscription", writer), ("/people publisher", people),
+                  ("/humans/persons/tracked publisher", tracked), ("/tf publisher", tf),
+                  ("/idtrack/markers publisher", markers)], a.discovery_timeout_s)
 
     log = []
     answered = set()

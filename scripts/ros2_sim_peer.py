@@ -28,7 +28,7 @@ from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
 from ros2_msgs import Clock, LaserScan, Odometry, TFMessage, Twist, Vector3
-from ros2_peer import wait_for
+from ros2_peer import wait_matched
 
 RELIABLE = Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100))
 SENSOR_QOS = Qos(Policy.Reliability.BestEffort, Policy.Durability.Volatile, Policy.History.KeepLast(50))
@@ -59,12 +59,8 @@ def main():
     scan = DataReader(dp, Topic(dp, "rt/scan", LaserScan), qos=SENSOR_QOS)
     clock = DataReader(dp, Topic(dp, "rt/clock", Clock), qos=KEEP_ALL)
     tf_static = DataReader(dp, Topic(dp, "rt/tf_static", TFMessage), qos=TF_STATIC_QOS)
-    for what, r in [("/cmd_vel subscription", lambda: cmd.get_matched_subscriptions()),
-                    ("/odom", lambda: odom.get_matched_publications()),
-                    ("/scan", lambda: scan.get_matched_publications()),
-                    ("/clock", lambda: clock.get_matched_publications()),
-                    ("/tf_static", lambda: tf_static.get_matched_publications())]:
-        wait_for(f"the bridge's {what}", r, a.discovery_timeout_s)
+    wait_matched([("/cmd_vel subscription", cmd), ("/odom", odom), ("/scan", scan), ("/clock", clock),
+                  ("/tf_static", tf_static)], a.discovery_timeout_s, who="bridge")
 
     poses, clocks, mounts = [], [], []
     scans = 0
